@@ -1,0 +1,54 @@
+//! Command-line front end: one file per subcommand.
+
+mod bench;
+mod progress;
+mod run;
+mod scenarios;
+
+use clap::{Parser, Subcommand};
+use std::process::ExitCode;
+
+/// scmflow — DEM engine for fresh self-compacting mortar.
+#[derive(Parser, Debug)]
+#[command(name = "scmflow", version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Run a scenario (built-in name or TOML file) to the end of its test.
+    Run(run::RunArgs),
+    /// List the built-in scenarios.
+    Scenarios,
+    /// Print a built-in scenario as TOML (every field with its unit).
+    Scenario {
+        /// Built-in name.
+        name: String,
+    },
+    /// Throughput benchmark on the peer problem (shared/peers/README.md).
+    Bench(bench::BenchArgs),
+}
+
+/// Parse arguments and run; errors propagate to `main`.
+pub fn main() -> anyhow::Result<ExitCode> {
+    let cli = Cli::parse();
+    match cli.command {
+        Command::Run(a) => run::run(a),
+        Command::Scenarios => scenarios::list(),
+        Command::Scenario { name } => scenarios::print(&name),
+        Command::Bench(a) => bench::bench(a),
+    }
+}
+
+/// Configure the global rayon pool (`--threads`; 0 = all cores).
+pub fn set_threads(n: usize) -> anyhow::Result<()> {
+    if n > 0 {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build_global()
+            .map_err(|e| anyhow::anyhow!("cannot set --threads {n}: {e}"))?;
+    }
+    Ok(())
+}

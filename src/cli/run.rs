@@ -1,0 +1,155 @@
+//! `scmflow run <SCENARIO|FILE> [--set KEY=VALUE]... [--until S] [--threads N] [--json] [--out DIR]`
+
+use super::progress::Progress;
+use anyhow::Context;
+use clap::Args;
+use scmflow::report::timeseries;
+use scmflow::scenario::Scenario;
+use scmflow::sim::{RunOutcome, Simulation};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(Args, Debug)]
+pub struct RunArgs {
+    /// Built-in scenario name (see `scmflow scenarios`) or a TOML file.
+    pub scenario: String,
+    /// Override a scenario value: a catalogue name (f_s, h, lift_speed, symmetry, ...) or a
+    /// dotted path (material.f_s). Repeatable.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
+    /// Stop at this simulated time [s] (default: the scenario's max_time or the end of the test).
+    #[arg(long, value_name = "SECONDS")]
+    pub until: Option<f64>,
+    /// Worker threads (0 = all cores).
+    #[arg(long, default_value_t = 0)]
+    pub threads: usize,
+    /// Print one JSON object with the outcome.
+    #[arg(long)]
+    pub json: bool,
+    /// Write the metric time series (CSV), plots (SVG) and the outcome (JSON) here.
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// No progress bar.
+    #[arg(long, short)]
+    pub quiet: bool,
+}
+
+/// Load a scenario and apply `--set`s.
+pub fn load(name: &str, sets: &[String]) -> anyhow::Result<Scenario> {
+    let mut sc = Scenario::load(name)?;
+    for s in sets {
+        sc.apply_set(s)?;
+    }
+    Ok(sc)
+}
+
+pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
+    super::set_threads(a.threads)?;
+    let sc = load(&a.scenario, &a.set)?;
+    if let Some(u) = a.until {
+        anyhow::ensure!(
+            u.is_finite() && u > 0.0,
+            "--until must be a positive time in seconds, got {u}"
+        );
+    }
+    let mut sim = Simulation::new(&sc)?;
+    if let Some(u) = a.until {
+        sim.set_until(u);
+    }
+    let mut bar = Progress::new(a.quiet || a.json);
+    let end = sim.end_time();
+    let result = (|| -> anyhow::Result<RunOutcome> {
+        while !sim.phase().is_final() {
+            let next = (sim.time() + sc.config().procedure.output_interval).min(end);
+            sim.advance_to(next)?;
+            let phase = format!("{:?}", sim.phase()).to_lowercase();
+            bar.update(sim.time(), end, sim.world().steps, &phase);
+        }
+        Ok(sim.outcome())
+    })();
+    bar.finish();
+    if let Some(dir) = &a.out {
+        write_outputs(dir, &sim, result.as_ref().ok())?;
+    }
+    let out = result?;
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&out)?);
+    } else {
+        print_human(&out);
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn write_outputs(dir: &PathBuf, sim: &Simulation, out: Option<&RunOutcome>) -> anyhow::Result<()> {
+    std::fs::create_dir_all(dir)
+        .with_context(|| format!("cannot create --out {}", dir.display()))?;
+    let name = &sim.config().name;
+    let w = |file: &str, text: String| {
+        let p = dir.join(file);
+        std::fs::write(&p, text).with_context(|| format!("cannot write {}", p.display()))
+    };
+    w(
+        "metrics.csv",
+        timeseries::samples_csv(sim.samples(), &sim.wall_names()),
+    )?;
+    w(
+        "spread.svg",
+        timeseries::spread_chart(name, sim.samples()).to_svg(),
+    )?;
+    w(
+        "discharge.svg",
+        timeseries::discharge_chart(name, sim.samples()).to_svg(),
+    )?;
+    w("scenario.toml", toml_of(sim))?;
+    w("elements.csv", elements_csv(sim))?;
+    if let Some(o) = out {
+        w("outcome.json", serde_json::to_string_pretty(o)?)?;
+    }
+    Ok(())
+}
+
+fn elements_csv(sim: &Simulation) -> String {
+    let mut s = String::from("id,x_m,y_m,z_m,vx_m_s,vy_m_s,vz_m_s\n");
+    for (b, id) in sim.world().bodies().iter().zip(sim.world().ids()) {
+        s.push_str(&format!(
+            "{id},{},{},{},{},{},{}\n",
+            b.pos.x, b.pos.y, b.pos.z, b.vel.x, b.vel.y, b.vel.z
+        ));
+    }
+    s
+}
+
+fn toml_of(sim: &Simulation) -> String {
+    toml::to_string(sim.config()).unwrap_or_default()
+}
+
+fn print_human(o: &RunOutcome) {
+    println!(
+        "scenario     {} ({}), {} elements",
+        o.scenario, o.symmetry, o.elements
+    );
+    println!(
+        "model        f_s = {} Pa, h = {}, stiffness {} (k_n = {:.4e} N/m), shear dashpot {}",
+        o.f_s, o.h, o.stiffness, o.k_n, o.shear_dashpot
+    );
+    if let (Some([d1, d2]), Some(g)) = (o.spread_mm, o.gamma_m) {
+        println!("spread       d1 = {d1:.1} mm, d2 = {d2:.1} mm, Gamma_m = {g:.3}");
+    }
+    if let Some(j) = o.jammed {
+        match (o.funnel_time_s, o.r_m) {
+            (Some(t), Some(r)) => println!("funnel       t = {t:.3} s, R_m = {r:.3}"),
+            _ if j => {
+                println!("funnel       JAMMED: the flow stopped with mass left in the funnel")
+            }
+            _ => println!("funnel       not empty by the end of the run"),
+        }
+    }
+    println!(
+        "run          ended: {:?}; {} steps of {:.3e} s = {:.3} s simulated in {:.1} s ({:.0} steps/s, {} threads)",
+        o.end_reason, o.steps, o.dt_s, o.sim_time_s, o.wall_time_s, o.steps_per_s, o.threads
+    );
+    println!(
+        "overlap      largest {:.4} r (before release {:.4} r); fill {:.3} kg = {:.3} of nominal; {} removed",
+        o.max_overlap_ratio, o.max_overlap_ratio_before_release, o.fill_mass_kg, o.fill_ratio, o.removed
+    );
+}

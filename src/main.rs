@@ -1,0 +1,14 @@
+//! The `scmflow` binary: parses arguments and wires; the library does the work. `main` is the
+//! single place where an error becomes an exit code.
+
+mod cli;
+
+fn main() -> std::process::ExitCode {
+    match cli::main() {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            std::process::ExitCode::from(2)
+        }
+    }
+}

@@ -1,0 +1,11 @@
+//! Flow-front and funnel metrics, computed from element positions between steps.
+//!
+//! - [`front`]: flow-front radius in angular bins, robust to a few stray elements; d1, d2, Γm.
+//! - [`Discharge`]: funnel discharge, funnel time and jamming.
+//! Wall loads come straight from the world ([`crate::model::World::wall_loads`]).
+
+mod front;
+mod funnel;
+
+pub use front::{front, gamma_m, main_body, Front};
+pub use funnel::{Discharge, DischargeState};

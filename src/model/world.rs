@@ -1,0 +1,747 @@
+//! The DEM world: elements, walls, contact store and the time step.
+//!
+//! One step (velocity Verlet, as LAMMPS' `fix nve/sphere`):
+//! 1. half kick + drift of every element with last step's forces ([`World::kick_drift`]);
+//! 2. walls move with their prescribed velocities;
+//! 3. the neighbour list is rebuilt when an element or a wall may have moved half a skin
+//!    ([`World::rebuild`], in `neighbor.rs`): elements leaving the domain are removed and counted,
+//!    elements are reordered by cell for cache locality, contact history is carried over;
+//! 4. pair pass: every candidate pair (i < j) evaluates the contact law once and stores its force
+//!    and torque in the pair record (parallel over blocks of rows, no shared writes);
+//! 5. element pass: each element gathers its pair forces in a fixed order, adds wall contacts and
+//!    gravity, and gets its second half kick; per-block sums (kinetic energy, wall loads, largest
+//!    overlap) are reduced in block order.
+//!
+//! Blocks have a fixed size independent of the number of threads, and every sum runs in a fixed
+//! order: the same input gives bit-identical state with any thread count.
+
+use super::law::{evaluate, ContactOutcome};
+use super::params::{ContactParams, MaterialParams};
+use super::walls::Wall;
+use crate::math::{Real, Vector};
+use rayon::prelude::*;
+
+/// Elements per parallel block (fixed: results never depend on the thread count).
+pub(crate) const BLOCK: usize = 256;
+/// Walls a world can hold.
+pub const MAX_WALLS: usize = 16;
+
+/// Stability limits; a step that crosses one stops the run with [`ModelError::Unstable`].
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct StabilityLimits {
+    /// Largest allowed overlap as a fraction of the element radius \[-\].
+    pub max_overlap_ratio: Real,
+    /// Largest allowed element speed \[m/s\] (runaway kinetic energy).
+    pub max_speed: Real,
+}
+
+impl Default for StabilityLimits {
+    fn default() -> Self {
+        Self {
+            max_overlap_ratio: 0.5,
+            max_speed: 20.0,
+        }
+    }
+}
+
+/// An axis-aligned box \[m\]; elements outside it are removed and counted.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Aabb {
+    /// Lower corner \[m\].
+    pub min: Vector,
+    /// Upper corner \[m\].
+    pub max: Vector,
+}
+
+impl Aabb {
+    /// Whether `x` lies inside.
+    #[inline]
+    pub fn contains(&self, x: &Vector) -> bool {
+        x.x >= self.min.x
+            && x.y >= self.min.y
+            && x.z >= self.min.z
+            && x.x <= self.max.x
+            && x.y <= self.max.y
+            && x.z <= self.max.z
+    }
+}
+
+/// Validated parameters of a world.
+#[derive(Clone, Debug, PartialEq)]
+pub struct WorldParams {
+    /// Material and model options.
+    pub material: MaterialParams,
+    /// Gravity \[m/s²\].
+    pub gravity: Vector,
+    /// Time step \[s\].
+    pub dt: Real,
+    /// Verlet skin \[m\].
+    pub skin: Real,
+    /// Stability limits.
+    pub limits: StabilityLimits,
+    /// Domain; elements leaving it are removed.
+    pub domain: Aabb,
+}
+
+/// Automatic time step: `safety · √(m_m / k_n)` \[s\]. With the default safety factor 0.1 this is
+/// 1/63 of the period of a single element–wall contact, and 1/44 of an element–element one.
+pub fn auto_dt(material: &MaterialParams, safety: Real) -> Real {
+    safety * (material.mass() / material.k_n()).sqrt()
+}
+
+/// Why a step failed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ModelError {
+    /// The integration went unstable; the message says what happened and what to change.
+    #[error("run unstable at step {step} (t = {time:.6} s): {what}. {advice}")]
+    Unstable {
+        /// Step at which it was detected.
+        step: u64,
+        /// Simulated time \[s\].
+        time: Real,
+        /// What happened, with the numbers.
+        what: String,
+        /// What to change.
+        advice: String,
+    },
+    /// A set-up value is wrong.
+    #[error("{0}")]
+    Invalid(String),
+}
+
+/// Dynamic state of one element \[SI\].
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+#[repr(C)]
+pub struct Body {
+    /// Position of the centre \[m\].
+    pub pos: Vector,
+    /// Velocity \[m/s\].
+    pub vel: Vector,
+    /// Angular velocity \[rad/s\].
+    pub omega: Vector,
+    /// Force of the last evaluation \[N\].
+    pub force: Vector,
+    /// Torque of the last evaluation \[N·m\].
+    pub torque: Vector,
+}
+
+/// A candidate pair (i < j) of the Verlet list and its contact history.
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct Pair {
+    /// Index of the partner j (> the row's i).
+    pub j: u32,
+    /// A joined contact exists (formed on touch, dropped when the joint parts).
+    pub bonded: bool,
+    /// Shear-spring history δ_s from i's side \[m\].
+    pub shear: Vector,
+    /// Force of the last evaluation on i \[N\] (j gets −force).
+    pub force: Vector,
+    /// Torque of the last evaluation on i and on j (equal for equal radii) \[N·m\].
+    pub torque: Vector,
+}
+
+/// A candidate element–wall contact and its history.
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct WallContact {
+    /// Wall index.
+    pub wall: u16,
+    /// A joined contact exists.
+    pub bonded: bool,
+    /// Shear-spring history \[m\].
+    pub shear: Vector,
+}
+
+/// Counts of elements removed from the domain.
+#[derive(Clone, Copy, Debug, PartialEq, Default, serde::Serialize)]
+pub struct Removed {
+    /// Left through the bottom of the domain.
+    pub below: usize,
+    /// Left through any other face.
+    pub sides: usize,
+}
+
+/// Per-block results of the element pass, reduced in block order.
+#[derive(Clone, Copy, Debug, Default)]
+pub(crate) struct BlockStats {
+    pub kinetic: Real,
+    pub max_overlap: Real,
+    pub max_speed2: Real,
+    pub nonfinite: bool,
+    pub wall_force: [Vector; MAX_WALLS],
+}
+
+/// A raw pointer that may be shared between rayon tasks that write disjoint ranges.
+#[derive(Clone, Copy)]
+pub(crate) struct SharedMut<T>(pub *mut T);
+// SAFETY: used only to hand disjoint sub-slices to parallel tasks (see `slice`).
+unsafe impl<T: Send> Send for SharedMut<T> {}
+unsafe impl<T: Send> Sync for SharedMut<T> {}
+impl<T> SharedMut<T> {
+    /// # Safety
+    /// `start..end` must be in bounds and no other live slice may overlap it.
+    #[inline]
+    pub unsafe fn slice<'a>(self, start: usize, end: usize) -> &'a mut [T] {
+        std::slice::from_raw_parts_mut(self.0.add(start), end - start)
+    }
+}
+
+/// The DEM world. Cloning it is a full snapshot (rollback).
+#[derive(Clone, Debug)]
+pub struct World {
+    pub(crate) params: WorldParams,
+    pub(crate) ee: ContactParams,
+    pub(crate) radius: Real,
+    pub(crate) mass: Real,
+    pub(crate) inertia: Real,
+    /// Stable element ids (creation order).
+    pub(crate) ids: Vec<u32>,
+    pub(crate) bodies: Vec<Body>,
+    pub(crate) walls: Vec<Wall>,
+    // Verlet list (CSR by row i) and its transpose (pair indices by partner j).
+    pub(crate) row_start: Vec<u32>,
+    pub(crate) pairs: Vec<Pair>,
+    pub(crate) rev_start: Vec<u32>,
+    pub(crate) rev_pair: Vec<u32>,
+    pub(crate) wall_start: Vec<u32>,
+    pub(crate) wall_contacts: Vec<WallContact>,
+    pub(crate) pos_at_rebuild: Vec<Vector>,
+    pub(crate) wall_offset_at_rebuild: Vec<Vector>,
+    pub(crate) block_stats: Vec<BlockStats>,
+    pub(crate) pair_block_overlap: Vec<Real>,
+    pub(crate) needs_rebuild: bool,
+    pub(crate) next_id: u32,
+    /// Simulated time \[s\].
+    pub time: Real,
+    /// Steps taken.
+    pub steps: u64,
+    /// Neighbour-list rebuilds.
+    pub rebuilds: u64,
+    /// Bonded contacts lost because a rebuild found them beyond the cut-off (should stay 0).
+    pub lost_bonds: u64,
+    /// Elements removed from the domain.
+    pub removed: Removed,
+    /// Largest overlap seen since the start, as a fraction of r \[-\].
+    pub max_overlap_ratio: Real,
+    /// Largest overlap in the last step \[m\].
+    pub last_max_overlap: Real,
+    /// Kinetic energy (translation + rotation) after the last step \[J\].
+    pub kinetic_energy: Real,
+    /// Force exerted by the elements on each wall in the last step \[N\].
+    pub wall_loads: Vec<Vector>,
+}
+
+impl World {
+    /// A world with no elements yet.
+    pub fn new(params: WorldParams, walls: Vec<Wall>) -> Result<Self, ModelError> {
+        params.material.validate().map_err(ModelError::Invalid)?;
+        if !(params.dt.is_finite() && params.dt > 0.0) {
+            return Err(ModelError::Invalid(format!(
+                "numerics.dt must be a positive time step, got {}",
+                params.dt
+            )));
+        }
+        let r = params.material.radius;
+        if !(params.skin.is_finite() && params.skin > 0.0) {
+            return Err(ModelError::Invalid(format!(
+                "numerics.skin must be positive, got {}",
+                params.skin
+            )));
+        }
+        let ee = params
+            .material
+            .contact(params.material.f_s, params.material.h);
+        // A joined pair may open by A_m f_n / k_n before it parts; the skin must cover that.
+        let reach = ee.tensile_cap / ee.k_n;
+        if params.skin < 2.0 * reach {
+            return Err(ModelError::Invalid(format!(
+                "numerics.skin ({:.3e} m) must exceed twice the tensile opening A_m f_n / k_n = {:.3e} m; \
+                 raise the skin or lower f_s",
+                params.skin, reach
+            )));
+        }
+        if walls.len() > MAX_WALLS {
+            return Err(ModelError::Invalid(format!(
+                "at most {MAX_WALLS} walls, got {}",
+                walls.len()
+            )));
+        }
+        for w in &walls {
+            w.shape.validate(&w.name).map_err(ModelError::Invalid)?;
+        }
+        let nw = walls.len();
+        let mut world = Self {
+            ee,
+            radius: r,
+            mass: params.material.mass(),
+            inertia: params.material.inertia(),
+            params,
+            ids: Vec::new(),
+            bodies: Vec::new(),
+            wall_offset_at_rebuild: walls.iter().map(|w| w.offset).collect(),
+            walls,
+            row_start: vec![0],
+            pairs: Vec::new(),
+            rev_start: vec![0],
+            rev_pair: Vec::new(),
+            wall_start: vec![0],
+            wall_contacts: Vec::new(),
+            pos_at_rebuild: Vec::new(),
+            block_stats: Vec::new(),
+            pair_block_overlap: Vec::new(),
+            needs_rebuild: true,
+            next_id: 0,
+            time: 0.0,
+            steps: 0,
+            rebuilds: 0,
+            lost_bonds: 0,
+            removed: Removed::default(),
+            max_overlap_ratio: 0.0,
+            last_max_overlap: 0.0,
+            kinetic_energy: 0.0,
+            wall_loads: vec![Vector::zeros(); nw],
+        };
+        world.refresh_wall_params();
+        Ok(world)
+    }
+
+    /// Add elements at rest at the given centres \[m\].
+    pub fn add_elements(&mut self, centres: &[Vector]) {
+        for c in centres {
+            self.ids.push(self.next_id);
+            self.next_id += 1;
+            self.bodies.push(Body {
+                pos: *c,
+                ..Default::default()
+            });
+        }
+        self.needs_rebuild = true;
+    }
+
+    /// Remove the elements for which `keep` is false (between steps: filling, levelling).
+    pub fn retain(&mut self, mut keep: impl FnMut(&Body) -> bool) {
+        let mut k = 0;
+        for i in 0..self.bodies.len() {
+            if keep(&self.bodies[i]) {
+                self.bodies[k] = self.bodies[i];
+                self.ids[k] = self.ids[i];
+                k += 1;
+            }
+        }
+        self.bodies.truncate(k);
+        self.ids.truncate(k);
+        // Contact history refers to old indices: start it afresh.
+        self.row_start = vec![0; k + 1];
+        self.pairs.clear();
+        self.wall_start = vec![0; k + 1];
+        self.wall_contacts.clear();
+        self.pos_at_rebuild = self.bodies.iter().map(|b| b.pos).collect();
+        self.needs_rebuild = true;
+    }
+
+    /// Validated parameters.
+    pub fn params(&self) -> &WorldParams {
+        &self.params
+    }
+    /// Element radius \[m\].
+    pub fn radius(&self) -> Real {
+        self.radius
+    }
+    /// Element mass \[kg\].
+    pub fn element_mass(&self) -> Real {
+        self.mass
+    }
+    /// Number of elements.
+    pub fn len(&self) -> usize {
+        self.bodies.len()
+    }
+    /// Whether there are no elements.
+    pub fn is_empty(&self) -> bool {
+        self.bodies.is_empty()
+    }
+    /// Element states (order changes at rebuilds; see [`World::ids`]).
+    pub fn bodies(&self) -> &[Body] {
+        &self.bodies
+    }
+    /// Mutable element states (set-up only: initial velocities).
+    pub fn bodies_mut(&mut self) -> &mut [Body] {
+        &mut self.bodies
+    }
+    /// Stable ids, aligned with [`World::bodies`].
+    pub fn ids(&self) -> &[u32] {
+        &self.ids
+    }
+    /// Walls.
+    pub fn walls(&self) -> &[Wall] {
+        &self.walls
+    }
+    /// Time step \[s\].
+    pub fn dt(&self) -> Real {
+        self.params.dt
+    }
+    /// The element–element contact parameters.
+    pub fn contact_params(&self) -> &ContactParams {
+        &self.ee
+    }
+
+    /// Set a wall's velocity \[m/s\].
+    pub fn set_wall_velocity(&mut self, wall: usize, v: Vector) {
+        self.walls[wall].velocity = v;
+    }
+
+    /// Activate or deactivate a wall.
+    pub fn set_wall_active(&mut self, wall: usize, active: bool) {
+        if self.walls[wall].active != active {
+            self.walls[wall].active = active;
+            self.needs_rebuild = true;
+        }
+    }
+
+    /// Change the tunable strength and damping (f_s \[Pa\], h \[-\]) at a step boundary. Walls
+    /// without overrides follow. Contact histories are kept; a joint whose tension exceeds the
+    /// new strength parts at the next step.
+    pub fn set_strength(&mut self, f_s: Real, h: Real) -> Result<(), ModelError> {
+        super::params::check_f_s("f_s", f_s).map_err(ModelError::Invalid)?;
+        super::params::check_h("h", h).map_err(ModelError::Invalid)?;
+        let reach = 2.0 * self.params.material.contact_area() * f_s / self.ee.k_n;
+        if self.params.skin < 2.0 * reach {
+            return Err(ModelError::Invalid(format!(
+                "f_s = {f_s} Pa opens joints by {reach:.3e} m, more than half the skin {:.3e} m",
+                self.params.skin
+            )));
+        }
+        self.params.material.f_s = f_s;
+        self.params.material.h = h;
+        self.ee = self.params.material.contact(f_s, h);
+        self.refresh_wall_params();
+        Ok(())
+    }
+
+    /// Recompute every wall's contact parameters from the material and its overrides.
+    pub(crate) fn refresh_wall_params(&mut self) {
+        let m = &self.params.material;
+        for w in &mut self.walls {
+            let c = m.contact(w.f_s.unwrap_or(m.f_s), w.h.unwrap_or(m.h));
+            w.contact = if w.symmetry { c.symmetry() } else { c };
+        }
+    }
+
+    /// Advance one time step.
+    pub fn step(&mut self) -> Result<(), ModelError> {
+        if self.needs_rebuild {
+            // First step after set-up: forces of the initial configuration.
+            self.rebuild();
+            self.pair_pass();
+            self.element_pass(false);
+        }
+        let max_disp2 = self.kick_drift();
+        let dt = self.params.dt;
+        let mut max_wall_disp: Real = 0.0;
+        for (k, w) in self.walls.iter_mut().enumerate() {
+            if w.velocity != Vector::zeros() {
+                w.offset += w.velocity * dt;
+            }
+            max_wall_disp = max_wall_disp.max((w.offset - self.wall_offset_at_rebuild[k]).norm());
+        }
+        let d = max_disp2.sqrt();
+        if 2.0 * d >= self.params.skin || d + max_wall_disp >= self.params.skin {
+            self.rebuild();
+        }
+        self.pair_pass();
+        self.element_pass(true);
+        self.time += dt;
+        self.steps += 1;
+        self.check()
+    }
+
+    fn check(&mut self) -> Result<(), ModelError> {
+        let mut nonfinite = false;
+        let mut max_overlap: Real = 0.0;
+        let mut ke = 0.0;
+        let mut max_speed2: Real = 0.0;
+        for s in &self.block_stats {
+            nonfinite |= s.nonfinite;
+            max_overlap = max_overlap.max(s.max_overlap);
+            ke += s.kinetic;
+            max_speed2 = max_speed2.max(s.max_speed2);
+        }
+        for o in &self.pair_block_overlap {
+            max_overlap = max_overlap.max(*o);
+        }
+        for (w, load) in self.wall_loads.iter_mut().enumerate() {
+            let mut f = Vector::zeros();
+            for s in &self.block_stats {
+                f += s.wall_force[w];
+            }
+            *load = f;
+        }
+        self.kinetic_energy = ke;
+        self.last_max_overlap = max_overlap;
+        let ratio = max_overlap / self.radius;
+        self.max_overlap_ratio = self.max_overlap_ratio.max(ratio);
+        let fail = |what: String, advice: &str| ModelError::Unstable {
+            step: self.steps,
+            time: self.time,
+            what,
+            advice: advice.to_string(),
+        };
+        if nonfinite || !ke.is_finite() {
+            return Err(fail(
+                "an element position or velocity became non-finite (NaN or infinite)".into(),
+                "Lower numerics.dt_safety (or numerics.dt), or check the scenario's walls and velocities",
+            ));
+        }
+        if ratio > self.params.limits.max_overlap_ratio {
+            return Err(fail(
+                format!(
+                    "overlap reached {:.3} r, beyond the limit numerics.max_overlap_ratio = {}",
+                    ratio, self.params.limits.max_overlap_ratio
+                ),
+                "The contacts are too soft for this load (try model.stiffness = \"mm\" or \"literal\") or dt is too large",
+            ));
+        }
+        let vmax = max_speed2.sqrt();
+        if vmax > self.params.limits.max_speed {
+            return Err(fail(
+                format!(
+                    "runaway kinetic energy: an element reached {:.3} m/s, beyond numerics.max_speed = {} m/s",
+                    vmax, self.params.limits.max_speed
+                ),
+                "Lower numerics.dt_safety; with h close to 1 or a stiff reading the step must be smaller",
+            ));
+        }
+        Ok(())
+    }
+
+    /// First half kick and drift; returns the largest squared displacement since the last rebuild.
+    fn kick_drift(&mut self) -> Real {
+        let dt = self.params.dt;
+        let half_inv_m = 0.5 * dt / self.mass;
+        let half_inv_i = 0.5 * dt / self.inertia;
+        let since = &self.pos_at_rebuild;
+        self.bodies
+            .par_chunks_mut(BLOCK)
+            .enumerate()
+            .map(|(b, chunk)| {
+                let mut m: Real = 0.0;
+                for (k, body) in chunk.iter_mut().enumerate() {
+                    body.vel += body.force * half_inv_m;
+                    body.omega += body.torque * half_inv_i;
+                    body.pos += body.vel * dt;
+                    m = m.max((body.pos - since[b * BLOCK + k]).norm_squared());
+                }
+                m
+            })
+            .reduce(|| 0.0, Real::max)
+    }
+
+    /// Evaluate every candidate pair once; store forces and torques in the pair records.
+    pub(crate) fn pair_pass(&mut self) {
+        let n = self.bodies.len();
+        let nblocks = n.div_ceil(BLOCK);
+        self.pair_block_overlap.resize(nblocks, 0.0);
+        let bodies = &self.bodies;
+        let rows = &self.row_start;
+        let p = self.ee;
+        let r = self.radius;
+        let two_r = 2.0 * r;
+        let dt = self.params.dt;
+        let pairs = SharedMut(self.pairs.as_mut_ptr());
+        self.pair_block_overlap
+            .par_iter_mut()
+            .enumerate()
+            .for_each(|(b, max_ov)| {
+                let i0 = b * BLOCK;
+                let i1 = (i0 + BLOCK).min(n);
+                let (p0, p1) = (rows[i0] as usize, rows[i1] as usize);
+                // SAFETY: rows of different blocks own disjoint pair ranges (CSR is monotone).
+                let block = unsafe { pairs.slice(p0, p1) };
+                let mut m: Real = 0.0;
+                for i in i0..i1 {
+                    let bi = &bodies[i];
+                    let lo = rows[i] as usize - p0;
+                    let hi = rows[i + 1] as usize - p0;
+                    for pr in &mut block[lo..hi] {
+                        let bj = &bodies[pr.j as usize];
+                        let d = bj.pos - bi.pos;
+                        let dist2 = d.norm_squared();
+                        if !pr.bonded && dist2 >= two_r * two_r {
+                            pr.force = Vector::zeros();
+                            pr.torque = Vector::zeros();
+                            continue;
+                        }
+                        let dist = dist2.sqrt();
+                        let nrm = d / dist;
+                        let overlap = two_r - dist;
+                        if !pr.bonded {
+                            pr.bonded = true;
+                            pr.shear = Vector::zeros();
+                        }
+                        let v_rel = bi.vel - bj.vel + (bi.omega + bj.omega).cross(&nrm) * r;
+                        match evaluate(&p, &nrm, overlap, &v_rel, &mut pr.shear, dt) {
+                            ContactOutcome::Holds { force, tangential } => {
+                                pr.force = force;
+                                pr.torque = (nrm * r).cross(&tangential);
+                                m = m.max(overlap);
+                            }
+                            ContactOutcome::Parted => {
+                                pr.bonded = false;
+                                pr.shear = Vector::zeros();
+                                pr.force = Vector::zeros();
+                                pr.torque = Vector::zeros();
+                            }
+                        }
+                    }
+                }
+                *max_ov = m;
+            });
+    }
+
+    /// Gather pair forces, add walls and gravity, second half kick (when `kick`).
+    pub(crate) fn element_pass(&mut self, kick: bool) {
+        let n = self.bodies.len();
+        let nblocks = n.div_ceil(BLOCK);
+        self.block_stats.resize(nblocks, BlockStats::default());
+        let dt = self.params.dt;
+        let mass = self.mass;
+        let half_inv_m = 0.5 * dt / self.mass;
+        let half_inv_i = 0.5 * dt / self.inertia;
+        let inertia = self.inertia;
+        let r = self.radius;
+        let g = self.params.gravity * self.mass;
+        let pairs = &self.pairs;
+        let rows = &self.row_start;
+        let rev_start = &self.rev_start;
+        let rev_pair = &self.rev_pair;
+        let walls = &self.walls;
+        let wall_start = &self.wall_start;
+        let wcs = SharedMut(self.wall_contacts.as_mut_ptr());
+        self.bodies
+            .par_chunks_mut(BLOCK)
+            .zip(self.block_stats.par_iter_mut())
+            .enumerate()
+            .for_each(|(b, (chunk, stats))| {
+                let i0 = b * BLOCK;
+                let (w0, w1) = (
+                    wall_start[i0] as usize,
+                    wall_start[i0 + chunk.len()] as usize,
+                );
+                // SAFETY: wall contacts of different blocks are disjoint CSR ranges.
+                let block_wc = unsafe { wcs.slice(w0, w1) };
+                let mut s = BlockStats::default();
+                for (k, body) in chunk.iter_mut().enumerate() {
+                    let i = i0 + k;
+                    let mut f = g;
+                    let mut t = Vector::zeros();
+                    for pr in &pairs[rows[i] as usize..rows[i + 1] as usize] {
+                        f += pr.force;
+                        t += pr.torque;
+                    }
+                    for &q in &rev_pair[rev_start[i] as usize..rev_start[i + 1] as usize] {
+                        let pr = &pairs[q as usize];
+                        f -= pr.force;
+                        t += pr.torque;
+                    }
+                    let lo = wall_start[i] as usize - w0;
+                    let hi = wall_start[i + 1] as usize - w0;
+                    for wc in &mut block_wc[lo..hi] {
+                        let wall = &walls[wc.wall as usize];
+                        if !wall.active {
+                            continue;
+                        }
+                        let Some(geom) = wall.query(&body.pos) else {
+                            continue;
+                        };
+                        let overlap = r - geom.distance;
+                        if !wc.bonded {
+                            if overlap <= 0.0 {
+                                continue;
+                            }
+                            wc.bonded = true;
+                            wc.shear = Vector::zeros();
+                        }
+                        let nrm = geom.normal;
+                        let v_rel = body.vel + body.omega.cross(&nrm) * r - wall.velocity;
+                        match evaluate(&wall.contact, &nrm, overlap, &v_rel, &mut wc.shear, dt) {
+                            ContactOutcome::Holds { force, tangential } => {
+                                f += force;
+                                t += (nrm * r).cross(&tangential);
+                                s.wall_force[wc.wall as usize] -= force;
+                                s.max_overlap = s.max_overlap.max(overlap);
+                            }
+                            ContactOutcome::Parted => {
+                                wc.bonded = false;
+                                wc.shear = Vector::zeros();
+                            }
+                        }
+                    }
+                    body.force = f;
+                    body.torque = t;
+                    if kick {
+                        body.vel += f * half_inv_m;
+                        body.omega += t * half_inv_i;
+                    }
+                    let v2 = body.vel.norm_squared();
+                    s.kinetic += 0.5 * mass * v2 + 0.5 * inertia * body.omega.norm_squared();
+                    s.max_speed2 = s.max_speed2.max(v2);
+                    if !(body.pos.x.is_finite() && body.pos.y.is_finite() && body.pos.z.is_finite())
+                        || !v2.is_finite()
+                    {
+                        s.nonfinite = true;
+                    }
+                }
+                *stats = s;
+            });
+    }
+
+    /// Bytes held by the world's per-element and per-contact arrays (capacities, not lengths).
+    pub fn memory_bytes(&self) -> usize {
+        use std::mem::size_of;
+        self.ids.capacity() * size_of::<u32>()
+            + self.bodies.capacity() * size_of::<Body>()
+            + self.row_start.capacity() * size_of::<u32>()
+            + self.pairs.capacity() * size_of::<Pair>()
+            + self.rev_start.capacity() * size_of::<u32>()
+            + self.rev_pair.capacity() * size_of::<u32>()
+            + self.wall_start.capacity() * size_of::<u32>()
+            + self.wall_contacts.capacity() * size_of::<WallContact>()
+            + self.pos_at_rebuild.capacity() * size_of::<Vector>()
+            + self.block_stats.capacity() * size_of::<BlockStats>()
+            + self.pair_block_overlap.capacity() * size_of::<Real>()
+    }
+
+    /// Candidate pairs (i, j) of the Verlet list, by current index: every pair whose centres are
+    /// closer than `2r` is among them (and most closer than `2r + skin`).
+    pub fn candidate_pairs(&self) -> impl Iterator<Item = (usize, usize)> + '_ {
+        (0..self.bodies.len()).flat_map(move |i| {
+            self.pairs[self.row_start[i] as usize..self.row_start[i + 1] as usize]
+                .iter()
+                .map(move |p| (i, p.j as usize))
+        })
+    }
+
+    /// Length of the row index (n + 1 once the list is built for the current elements).
+    pub fn row_start_len(&self) -> usize {
+        self.row_start.len()
+    }
+
+    /// Candidate pairs in the Verlet list.
+    pub fn pair_count(&self) -> usize {
+        self.pairs.len()
+    }
+
+    /// Joined element–element contacts (counted on demand, not every step).
+    pub fn contact_count(&self) -> usize {
+        self.pairs.iter().filter(|p| p.bonded).count()
+    }
+
+    /// Joined element–wall contacts, per wall.
+    pub fn wall_contact_counts(&self) -> Vec<usize> {
+        let mut c = vec![0; self.walls.len()];
+        for wc in &self.wall_contacts {
+            if wc.bonded {
+                c[wc.wall as usize] += 1;
+            }
+        }
+        c
+    }
+}

@@ -1,0 +1,803 @@
+//! Scenario files: TOML, SI units, every field documented with its unit.
+//!
+//! A scenario is read into `*Config` structs (serde, unknown keys rejected), then checked once
+//! by [`ScenarioConfig::validate`], which names the field and the value of anything out of
+//! range. Print any built-in with `scmflow scenario NAME` to see every field with its default.
+
+use crate::math::Real;
+use crate::model::{MaterialParams, ShearDashpot, StiffnessReading};
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// Errors reading or checking a scenario.
+#[derive(Debug, thiserror::Error)]
+pub enum ScenarioError {
+    /// Not valid TOML, or a key or type does not fit the schema.
+    #[error("scenario `{origin}`: {message}")]
+    Parse {
+        /// File name or built-in name.
+        origin: String,
+        /// The parser's message (names the key and line).
+        message: String,
+    },
+    /// A value is out of range.
+    #[error("scenario `{origin}`: {message}")]
+    Invalid {
+        /// File name or built-in name.
+        origin: String,
+        /// Field and value.
+        message: String,
+    },
+    /// An unknown built-in name or unreadable file.
+    #[error("{0}")]
+    NotFound(String),
+    /// A malformed `--set KEY=VALUE`.
+    #[error("--set {0}")]
+    BadSet(String),
+}
+
+/// Material of the elements (paper eqs. 1–9).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MaterialConfig {
+    /// Element radius r_m \[m\] (paper: 2.5 mm).
+    pub radius: Real,
+    /// Element density \[kg/m³\] (paper: 3670, so that the packed bulk matches mortar).
+    pub density: Real,
+    /// Elastic modulus E_m \[Pa\] (paper: 10 kPa).
+    pub elastic_modulus: Real,
+    /// Poisson's ratio ν_m \[-\] (paper: 0.5).
+    pub poisson_ratio: Real,
+    /// Shear strength f_s \[Pa\] (paper: 10 Pa).
+    pub f_s: Real,
+    /// Damping coefficient h \[-\] in [0, 1) (paper: 0.5).
+    pub h: Real,
+    /// Porosity of the packed elements \[-\] (paper's "void ratio" 0.3424).
+    pub void_ratio: Real,
+}
+
+impl Default for MaterialConfig {
+    fn default() -> Self {
+        let p = MaterialParams::paper();
+        Self {
+            radius: p.radius,
+            density: p.density,
+            elastic_modulus: p.elastic_modulus,
+            poisson_ratio: p.poisson_ratio,
+            f_s: p.f_s,
+            h: p.h,
+            void_ratio: 0.3424,
+        }
+    }
+}
+
+/// Readings of the paper's ambiguities (DESIGN §3).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct ModelConfig {
+    /// Reading of eq. (1): `literal` | `mm` | `bar` | `area` (default `mm`).
+    pub stiffness: StiffnessReading,
+    /// Shear dashpot `parallel` to the slider or `inside_cap` (default `parallel`).
+    pub shear_dashpot: ShearDashpot,
+    /// Whether the normal dashpot counts in the tensile test (default false: eq. 6 tests the spring).
+    pub tensile_dashpot: bool,
+}
+
+/// Numerical settings.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct NumericsConfig {
+    /// Time step \[s\]; absent = automatic, `dt_safety · √(m_m/k_n)`.
+    pub dt: Option<Real>,
+    /// Safety factor of the automatic time step \[-\] (default 0.1).
+    pub dt_safety: Real,
+    /// Verlet skin as a fraction of the element radius \[-\] (default 0.3, i.e. 0.75 mm).
+    pub skin_ratio: Real,
+    /// A run stops when an overlap exceeds this fraction of r \[-\] (default 0.5).
+    pub max_overlap_ratio: Real,
+    /// A run stops when an element exceeds this speed \[m/s\] (default 20).
+    pub max_speed: Real,
+    /// Gravitational acceleration \[m/s²\] (default 9.81).
+    pub gravity: Real,
+}
+
+impl Default for NumericsConfig {
+    fn default() -> Self {
+        Self {
+            dt: None,
+            dt_safety: 0.1,
+            skin_ratio: 0.3,
+            max_overlap_ratio: 0.5,
+            max_speed: 20.0,
+            gravity: crate::units::STANDARD_GRAVITY,
+        }
+    }
+}
+
+/// Full or quarter-symmetry model.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum Symmetry {
+    /// The whole apparatus.
+    Full,
+    /// One quarter with two symmetry planes x = 0 and y = 0 (the paper's choice).
+    #[default]
+    Quarter,
+}
+
+/// The test set-up.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "type", rename_all = "snake_case")]
+pub enum ApparatusConfig {
+    /// A mould on a plate, filled and lifted: the JIS mortar flow cone, or a pipe cone when both
+    /// diameters are equal.
+    Cone(ConeConfig),
+    /// The Okamura mortar V-funnel with a bottom gate.
+    Funnel(FunnelConfig),
+    /// A free block of elements on a plate (the peer benchmark's column collapse).
+    Block(BlockConfig),
+}
+
+/// A frustum (or cylinder) mould on a plate.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ConeConfig {
+    /// Inner diameter at the bottom \[m\] (JIS flow cone: 0.100).
+    pub bottom_diameter: Real,
+    /// Inner diameter at the top \[m\] (JIS flow cone: 0.070; a pipe: equal to the bottom).
+    pub top_diameter: Real,
+    /// Height \[m\] (JIS flow cone: 0.060).
+    pub height: Real,
+    /// `full` or `quarter` (default quarter, the paper's choice).
+    #[serde(default)]
+    pub symmetry: Symmetry,
+    /// Side of the square base plate \[m\] (default 1.2).
+    #[serde(default = "default_plate")]
+    pub plate_size: Real,
+    /// Shear strength against the plate \[Pa\]; absent = the material's f_s.
+    #[serde(default)]
+    pub plate_f_s: Option<Real>,
+    /// Damping coefficient against the plate \[-\]; absent = the material's h.
+    #[serde(default)]
+    pub plate_h: Option<Real>,
+    /// Shear strength against the mould \[Pa\]; absent = the material's f_s.
+    #[serde(default)]
+    pub mould_f_s: Option<Real>,
+    /// Damping coefficient against the mould \[-\]; absent = the material's h.
+    #[serde(default)]
+    pub mould_h: Option<Real>,
+}
+
+fn default_plate() -> Real {
+    1.2
+}
+
+/// The mortar V-funnel (x across the width, y through the depth, z up; gate at z = 0).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FunnelConfig {
+    /// Inner width at the top \[m\] (0.270).
+    pub top_width: Real,
+    /// Inner width of the outlet \[m\] (0.030).
+    pub outlet_width: Real,
+    /// Inner depth, constant \[m\] (0.030).
+    pub depth: Real,
+    /// Height of the tapered part \[m\] (0.240).
+    pub taper_height: Real,
+    /// Length of the straight outlet below the taper \[m\] (0.030).
+    pub outlet_length: Real,
+    /// `full` or `quarter`.
+    #[serde(default)]
+    pub symmetry: Symmetry,
+    /// Speed at which the gate slides open \[m/s\] (default 0.3).
+    #[serde(default = "default_gate_speed")]
+    pub gate_speed: Real,
+    /// Shear strength against the funnel walls \[Pa\]; absent = the material's f_s.
+    #[serde(default)]
+    pub wall_f_s: Option<Real>,
+    /// Damping coefficient against the funnel walls \[-\]; absent = the material's h.
+    #[serde(default)]
+    pub wall_h: Option<Real>,
+}
+
+fn default_gate_speed() -> Real {
+    0.3
+}
+
+/// A lattice block of elements on a plate.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BlockConfig {
+    /// Sites along x, y, z.
+    pub counts: [u32; 3],
+    /// Lattice spacing \[m\].
+    pub spacing: Real,
+    /// Uniform jitter of each site, ± this \[m\].
+    pub jitter: Real,
+    /// Height of the lowest centres \[m\].
+    pub base_height: Real,
+    /// Side of the square plate, used as the domain \[m\].
+    #[serde(default = "default_plate")]
+    pub plate_size: Real,
+}
+
+/// The test procedure.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ProcedureConfig {
+    /// Seed of the filling jitter (same seed, same run).
+    pub seed: u64,
+    /// Settling under gravity in the closed mould before levelling \[s\].
+    pub settle_time: Real,
+    /// Rest between levelling and release \[s\].
+    pub rest_time: Real,
+    /// Mould lift speed \[m/s\]. Default 0.15 m/s: EN 12350-8 asks for lifting the cone in 1–3 s
+    /// in one movement (0.3 m in ≈2 s), ASTM C1611 for 230 ± 75 mm in 3 ± 1 s (≈0.08 m/s).
+    pub lift_speed: Real,
+    /// Target gate opening, fraction of the outlet width \[-\] (default 1).
+    pub gate_opening: Real,
+    /// The run stops at this simulated time at the latest \[s\].
+    pub max_time: Real,
+    /// Interval between metric samples \[s\].
+    pub output_interval: Real,
+}
+
+impl Default for ProcedureConfig {
+    fn default() -> Self {
+        Self {
+            seed: 1,
+            settle_time: 0.15,
+            rest_time: 0.0,
+            lift_speed: 0.15,
+            gate_opening: 1.0,
+            max_time: 20.0,
+            output_interval: 0.01,
+        }
+    }
+}
+
+/// Metric settings.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MetricsConfig {
+    /// Angular bins of the flow front over the full circle (a quarter model uses a quarter).
+    pub bins: usize,
+    /// Outermost elements ignored in each bin as strays.
+    pub stray_elements: usize,
+    /// Reference diameter d0 of Γm \[m\] (bottom of the flow cone, 0.100).
+    pub d0: Real,
+    /// The front counts as arrested below this speed \[m/s\].
+    pub arrest_speed: Real,
+    /// … held for this long \[s\].
+    pub arrest_time: Real,
+    /// The funnel counts as empty when this fraction of the fill is left above the gate \[-\].
+    pub empty_fraction: Real,
+    /// The funnel counts as jammed when nothing is discharged for this long \[s\].
+    pub jam_time: Real,
+}
+
+impl Default for MetricsConfig {
+    fn default() -> Self {
+        Self {
+            bins: 36,
+            stray_elements: 2,
+            d0: 0.1,
+            arrest_speed: 0.005,
+            arrest_time: 0.3,
+            empty_fraction: 0.01,
+            jam_time: 2.0,
+        }
+    }
+}
+
+/// A whole scenario as read from TOML.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ScenarioConfig {
+    /// Scenario name.
+    pub name: String,
+    /// What it is.
+    #[serde(default)]
+    pub description: String,
+    /// Element material.
+    #[serde(default)]
+    pub material: MaterialConfig,
+    /// Readings of the paper's ambiguities.
+    #[serde(default)]
+    pub model: ModelConfig,
+    /// Numerical settings.
+    #[serde(default)]
+    pub numerics: NumericsConfig,
+    /// The test set-up.
+    pub apparatus: ApparatusConfig,
+    /// The procedure.
+    #[serde(default)]
+    pub procedure: ProcedureConfig,
+    /// Metric settings.
+    #[serde(default)]
+    pub metrics: MetricsConfig,
+}
+
+fn positive(field: &str, v: Real) -> Result<(), String> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(format!("{field} must be a positive number, got {v}"))
+    }
+}
+
+fn non_negative(field: &str, v: Real) -> Result<(), String> {
+    if v.is_finite() && v >= 0.0 {
+        Ok(())
+    } else {
+        Err(format!("{field} must be >= 0, got {v}"))
+    }
+}
+
+impl ScenarioConfig {
+    /// Validated material parameters.
+    pub fn material_params(&self) -> MaterialParams {
+        let m = &self.material;
+        MaterialParams {
+            radius: m.radius,
+            density: m.density,
+            elastic_modulus: m.elastic_modulus,
+            poisson_ratio: m.poisson_ratio,
+            f_s: m.f_s,
+            h: m.h,
+            stiffness: self.model.stiffness,
+            shear_dashpot: self.model.shear_dashpot,
+            tensile_dashpot: self.model.tensile_dashpot,
+        }
+    }
+
+    /// Check every range; the message names the field and the value.
+    pub fn validate(&self) -> Result<(), String> {
+        self.material_params().validate()?;
+        let m = &self.material;
+        if !(m.void_ratio.is_finite() && m.void_ratio > 0.0 && m.void_ratio < 0.9) {
+            return Err(format!(
+                "material.void_ratio must be in (0, 0.9), got {}",
+                m.void_ratio
+            ));
+        }
+        let n = &self.numerics;
+        if let Some(dt) = n.dt {
+            positive("numerics.dt", dt)?;
+        }
+        positive("numerics.dt_safety", n.dt_safety)?;
+        if n.dt_safety > 0.5 {
+            return Err(format!(
+                "numerics.dt_safety must be <= 0.5 (stability), got {}",
+                n.dt_safety
+            ));
+        }
+        positive("numerics.skin_ratio", n.skin_ratio)?;
+        positive("numerics.max_overlap_ratio", n.max_overlap_ratio)?;
+        positive("numerics.max_speed", n.max_speed)?;
+        non_negative("numerics.gravity", n.gravity)?;
+        match &self.apparatus {
+            ApparatusConfig::Cone(c) => {
+                positive("apparatus.bottom_diameter", c.bottom_diameter)?;
+                positive("apparatus.top_diameter", c.top_diameter)?;
+                positive("apparatus.height", c.height)?;
+                positive("apparatus.plate_size", c.plate_size)?;
+                if c.plate_size < 2.0 * c.bottom_diameter {
+                    return Err(format!(
+                        "apparatus.plate_size ({}) must be at least twice apparatus.bottom_diameter ({})",
+                        c.plate_size, c.bottom_diameter
+                    ));
+                }
+                for (f, v) in [
+                    ("apparatus.plate_f_s", c.plate_f_s),
+                    ("apparatus.mould_f_s", c.mould_f_s),
+                ] {
+                    if let Some(v) = v {
+                        crate::model::params::check_f_s(f, v)?;
+                    }
+                }
+                for (f, v) in [
+                    ("apparatus.plate_h", c.plate_h),
+                    ("apparatus.mould_h", c.mould_h),
+                ] {
+                    if let Some(v) = v {
+                        crate::model::params::check_h(f, v)?;
+                    }
+                }
+                let min = 4.0 * m.radius;
+                if c.bottom_diameter.min(c.top_diameter) < min || c.height < min {
+                    return Err(format!(
+                        "apparatus: the mould ({} x {} m) must be at least two element diameters ({min} m) across and high",
+                        c.bottom_diameter.min(c.top_diameter),
+                        c.height
+                    ));
+                }
+            }
+            ApparatusConfig::Funnel(f) => {
+                positive("apparatus.top_width", f.top_width)?;
+                positive("apparatus.outlet_width", f.outlet_width)?;
+                positive("apparatus.depth", f.depth)?;
+                positive("apparatus.taper_height", f.taper_height)?;
+                non_negative("apparatus.outlet_length", f.outlet_length)?;
+                positive("apparatus.gate_speed", f.gate_speed)?;
+                if f.outlet_width >= f.top_width {
+                    return Err(format!(
+                        "apparatus.outlet_width ({}) must be smaller than apparatus.top_width ({})",
+                        f.outlet_width, f.top_width
+                    ));
+                }
+                if f.outlet_width < 2.0 * m.radius || f.depth < 2.0 * m.radius {
+                    return Err(format!(
+                        "apparatus: outlet width {} m and depth {} m must exceed one element diameter {} m",
+                        f.outlet_width,
+                        f.depth,
+                        2.0 * m.radius
+                    ));
+                }
+                if let Some(v) = f.wall_f_s {
+                    crate::model::params::check_f_s("apparatus.wall_f_s", v)?;
+                }
+                if let Some(v) = f.wall_h {
+                    crate::model::params::check_h("apparatus.wall_h", v)?;
+                }
+            }
+            ApparatusConfig::Block(b) => {
+                if b.counts.iter().any(|&c| c == 0) {
+                    return Err(format!(
+                        "apparatus.counts must all be >= 1, got {:?}",
+                        b.counts
+                    ));
+                }
+                positive("apparatus.spacing", b.spacing)?;
+                non_negative("apparatus.jitter", b.jitter)?;
+                positive("apparatus.base_height", b.base_height)?;
+                positive("apparatus.plate_size", b.plate_size)?;
+            }
+        }
+        let p = &self.procedure;
+        non_negative("procedure.settle_time", p.settle_time)?;
+        non_negative("procedure.rest_time", p.rest_time)?;
+        if !(p.lift_speed.is_finite() && (0.0..=5.0).contains(&p.lift_speed)) {
+            return Err(format!(
+                "procedure.lift_speed must be in [0, 5] m/s, got {}",
+                p.lift_speed
+            ));
+        }
+        if !(p.gate_opening.is_finite() && (0.0..=1.0).contains(&p.gate_opening)) {
+            return Err(format!(
+                "procedure.gate_opening must be in [0, 1], got {}",
+                p.gate_opening
+            ));
+        }
+        positive("procedure.max_time", p.max_time)?;
+        positive("procedure.output_interval", p.output_interval)?;
+        let q = &self.metrics;
+        if q.bins < 4 || q.bins % 4 != 0 {
+            return Err(format!(
+                "metrics.bins must be a multiple of 4, >= 4, got {}",
+                q.bins
+            ));
+        }
+        positive("metrics.d0", q.d0)?;
+        positive("metrics.arrest_speed", q.arrest_speed)?;
+        positive("metrics.arrest_time", q.arrest_time)?;
+        if !(q.empty_fraction.is_finite() && q.empty_fraction > 0.0 && q.empty_fraction < 1.0) {
+            return Err(format!(
+                "metrics.empty_fraction must be in (0, 1), got {}",
+                q.empty_fraction
+            ));
+        }
+        positive("metrics.jam_time", q.jam_time)?;
+        Ok(())
+    }
+
+    /// The symmetry of the apparatus.
+    pub fn symmetry(&self) -> Symmetry {
+        match &self.apparatus {
+            ApparatusConfig::Cone(c) => c.symmetry,
+            ApparatusConfig::Funnel(f) => f.symmetry,
+            ApparatusConfig::Block(_) => Symmetry::Full,
+        }
+    }
+}
+
+/// Built-in scenarios: name and TOML text.
+pub const BUILTINS: &[(&str, &str)] = &[
+    (
+        "mortar-cone",
+        include_str!("apparatus/scenarios/mortar-cone.toml"),
+    ),
+    (
+        "mortar-funnel",
+        include_str!("apparatus/scenarios/mortar-funnel.toml"),
+    ),
+    ("pipe-1", include_str!("apparatus/scenarios/pipe-1.toml")),
+    ("pipe-2", include_str!("apparatus/scenarios/pipe-2.toml")),
+    ("pipe-3", include_str!("apparatus/scenarios/pipe-3.toml")),
+    ("pipe-4", include_str!("apparatus/scenarios/pipe-4.toml")),
+    (
+        "block-collapse",
+        include_str!("apparatus/scenarios/block-collapse.toml"),
+    ),
+];
+
+/// A scenario: its TOML table (for `--set` and printing) and the parsed, validated config.
+#[derive(Clone, Debug)]
+pub struct Scenario {
+    origin: String,
+    table: toml::Table,
+    config: ScenarioConfig,
+}
+
+impl Scenario {
+    /// Parse and validate TOML text; `origin` names it in messages.
+    pub fn from_toml(origin: &str, text: &str) -> Result<Self, ScenarioError> {
+        let table: toml::Table =
+            text.parse()
+                .map_err(|e: toml::de::Error| ScenarioError::Parse {
+                    origin: origin.to_string(),
+                    message: one_line(&e.to_string()),
+                })?;
+        let mut s = Self {
+            origin: origin.to_string(),
+            table,
+            config: placeholder(),
+        };
+        s.reparse(Some(text))?;
+        Ok(s)
+    }
+
+    /// A built-in scenario by name.
+    pub fn builtin(name: &str) -> Result<Self, ScenarioError> {
+        let text = BUILTINS
+            .iter()
+            .find(|(n, _)| *n == name)
+            .map(|(_, t)| *t)
+            .ok_or_else(|| {
+                ScenarioError::NotFound(format!(
+                    "no built-in scenario `{name}`; built-ins: {}",
+                    BUILTINS
+                        .iter()
+                        .map(|(n, _)| *n)
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                ))
+            })?;
+        Self::from_toml(name, text)
+    }
+
+    /// A built-in name or a path to a TOML file.
+    pub fn load(name_or_path: &str) -> Result<Self, ScenarioError> {
+        if BUILTINS.iter().any(|(n, _)| *n == name_or_path) {
+            return Self::builtin(name_or_path);
+        }
+        let p = Path::new(name_or_path);
+        if p.exists() {
+            let text = std::fs::read_to_string(p).map_err(|e| {
+                ScenarioError::NotFound(format!("cannot read scenario file `{name_or_path}`: {e}"))
+            })?;
+            return Self::from_toml(name_or_path, &text);
+        }
+        Self::builtin(name_or_path).map_err(|_| {
+            ScenarioError::NotFound(format!(
+                "`{name_or_path}` is neither a built-in scenario ({}) nor a file",
+                BUILTINS
+                    .iter()
+                    .map(|(n, _)| *n)
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ))
+        })
+    }
+
+    fn reparse(&mut self, text: Option<&str>) -> Result<(), ScenarioError> {
+        let text = match text {
+            Some(t) => t.to_string(),
+            None => toml::to_string(&self.table).expect("a table serialises"),
+        };
+        let config: ScenarioConfig = toml::from_str(&text).map_err(|e| ScenarioError::Parse {
+            origin: self.origin.clone(),
+            message: one_line(&e.to_string()),
+        })?;
+        config
+            .validate()
+            .map_err(|message| ScenarioError::Invalid {
+                origin: self.origin.clone(),
+                message,
+            })?;
+        self.config = config;
+        Ok(())
+    }
+
+    /// Apply `KEY=VALUE`: KEY is a dotted scenario path (`material.f_s`) or a catalogue name
+    /// (`f_s`, `h`, `lift_speed`, `symmetry`, …); VALUE is a TOML value (a bare word is a string).
+    pub fn apply_set(&mut self, assignment: &str) -> Result<(), ScenarioError> {
+        let (key, value) = assignment
+            .split_once('=')
+            .ok_or_else(|| ScenarioError::BadSet(format!("`{assignment}`: expected KEY=VALUE")))?;
+        let key = key.trim();
+        let value = value.trim();
+        let path = resolve_key(key).ok_or_else(|| {
+            ScenarioError::BadSet(format!(
+                "`{key}`: unknown name; use a dotted scenario path or one of: {}",
+                short_names().join(", ")
+            ))
+        })?;
+        let parsed: toml::Value = match format!("v = {value}").parse::<toml::Table>() {
+            Ok(t) => t["v"].clone(),
+            Err(_) => toml::Value::String(value.to_string()),
+        };
+        if let toml::Value::Float(f) = parsed {
+            if !f.is_finite() {
+                return Err(ScenarioError::BadSet(format!(
+                    "{key}={value}: the value must be finite"
+                )));
+            }
+        }
+        let parts: Vec<&str> = path.split('.').collect();
+        let mut t = &mut self.table;
+        for p in &parts[..parts.len() - 1] {
+            let entry = t
+                .entry(p.to_string())
+                .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+            t = entry
+                .as_table_mut()
+                .ok_or_else(|| ScenarioError::BadSet(format!("`{key}`: `{p}` is not a table")))?;
+        }
+        // Integers where floats are expected are fine; serde converts.
+        let last = parts[parts.len() - 1];
+        let old = t.insert(last.to_string(), parsed.clone());
+        if let Err(e) = self.reparse(None) {
+            // Restore, so the scenario stays usable.
+            match old {
+                Some(v) => t_insert(&mut self.table, &parts, v),
+                None => t_remove(&mut self.table, &parts),
+            }
+            let _ = self.reparse(None);
+            return Err(ScenarioError::BadSet(format!("{key}={value}: {e}")));
+        }
+        Ok(())
+    }
+
+    /// The parsed, validated configuration.
+    pub fn config(&self) -> &ScenarioConfig {
+        &self.config
+    }
+
+    /// The scenario name.
+    pub fn name(&self) -> &str {
+        &self.config.name
+    }
+
+    /// The full scenario as TOML (after `--set`), every field explicit.
+    pub fn to_toml(&self) -> String {
+        toml::to_string(&self.config).expect("a config serialises")
+    }
+}
+
+fn t_insert(t: &mut toml::Table, parts: &[&str], v: toml::Value) {
+    let mut t = t;
+    for p in &parts[..parts.len() - 1] {
+        t = t
+            .get_mut(*p)
+            .and_then(|x| x.as_table_mut())
+            .expect("path exists");
+    }
+    t.insert(parts[parts.len() - 1].to_string(), v);
+}
+
+fn t_remove(t: &mut toml::Table, parts: &[&str]) {
+    let mut t = t;
+    for p in &parts[..parts.len() - 1] {
+        match t.get_mut(*p).and_then(|x| x.as_table_mut()) {
+            Some(x) => t = x,
+            None => return,
+        }
+    }
+    t.remove(parts[parts.len() - 1]);
+}
+
+fn one_line(s: &str) -> String {
+    s.lines()
+        .map(str::trim)
+        .filter(|l| !l.is_empty() && *l != "|")
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
+fn short_names() -> Vec<&'static str> {
+    let mut v: Vec<&str> = scmflow_interface::CATALOGUE
+        .iter()
+        .filter(|v| !v.scenario_path.is_empty())
+        .map(|v| v.name)
+        .collect();
+    v.extend(EXTRA_ALIASES.iter().map(|(n, _)| *n));
+    v
+}
+
+/// Short names that are scenario options rather than co-simulation variables.
+const EXTRA_ALIASES: &[(&str, &str)] = &[
+    ("symmetry", "apparatus.symmetry"),
+    ("stiffness", "model.stiffness"),
+    ("shear_dashpot", "model.shear_dashpot"),
+    ("tensile_dashpot", "model.tensile_dashpot"),
+    ("dt", "numerics.dt"),
+    ("dt_safety", "numerics.dt_safety"),
+    ("radius", "material.radius"),
+    ("settle_time", "procedure.settle_time"),
+];
+
+fn resolve_key(key: &str) -> Option<String> {
+    if key.contains('.') {
+        return Some(key.to_string());
+    }
+    if let Some(v) = scmflow_interface::catalogue::by_name(key) {
+        if !v.scenario_path.is_empty() {
+            return Some(v.scenario_path.to_string());
+        }
+    }
+    EXTRA_ALIASES
+        .iter()
+        .find(|(n, _)| *n == key)
+        .map(|(_, p)| p.to_string())
+}
+
+fn placeholder() -> ScenarioConfig {
+    ScenarioConfig {
+        name: String::new(),
+        description: String::new(),
+        material: MaterialConfig::default(),
+        model: ModelConfig::default(),
+        numerics: NumericsConfig::default(),
+        apparatus: ApparatusConfig::Block(BlockConfig {
+            counts: [1, 1, 1],
+            spacing: 0.01,
+            jitter: 0.0,
+            base_height: 0.01,
+            plate_size: 1.0,
+        }),
+        procedure: ProcedureConfig::default(),
+        metrics: MetricsConfig::default(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn builtins_parse_and_validate() {
+        for (name, _) in BUILTINS {
+            let s = Scenario::builtin(name).unwrap();
+            assert_eq!(s.name(), *name);
+        }
+    }
+
+    #[test]
+    fn unknown_key_is_named() {
+        let text = BUILTINS[0]
+            .1
+            .replace("[material]", "[material]\nbogus_key = 3");
+        let e = Scenario::from_toml("t", &text).unwrap_err().to_string();
+        assert!(e.contains("bogus_key"), "{e}");
+    }
+
+    #[test]
+    fn set_by_short_name_and_path() {
+        let mut s = Scenario::builtin("mortar-cone").unwrap();
+        s.apply_set("f_s=12.5").unwrap();
+        assert_eq!(s.config().material.f_s, 12.5);
+        s.apply_set("material.h=0.3").unwrap();
+        assert_eq!(s.config().material.h, 0.3);
+        s.apply_set("symmetry=full").unwrap();
+        assert_eq!(s.config().symmetry(), Symmetry::Full);
+        let e = s.apply_set("h=1.3").unwrap_err().to_string();
+        assert!(e.contains("material.h") && e.contains("1.3"), "{e}");
+        // The failed set left the scenario as it was.
+        assert_eq!(s.config().material.h, 0.3);
+        let e = s.apply_set("f_s=-2").unwrap_err().to_string();
+        assert!(e.contains("f_s") && e.contains("-2"), "{e}");
+        assert!(s.apply_set("nonsense=1").is_err());
+        assert!(s.apply_set("f_s=nan").is_err());
+    }
+}

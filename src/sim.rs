@@ -1,0 +1,606 @@
+//! A run of a scenario, step by step: filling, rest, release, flow, and the end of the test.
+//!
+//! [`Simulation`] owns the world and the procedure; it is the single stepping facade that front
+//! ends drive ([`Simulation::step`], [`Simulation::advance_to`], [`Simulation::run_to_end`]). It
+//! takes inputs (lift speed, gate opening, f_s, h) at step boundaries, samples the metrics every
+//! output interval and ends the run on arrest, an empty or jammed funnel, or `max_time`.
+
+use crate::apparatus::{self, Kind};
+use crate::math::{Real, Vector};
+use crate::metrics::{front, gamma_m, main_body, Discharge, DischargeState};
+use crate::model::{ModelError, World};
+use crate::scenario::{Scenario, ScenarioConfig};
+use serde::Serialize;
+
+/// Phase of the procedure (the catalogue's `phase` output uses these numbers).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Phase {
+    /// Settling in the closed mould.
+    Filling = 0,
+    /// Resting after levelling.
+    Resting = 1,
+    /// Mould being lifted / gate opening.
+    Releasing = 2,
+    /// Flowing freely.
+    Flowing = 3,
+    /// Front arrested: the test has ended.
+    Arrested = 4,
+    /// Funnel empty: the test has ended.
+    Empty = 5,
+    /// Funnel jammed: the test has ended.
+    Jammed = 6,
+    /// Stopped at `max_time` or by request.
+    Stopped = 7,
+}
+
+impl Phase {
+    /// Whether the test has ended.
+    pub fn is_final(self) -> bool {
+        matches!(
+            self,
+            Phase::Arrested | Phase::Empty | Phase::Jammed | Phase::Stopped
+        )
+    }
+}
+
+/// Metrics at one instant.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Sample {
+    /// Simulated time \[s\].
+    pub t: Real,
+    /// Phase.
+    pub phase: Phase,
+    /// Elements in the domain.
+    pub elements: usize,
+    /// Mean front radius \[m\].
+    pub front_radius: Real,
+    /// Front radius per angular bin, full circle \[m\].
+    pub front_radii: Vec<Real>,
+    /// d1 \[m\].
+    pub d1: Real,
+    /// d2 \[m\].
+    pub d2: Real,
+    /// Γm \[-\].
+    pub gamma_m: Real,
+    /// Rate of change of the mean front radius \[m/s\].
+    pub front_speed: Real,
+    /// Mass that has left the funnel, full-apparatus equivalent \[kg\].
+    pub discharged_mass: Real,
+    /// Kinetic energy, full-apparatus equivalent \[J\].
+    pub kinetic_energy: Real,
+    /// Largest overlap so far / r \[-\].
+    pub max_overlap_ratio: Real,
+    /// Force of the material on each wall \[N\] (model as run: a quarter model's loads are a quarter).
+    pub wall_loads: Vec<[Real; 3]>,
+}
+
+/// Why a run ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum EndReason {
+    /// The front arrested.
+    Arrested,
+    /// The funnel emptied.
+    Empty,
+    /// The funnel jammed.
+    Jammed,
+    /// `max_time` (or `--until`) reached.
+    TimeLimit,
+}
+
+/// Summary of a finished run (the JSON of `scmflow run --json`).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct RunOutcome {
+    /// Scenario name.
+    pub scenario: String,
+    /// Symmetry of the model.
+    pub symmetry: String,
+    /// Elements after levelling.
+    pub elements: usize,
+    /// Steps taken.
+    pub steps: u64,
+    /// Time step \[s\].
+    pub dt_s: Real,
+    /// Simulated time \[s\].
+    pub sim_time_s: Real,
+    /// Wall-clock time of the stepping \[s\].
+    pub wall_time_s: Real,
+    /// Steps per wall-clock second.
+    pub steps_per_s: Real,
+    /// Largest overlap seen / r.
+    pub max_overlap_ratio: Real,
+    /// Largest overlap / r before release (the static load of the fill).
+    pub max_overlap_ratio_before_release: Real,
+    /// Final spread \[mm\]: d1, d2 (cone and pipe tests).
+    pub spread_mm: Option<[Real; 2]>,
+    /// Γm.
+    pub gamma_m: Option<Real>,
+    /// Funnel time \[s\].
+    pub funnel_time_s: Option<Real>,
+    /// R_m = 10 / t.
+    pub r_m: Option<Real>,
+    /// Whether the funnel jammed.
+    pub jammed: Option<bool>,
+    /// Why the run ended.
+    pub end_reason: EndReason,
+    /// Levelled fill mass, full-apparatus equivalent \[kg\].
+    pub fill_mass_kg: Real,
+    /// Fill mass over the nominal mass of the mould volume at the paper's bulk density.
+    pub fill_ratio: Real,
+    /// Elements removed from the domain (left the plate or fell out of the funnel).
+    pub removed: usize,
+    /// Neighbour-list rebuilds.
+    pub rebuilds: u64,
+    /// Joined contacts lost at rebuilds (should be 0).
+    pub lost_bonds: u64,
+    /// f_s \[Pa\] and h at the end.
+    pub f_s: Real,
+    /// h at the end.
+    pub h: Real,
+    /// Stiffness reading.
+    pub stiffness: String,
+    /// Shear dashpot reading.
+    pub shear_dashpot: String,
+    /// k_n \[N/m\].
+    pub k_n: Real,
+    /// Threads used.
+    pub threads: usize,
+}
+
+/// One run of a scenario.
+#[derive(Clone, Debug)]
+pub struct Simulation {
+    cfg: ScenarioConfig,
+    world: World,
+    kind: Kind,
+    quarter: bool,
+    nominal_volume: Real,
+    phase: Phase,
+    released_at: Option<Real>,
+    levelled: bool,
+    fill_elements: usize,
+    overlap_before_release: Real,
+    lift_speed: Real,
+    gate_opening: Real,
+    next_sample: Real,
+    samples: Vec<Sample>,
+    last_radius: Option<Real>,
+    slow_since: Option<Real>,
+    discharge: Discharge,
+    end_reason: Option<EndReason>,
+    until: Real,
+    wall_time: Real,
+}
+
+impl Simulation {
+    /// Build the apparatus and fill it.
+    pub fn new(scenario: &Scenario) -> Result<Self, ModelError> {
+        Self::from_config(scenario.config().clone())
+    }
+
+    /// Build from a validated configuration.
+    pub fn from_config(cfg: ScenarioConfig) -> Result<Self, ModelError> {
+        let app = apparatus::build(&cfg)?;
+        let fill = app.world.len();
+        Ok(Self {
+            lift_speed: cfg.procedure.lift_speed,
+            gate_opening: cfg.procedure.gate_opening,
+            until: cfg.procedure.max_time,
+            discharge: Discharge::new(0.0, cfg.metrics.empty_fraction, cfg.metrics.jam_time),
+            world: app.world,
+            kind: app.kind,
+            quarter: app.quarter,
+            nominal_volume: app.nominal_volume,
+            phase: Phase::Filling,
+            released_at: None,
+            levelled: false,
+            fill_elements: fill,
+            overlap_before_release: 0.0,
+            next_sample: 0.0,
+            samples: Vec::new(),
+            last_radius: None,
+            slow_since: None,
+            end_reason: None,
+            wall_time: 0.0,
+            cfg,
+        })
+    }
+
+    /// The world.
+    pub fn world(&self) -> &World {
+        &self.world
+    }
+    /// The configuration.
+    pub fn config(&self) -> &ScenarioConfig {
+        &self.cfg
+    }
+    /// Current phase.
+    pub fn phase(&self) -> Phase {
+        self.phase
+    }
+    /// Simulated time \[s\].
+    pub fn time(&self) -> Real {
+        self.world.time
+    }
+    /// Metric samples so far.
+    pub fn samples(&self) -> &[Sample] {
+        &self.samples
+    }
+    /// Whether this is a quarter model.
+    pub fn is_quarter(&self) -> bool {
+        self.quarter
+    }
+    /// Full-apparatus factor (4 for a quarter model).
+    pub fn symmetry_factor(&self) -> Real {
+        if self.quarter {
+            4.0
+        } else {
+            1.0
+        }
+    }
+    /// The time the run stops at \[s\].
+    pub fn end_time(&self) -> Real {
+        self.until
+    }
+    /// Stop at `t` instead of `max_time` (`--until`).
+    pub fn set_until(&mut self, t: Real) {
+        self.until = t;
+    }
+    /// Mould lift speed input \[m/s\].
+    pub fn set_lift_speed(&mut self, v: Real) -> Result<(), ModelError> {
+        if !(v.is_finite() && (0.0..=5.0).contains(&v)) {
+            return Err(ModelError::Invalid(format!(
+                "lift_speed must be in [0, 5] m/s, got {v}"
+            )));
+        }
+        self.lift_speed = v;
+        if let (Kind::Cone { mould, .. }, Phase::Releasing) = (&self.kind, self.phase) {
+            self.world
+                .set_wall_velocity(*mould, Vector::new(0.0, 0.0, v));
+        }
+        Ok(())
+    }
+    /// Gate opening input \[-\].
+    pub fn set_gate_opening(&mut self, g: Real) -> Result<(), ModelError> {
+        if !(g.is_finite() && (0.0..=1.0).contains(&g)) {
+            return Err(ModelError::Invalid(format!(
+                "gate_opening must be in [0, 1], got {g}"
+            )));
+        }
+        self.gate_opening = g;
+        Ok(())
+    }
+    /// Current lift speed \[m/s\].
+    pub fn lift_speed(&self) -> Real {
+        self.lift_speed
+    }
+    /// Current gate opening \[-\].
+    pub fn gate_opening(&self) -> Real {
+        self.gate_opening
+    }
+    /// Change f_s \[Pa\] and h \[-\] at the next step boundary.
+    pub fn set_strength(&mut self, f_s: Real, h: Real) -> Result<(), ModelError> {
+        self.world.set_strength(f_s, h)
+    }
+
+    fn release_time(&self) -> Real {
+        self.cfg.procedure.settle_time + self.cfg.procedure.rest_time
+    }
+
+    /// Advance one DEM step, running the procedure around it.
+    pub fn step(&mut self) -> Result<(), ModelError> {
+        if self.phase.is_final() {
+            return Ok(());
+        }
+        let t = self.world.time;
+        let p = &self.cfg.procedure;
+        // Levelling at the end of settling.
+        if !self.levelled && t >= p.settle_time {
+            self.level();
+        }
+        if self.levelled && self.phase == Phase::Filling {
+            self.phase = Phase::Resting;
+        }
+        if self.phase == Phase::Resting && t >= self.release_time() {
+            self.release();
+        }
+        self.drive_walls();
+        self.world.step()?;
+        if self.world.time + 0.5 * self.world.dt() >= self.next_sample {
+            self.sample();
+            self.next_sample += self.cfg.procedure.output_interval;
+        }
+        if !self.phase.is_final() && self.world.time >= self.until - 0.5 * self.world.dt() {
+            self.finish(Phase::Stopped, EndReason::TimeLimit);
+        }
+        Ok(())
+    }
+
+    fn level(&mut self) {
+        self.levelled = true;
+        let rim = match &self.kind {
+            Kind::Cone { height, .. } => Some(*height),
+            Kind::Funnel { top, .. } => Some(*top),
+            Kind::Block { .. } => None,
+        };
+        if let Some(rim) = rim {
+            self.world.retain(|b| b.pos.z <= rim);
+        }
+        self.fill_elements = self.world.len();
+        let m = self.world.element_mass() * self.fill_elements as Real * self.symmetry_factor();
+        self.discharge = Discharge::new(
+            m,
+            self.cfg.metrics.empty_fraction,
+            self.cfg.metrics.jam_time,
+        );
+    }
+
+    fn release(&mut self) {
+        self.overlap_before_release = self.world.max_overlap_ratio;
+        let t = self.world.time;
+        self.released_at = Some(t);
+        match &self.kind {
+            Kind::Cone { mould, .. } => {
+                self.world
+                    .set_wall_velocity(*mould, Vector::new(0.0, 0.0, self.lift_speed));
+                self.phase = Phase::Releasing;
+            }
+            Kind::Funnel { .. } => {
+                self.discharge.open(t);
+                self.phase = Phase::Flowing;
+            }
+            Kind::Block { .. } => self.phase = Phase::Flowing,
+        }
+    }
+
+    /// Prescribed wall motion for this step: the gate slides towards its target opening.
+    fn drive_walls(&mut self) {
+        let dt = self.world.dt();
+        if let Kind::Funnel {
+            gates,
+            gate_travel,
+            gate_speed,
+            ..
+        } = &self.kind
+        {
+            let opening = if self.released_at.is_some() {
+                self.gate_opening
+            } else {
+                0.0
+            };
+            for (&g, &travel) in gates.iter().zip(gate_travel) {
+                let target = opening * travel;
+                let x = self.world.walls()[g].offset.x;
+                let gap = target - x;
+                let v = if gap.abs() <= gate_speed * dt {
+                    gap / dt
+                } else {
+                    gate_speed * gap.signum()
+                };
+                self.world.set_wall_velocity(g, Vector::new(v, 0.0, 0.0));
+            }
+        }
+        if let (Kind::Cone { mould, .. }, Phase::Releasing) = (&self.kind, self.phase) {
+            // The mould is taken away once its bottom rim is above every element.
+            let bottom = self.world.walls()[*mould].offset.z;
+            if self.world.steps % 50 == 0 {
+                let top = self
+                    .world
+                    .bodies()
+                    .iter()
+                    .map(|b| b.pos.z)
+                    .fold(0.0, Real::max);
+                if bottom > top + 2.0 * self.world.radius() {
+                    self.world.set_wall_velocity(*mould, Vector::zeros());
+                    self.world.set_wall_active(*mould, false);
+                    self.phase = Phase::Flowing;
+                }
+            }
+        }
+    }
+
+    fn discharged_mass(&self) -> Real {
+        let below =
+            self.world.bodies().iter().filter(|b| b.pos.z < 0.0).count() + self.world.removed.below;
+        below as Real * self.world.element_mass() * self.symmetry_factor()
+    }
+
+    /// Metrics now.
+    pub fn measure(&self) -> Sample {
+        let m = &self.cfg.metrics;
+        let on_plate = !matches!(self.kind, Kind::Funnel { .. });
+        let (front_radius, radii, d1, d2, g) = if on_plate {
+            let pos: Vec<Vector> = self.world.bodies().iter().map(|b| b.pos).collect();
+            let link = 2.1 * self.world.radius();
+            let body = if self.world.row_start_len() == pos.len() + 1 {
+                main_body(&pos, self.world.candidate_pairs(), link)
+            } else {
+                vec![true; pos.len()]
+            };
+            let f = front(
+                pos.iter().zip(&body).filter(|(_, k)| **k).map(|(p, _)| p),
+                self.world.radius(),
+                self.quarter,
+                m.bins,
+                m.stray_elements,
+            );
+            let g = gamma_m(f.d1, f.d2, m.d0);
+            (f.mean_radius, f.radii, f.d1, f.d2, g)
+        } else {
+            (0.0, vec![0.0; m.bins], 0.0, 0.0, 0.0)
+        };
+        let front_speed = match (self.samples.last(), on_plate) {
+            (Some(prev), true) if self.world.time > prev.t => {
+                (front_radius - prev.front_radius) / (self.world.time - prev.t)
+            }
+            _ => 0.0,
+        };
+        Sample {
+            t: self.world.time,
+            phase: self.phase,
+            elements: self.world.len(),
+            front_radius,
+            front_radii: radii,
+            d1,
+            d2,
+            gamma_m: g,
+            front_speed,
+            discharged_mass: if on_plate {
+                0.0
+            } else {
+                self.discharged_mass()
+            },
+            kinetic_energy: self.world.kinetic_energy * self.symmetry_factor(),
+            max_overlap_ratio: self.world.max_overlap_ratio,
+            wall_loads: self
+                .world
+                .wall_loads
+                .iter()
+                .map(|v| [v.x, v.y, v.z])
+                .collect(),
+        }
+    }
+
+    fn sample(&mut self) {
+        let s = self.measure();
+        let t = s.t;
+        match &self.kind {
+            Kind::Funnel { .. } => {
+                if self.phase == Phase::Flowing {
+                    match self.discharge.sample(t, s.discharged_mass) {
+                        DischargeState::Empty => self.finish(Phase::Empty, EndReason::Empty),
+                        DischargeState::Jammed => self.finish(Phase::Jammed, EndReason::Jammed),
+                        _ => {}
+                    }
+                }
+            }
+            _ => {
+                if self.phase == Phase::Flowing {
+                    if s.front_speed.abs() < self.cfg.metrics.arrest_speed {
+                        let since = *self.slow_since.get_or_insert(t);
+                        if t - since >= self.cfg.metrics.arrest_time {
+                            self.finish(Phase::Arrested, EndReason::Arrested);
+                        }
+                    } else {
+                        self.slow_since = None;
+                    }
+                }
+            }
+        }
+        let mut s = s;
+        s.phase = self.phase;
+        self.last_radius = Some(s.front_radius);
+        self.samples.push(s);
+    }
+
+    fn finish(&mut self, phase: Phase, reason: EndReason) {
+        self.phase = phase;
+        self.end_reason = Some(reason);
+    }
+
+    /// Stop the run now (a user's stop request).
+    pub fn stop(&mut self) {
+        if !self.phase.is_final() {
+            self.finish(Phase::Stopped, EndReason::TimeLimit);
+        }
+    }
+
+    /// Step until simulated time `t` or the end of the test, whichever comes first.
+    pub fn advance_to(&mut self, t: Real) -> Result<(), ModelError> {
+        let start = std::time::Instant::now();
+        let r = (|| {
+            while !self.phase.is_final() && self.world.time < t - 0.5 * self.world.dt() {
+                self.step()?;
+            }
+            Ok(())
+        })();
+        self.wall_time += start.elapsed().as_secs_f64();
+        r
+    }
+
+    /// Run to the end of the test; `progress` is called about every output interval.
+    pub fn run_to_end(
+        mut self,
+        mut progress: impl FnMut(&Simulation),
+    ) -> Result<RunOutcome, ModelError> {
+        while !self.phase.is_final() {
+            let next = (self.world.time + self.cfg.procedure.output_interval).min(self.until);
+            self.advance_to(next)?;
+            progress(&self);
+        }
+        Ok(self.outcome())
+    }
+
+    /// Summary of the run so far.
+    pub fn outcome(&self) -> RunOutcome {
+        let last = self
+            .samples
+            .last()
+            .cloned()
+            .unwrap_or_else(|| self.measure());
+        let is_funnel = matches!(self.kind, Kind::Funnel { .. });
+        let mat = &self.world.params().material;
+        let bulk = mat.density * (1.0 - self.cfg.material.void_ratio);
+        let fill_mass =
+            self.world.element_mass() * self.fill_elements as Real * self.symmetry_factor();
+        let name = |v: &dyn erased::Name| v.name();
+        RunOutcome {
+            scenario: self.cfg.name.clone(),
+            symmetry: if self.quarter { "quarter" } else { "full" }.into(),
+            elements: self.fill_elements,
+            steps: self.world.steps,
+            dt_s: self.world.dt(),
+            sim_time_s: self.world.time,
+            wall_time_s: self.wall_time,
+            steps_per_s: if self.wall_time > 0.0 {
+                self.world.steps as Real / self.wall_time
+            } else {
+                0.0
+            },
+            max_overlap_ratio: self.world.max_overlap_ratio,
+            max_overlap_ratio_before_release: if self.released_at.is_some() {
+                self.overlap_before_release
+            } else {
+                self.world.max_overlap_ratio
+            },
+            spread_mm: (!is_funnel).then(|| [last.d1 * 1000.0, last.d2 * 1000.0]),
+            gamma_m: (!is_funnel).then_some(last.gamma_m),
+            funnel_time_s: self.discharge.funnel_time,
+            r_m: self.discharge.r_m(),
+            jammed: is_funnel.then_some(self.discharge.state == DischargeState::Jammed),
+            end_reason: self.end_reason.unwrap_or(EndReason::TimeLimit),
+            fill_mass_kg: fill_mass,
+            fill_ratio: fill_mass / (self.nominal_volume * bulk),
+            removed: self.world.removed.below + self.world.removed.sides,
+            rebuilds: self.world.rebuilds,
+            lost_bonds: self.world.lost_bonds,
+            f_s: mat.f_s,
+            h: mat.h,
+            stiffness: name(&mat.stiffness),
+            shear_dashpot: name(&mat.shear_dashpot),
+            k_n: mat.k_n(),
+            threads: rayon::current_num_threads(),
+        }
+    }
+
+    /// Names of the walls, aligned with [`Sample::wall_loads`].
+    pub fn wall_names(&self) -> Vec<String> {
+        self.world.walls().iter().map(|w| w.name.clone()).collect()
+    }
+}
+
+mod erased {
+    /// The serde name of a unit enum variant.
+    pub trait Name {
+        fn name(&self) -> String;
+    }
+    impl<T: serde::Serialize> Name for T {
+        fn name(&self) -> String {
+            serde_json::to_value(self)
+                .ok()
+                .and_then(|v| v.as_str().map(str::to_string))
+                .unwrap_or_default()
+        }
+    }
+}
