@@ -280,7 +280,7 @@ impl Default for MetricsConfig {
     fn default() -> Self {
         Self {
             bins: 36,
-            stray_elements: 2,
+            stray_elements: 0,
             d0: 0.1,
             arrest_speed: 0.005,
             arrest_time: 0.3,
@@ -442,7 +442,7 @@ impl ScenarioConfig {
                 }
             }
             ApparatusConfig::Block(b) => {
-                if b.counts.iter().any(|&c| c == 0) {
+                if b.counts.contains(&0) {
                     return Err(format!(
                         "apparatus.counts must all be >= 1, got {:?}",
                         b.counts

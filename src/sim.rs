@@ -564,7 +564,7 @@ impl Simulation {
             } else {
                 self.world.max_overlap_ratio
             },
-            spread_mm: (!is_funnel).then(|| [last.d1 * 1000.0, last.d2 * 1000.0]),
+            spread_mm: (!is_funnel).then_some([last.d1 * 1000.0, last.d2 * 1000.0]),
             gamma_m: (!is_funnel).then_some(last.gamma_m),
             funnel_time_s: self.discharge.funnel_time,
             r_m: self.discharge.r_m(),

@@ -77,6 +77,7 @@ pub struct Variable {
 /// Angular bins of the flow front in the full model (quarter models fill the first quarter).
 pub const FRONT_BINS: usize = 36;
 
+#[allow(clippy::too_many_arguments)]
 const fn var(
     value_reference: u32,
     name: &'static str,

@@ -158,7 +158,7 @@ mod tests {
     #[test]
     fn fill_hits_target_without_overlap() {
         let r = 0.0025;
-        let (rad, h) = (0.03, 0.04);
+        let (rad, h) = (0.08, 0.05);
         let inside = |p: &Vector| (p.x.hypot(p.y)) <= rad - r && p.z >= r && p.z <= h + 0.01;
         let vol = std::f64::consts::PI * rad * rad * h / 4.0;
         let target =

@@ -1,11 +1,12 @@
 //! The flow front: how far the mortar has spread, per direction.
 //!
-//! Elements are binned by azimuth θ = atan2(y, x). In each bin the front radius is the radius
-//! of the (k+1)-th outermost element centre plus r, with k = `stray_elements`: a few elements
-//! that broke away do not set the spread. In the full model d1 is the largest diameter over all
-//! directions (R(θ) + R(θ + π)) and d2 the diameter perpendicular to it; in a quarter model
-//! (elements in x, y ≥ 0) d1 and d2 are the two axis diameters, 2 R along x and along y, the
-//! larger first. Γm = (d1 d2 − d0²) / d0² (paper eq. 10).
+//! For each of `bins` directions θ_k = k·360°/bins (θ_0 along +x) the front radius is the
+//! largest projection p·u_k over the element centres lying within one element diameter of the
+//! ray (|p·u_k⊥| ≤ 2r, p·u_k > 0), plus r; with `stray_elements` = k > 0 the (k+1)-th largest is
+//! used. In the full model d1 is the largest diameter over all directions (R(θ) + R(θ + π)) and
+//! d2 the diameter perpendicular to it; in a quarter model (elements in x, y ≥ 0) d1 and d2 are
+//! the two axis diameters, 2 R(0°) and 2 R(90°), the larger first. Γm = (d1 d2 − d0²) / d0²
+//! (paper eq. 10).
 //!
 //! Elements that have broken away from the spread (without rolling resistance, single elements
 //! roll off across the plate and never stop) are not part of it: [`main_body`] keeps only the
@@ -17,7 +18,7 @@ use crate::math::{Real, Vector};
 /// The front at one instant \[m\].
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct Front {
-    /// Front radius per angular bin over the full circle (a quarter model's bins are mirrored).
+    /// Front radius per direction over the full circle (a quarter model's are mirrored).
     pub radii: Vec<Real>,
     /// Largest diameter (full) or larger axis diameter (quarter) \[m\].
     pub d1: Real,
@@ -43,24 +44,30 @@ pub fn front<'a>(
 ) -> Front {
     assert!(bins >= 4 && bins % 4 == 0, "bins must be a multiple of 4");
     let keep = stray_elements + 1;
-    // Per bin, the `keep` largest radii in descending order.
-    let mut top: Vec<Vec<Real>> = vec![Vec::with_capacity(keep + 1); bins];
-    let width = std::f64::consts::TAU / bins as Real;
+    let q = bins / 4;
+    // Directions measured: the first quadrant inclusive of both axes in a quarter model.
+    let measured = if quarter { q + 1 } else { bins };
+    let dirs: Vec<(Real, Real)> = (0..measured)
+        .map(|k| {
+            let t = k as Real * std::f64::consts::TAU / bins as Real;
+            (t.cos(), t.sin())
+        })
+        .collect();
+    let strip = 2.0 * r;
+    // Per direction, the `keep` largest projections in descending order.
+    let mut top: Vec<Vec<Real>> = vec![Vec::with_capacity(keep + 1); measured];
     for p in positions {
-        let rho = (p.x * p.x + p.y * p.y).sqrt();
-        let mut theta = p.y.atan2(p.x);
-        if quarter {
-            theta = theta.clamp(0.0, std::f64::consts::FRAC_PI_2 - 1e-12);
-        }
-        if theta < 0.0 {
-            theta += std::f64::consts::TAU;
-        }
-        let b = ((theta / width) as usize).min(bins - 1);
-        let t = &mut top[b];
-        let pos = t.partition_point(|&v| v >= rho);
-        if pos < keep {
-            t.insert(pos, rho);
-            t.truncate(keep);
+        for (k, &(c, s)) in dirs.iter().enumerate() {
+            let along = p.x * c + p.y * s;
+            if along <= 0.0 || (p.y * c - p.x * s).abs() > strip {
+                continue;
+            }
+            let t = &mut top[k];
+            let pos = t.partition_point(|&v| v >= along);
+            if pos < keep {
+                t.insert(pos, along);
+                t.truncate(keep);
+            }
         }
     }
     let radius_of = |t: &Vec<Real>| -> Real {
@@ -69,19 +76,21 @@ pub fn front<'a>(
             n => t[(keep - 1).min(n - 1)] + r,
         }
     };
-    let mut radii: Vec<Real> = top.iter().map(radius_of).collect();
-    let q = bins / 4;
-    if quarter {
+    let measured_r: Vec<Real> = top.iter().map(radius_of).collect();
+    let radii: Vec<Real> = if quarter {
         // Mirror the first quadrant into the others.
-        for k in 0..q {
-            let v = radii[k];
-            radii[2 * q - 1 - k] = v;
-            radii[2 * q + k] = v;
-            radii[4 * q - 1 - k] = v;
-        }
-    }
+        (0..bins)
+            .map(|k| {
+                let m = k % (2 * q);
+                let m = if m > q { 2 * q - m } else { m };
+                measured_r[m]
+            })
+            .collect()
+    } else {
+        measured_r
+    };
     let (d1, d2) = if quarter {
-        let (dx, dy) = (2.0 * radii[0], 2.0 * radii[q - 1]);
+        let (dx, dy) = (2.0 * radii[0], 2.0 * radii[q]);
         (dx.max(dy), dx.min(dy))
     } else {
         let half = bins / 2;
@@ -168,7 +177,7 @@ mod tests {
         let r = 0.0025;
         for quarter in [false, true] {
             let pts = disc(0.12, 0.005, quarter);
-            let f = front(pts.iter(), r, quarter, 36, 2);
+            let f = front(pts.iter(), r, quarter, 36, 0);
             let d = 2.0 * (0.12 + r);
             assert!((f.d1 - d).abs() < 2.0 * r, "{quarter}: d1 {} vs {d}", f.d1);
             assert!((f.d2 - d).abs() < 2.0 * r, "{quarter}: d2 {} vs {d}", f.d2);
@@ -177,16 +186,18 @@ mod tests {
         }
     }
 
-    /// Two stray elements far away do not move the front.
+    /// With `stray_elements = 1` a single stray element far out along a direction does not move
+    /// that direction's front: it reads the disc's own outermost element.
     #[test]
     fn strays_are_ignored() {
         let r = 0.0025;
         let mut pts = disc(0.1, 0.005, false);
-        let base = front(pts.iter(), r, false, 36, 2);
+        let base = front(pts.iter(), r, false, 36, 0);
         pts.push(Vector::new(0.5, 0.0, 0.0025));
-        pts.push(Vector::new(0.45, 0.01, 0.0025));
-        let f = front(pts.iter(), r, false, 36, 2);
-        assert!((f.d1 - base.d1).abs() < 1e-12);
+        let f = front(pts.iter(), r, false, 36, 1);
+        assert!((f.radii[0] - base.radii[0]).abs() < 1e-12);
+        let g = front(pts.iter(), r, false, 36, 0);
+        assert!(g.radii[0] > 0.5, "without the allowance the stray counts");
     }
 
     /// A loose element far from the body is not in the main body.
@@ -211,7 +222,7 @@ mod tests {
             .into_iter()
             .map(|p| Vector::new(p.x * 1.5, p.y, p.z))
             .collect();
-        let f = front(pts.iter(), r, false, 36, 2);
+        let f = front(pts.iter(), r, false, 36, 0);
         assert!((f.d1 - 2.0 * (0.15 + r)).abs() < 2.0 * r, "{}", f.d1);
         assert!((f.d2 - 2.0 * (0.1 + r)).abs() < 2.0 * r, "{}", f.d2);
     }

@@ -2,6 +2,7 @@
 //!
 //! - [`front`]: flow-front radius in angular bins, robust to a few stray elements; d1, d2, Γm.
 //! - [`Discharge`]: funnel discharge, funnel time and jamming.
+//!
 //! Wall loads come straight from the world ([`crate::model::World::wall_loads`]).
 
 mod front;

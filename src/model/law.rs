@@ -57,7 +57,8 @@ pub fn normal_force(p: &ContactParams, overlap: Real, v_n: Real) -> Option<Real>
 /// Tangential force on i \[N\]; updates the shear-spring history `shear` δ_s \[m\] in place.
 ///
 /// `n` is the current unit normal, `v_t` the tangential relative velocity of the contact points
-/// \[m/s\], `dt` \[s\]. The history is first rotated into the current tangent plane (keeping its
+/// over the step (it increments the spring) and `v_t_damp` the one the dashpot sees \[m/s\],
+/// `dt` \[s\]. The history is first rotated into the current tangent plane (keeping its
 /// length), then incremented by `v_t dt`. Slider (eq. 7): with a parallel dashpot the spring
 /// force is capped, `|k_s δ_s| ≤ A_m f_s`, and `−c_s v_t` is added; with the dashpot inside the
 /// cap the whole force is capped and δ_s set consistently with it.
@@ -66,6 +67,7 @@ pub fn shear_force(
     p: &ContactParams,
     n: &Vector,
     v_t: &Vector,
+    v_t_damp: &Vector,
     shear: &mut Vector,
     dt: Real,
 ) -> Vector {
@@ -86,11 +88,11 @@ pub fn shear_force(
     }
     *shear += v_t * dt;
     if p.dashpot_inside_cap {
-        let trial = -p.k_s * *shear - p.c_s * v_t;
+        let trial = -p.k_s * *shear - p.c_s * v_t_damp;
         let mag = trial.norm();
         if mag > p.shear_cap {
             let f = trial * (p.shear_cap / mag);
-            *shear = -(f + p.c_s * v_t) / p.k_s;
+            *shear = -(f + p.c_s * v_t_damp) / p.k_s;
             f
         } else {
             trial
@@ -100,11 +102,17 @@ pub fn shear_force(
         if spring > p.shear_cap {
             *shear *= p.shear_cap / spring;
         }
-        -p.k_s * *shear - p.c_s * v_t
+        -p.k_s * *shear - p.c_s * v_t_damp
     }
 }
 
 /// Evaluate one contact: normal then tangential sub-model.
+///
+/// `v_rel` is the relative contact-point velocity at the middle of the step (velocity Verlet's
+/// half-step velocity, as in LAMMPS): it integrates the shear displacement and drives the
+/// dashpots. (Predicting the end-of-step velocity for the dashpots would make the damping
+/// second-order accurate but is unstable in dense packings, where the prediction feeds back
+/// through a dozen contacts.)
 #[inline(always)]
 pub fn evaluate(
     p: &ContactParams,
@@ -119,7 +127,7 @@ pub fn evaluate(
         return ContactOutcome::Parted;
     };
     let v_t = v_rel - n * v_n;
-    let tangential = shear_force(p, n, &v_t, shear, dt);
+    let tangential = shear_force(p, n, &v_t, &v_t, shear, dt);
     ContactOutcome::Holds {
         force: -f_n * n + tangential,
         tangential,
@@ -162,16 +170,16 @@ mod tests {
         let v_t = Vector::new(0.1, 0.0, 0.0);
         let mut s = Vector::zeros();
         for _ in 0..10_000 {
-            shear_force(&p, &n, &v_t, &mut s, 1e-5);
+            shear_force(&p, &n, &v_t, &v_t, &mut s, 1e-5);
         }
         assert!((p.k_s * s.norm() - p.shear_cap).abs() < 1e-12 * p.shear_cap);
         // Parallel dashpot: total = cap + c_s v.
-        let f = shear_force(&p, &n, &v_t, &mut s, 1e-5);
+        let f = shear_force(&p, &n, &v_t, &v_t, &mut s, 1e-5);
         assert!((f.norm() - (p.shear_cap + p.c_s * 0.1)).abs() < 1e-9);
         // Inside the cap: the total is capped.
         let mut q = p;
         q.dashpot_inside_cap = true;
-        let f = shear_force(&q, &n, &v_t, &mut s, 1e-5);
+        let f = shear_force(&q, &n, &v_t, &v_t, &mut s, 1e-5);
         assert!((f.norm() - q.shear_cap).abs() < 1e-12);
     }
 
@@ -183,7 +191,7 @@ mod tests {
         p.shear_cap = 1e9;
         let mut s = Vector::new(1e-6, 0.0, 0.0);
         let n = Vector::new(1.0, 0.0, 1.0).normalize();
-        shear_force(&p, &n, &Vector::zeros(), &mut s, 1e-5);
+        shear_force(&p, &n, &Vector::zeros(), &Vector::zeros(), &mut s, 1e-5);
         assert!(s.dot(&n).abs() < 1e-20);
         assert!((s.norm() - 1e-6).abs() < 1e-18);
     }

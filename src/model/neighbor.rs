@@ -166,9 +166,10 @@ impl World {
                             let k1 = key_of((x1, y as u64, z as u64));
                             let s = keys.partition_point(|&k| k < k0);
                             let e = keys.partition_point(|&k| k <= k1);
-                            for j in s.max(i + 1)..e.max(i + 1) {
-                                if (bodies[j].pos - pi).norm_squared() < cut2 {
-                                    cand.push(j as u32);
+                            let from = s.max(i + 1);
+                            for (k, bj) in bodies[from..e.max(from)].iter().enumerate() {
+                                if (bj.pos - pi).norm_squared() < cut2 {
+                                    cand.push((from + k) as u32);
                                 }
                             }
                         }

@@ -225,6 +225,22 @@ pub struct Wall {
 }
 
 impl Wall {
+    /// A fixed, active wall that follows the material's f_s and h (its contact parameters are
+    /// filled in by [`crate::model::World::new`]).
+    pub fn new(name: &str, shape: Shape) -> Self {
+        Self {
+            name: name.to_string(),
+            shape,
+            offset: Vector::zeros(),
+            velocity: Vector::zeros(),
+            active: true,
+            contact: crate::model::MaterialParams::paper().contact(0.0, 0.0),
+            f_s: None,
+            h: None,
+            symmetry: false,
+        }
+    }
+
     /// Closest point to the element centre `x` (world frame), honouring the wall's offset.
     #[inline]
     pub fn query(&self, x: &Vector) -> Option<WallGeom> {

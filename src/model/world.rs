@@ -383,6 +383,11 @@ impl World {
         &self.ee
     }
 
+    /// Set gravity \[m/s²\] (a load ramp in tests, a tilted plate).
+    pub fn set_gravity(&mut self, g: Vector) {
+        self.params.gravity = g;
+    }
+
     /// Set a wall's velocity \[m/s\].
     pub fn set_wall_velocity(&mut self, wall: usize, v: Vector) {
         self.walls[wall].velocity = v;
@@ -683,7 +688,9 @@ impl World {
                     let v2 = body.vel.norm_squared();
                     s.kinetic += 0.5 * mass * v2 + 0.5 * inertia * body.omega.norm_squared();
                     s.max_speed2 = s.max_speed2.max(v2);
-                    if !(body.pos.x.is_finite() && body.pos.y.is_finite() && body.pos.z.is_finite())
+                    if !body.pos.x.is_finite()
+                        || !body.pos.y.is_finite()
+                        || !body.pos.z.is_finite()
                         || !v2.is_finite()
                     {
                         s.nonfinite = true;

@@ -1,0 +1,112 @@
+//! The binary: bad input gives a clear one-line error and a non-zero exit.
+
+use std::process::Command;
+
+fn scmflow(args: &[&str]) -> (bool, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_scmflow"))
+        .args(args)
+        .output()
+        .unwrap();
+    (
+        out.status.success(),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+fn scenario_file(name: &str, text: &str) -> String {
+    let dir = std::env::temp_dir().join(format!("scmflow-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p.to_string_lossy().into_owned()
+}
+
+fn assert_error(args: &[&str], needles: &[&str]) {
+    let (ok, _, err) = scmflow(args);
+    assert!(!ok, "{args:?} succeeded");
+    let line = err.trim();
+    assert_eq!(line.lines().count(), 1, "not one line: {line}");
+    for n in needles {
+        assert!(line.contains(n), "{args:?}: `{line}` lacks `{n}`");
+    }
+}
+
+#[test]
+fn malformed_scenario_is_rejected() {
+    let p = scenario_file("bad.toml", "name = \"x\"\n[apparatus\ntype = 3\n");
+    assert_error(&["run", &p], &["bad.toml"]);
+}
+
+#[test]
+fn unknown_key_is_rejected_with_its_name() {
+    let text = scmflow::scenario::BUILTINS[0]
+        .1
+        .replace("[procedure]", "[procedure]\nlift_sped = 0.1");
+    let p = scenario_file("typo.toml", &text);
+    assert_error(&["run", &p], &["lift_sped"]);
+}
+
+#[test]
+fn out_of_range_h_is_rejected() {
+    assert_error(
+        &["run", "mortar-cone", "--set", "h=1.3"],
+        &["material.h", "1.3"],
+    );
+    assert_error(
+        &["run", "mortar-cone", "--set", "h=-0.1"],
+        &["material.h", "-0.1"],
+    );
+}
+
+#[test]
+fn negative_f_s_is_rejected() {
+    assert_error(
+        &["run", "mortar-cone", "--set", "f_s=-5"],
+        &["material.f_s", "-5"],
+    );
+}
+
+#[test]
+fn unknown_scenario_lists_builtins() {
+    assert_error(&["run", "no-such-test"], &["mortar-cone", "pipe-1"]);
+}
+
+#[test]
+fn json_output_has_the_promised_fields() {
+    let (ok, out, err) = scmflow(&[
+        "run",
+        "mortar-cone",
+        "--set",
+        "apparatus.height=0.02",
+        "--set",
+        "settle_time=0.02",
+        "--until",
+        "0.05",
+        "--json",
+    ]);
+    assert!(ok, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    for k in [
+        "scenario",
+        "elements",
+        "steps",
+        "dt_s",
+        "sim_time_s",
+        "wall_time_s",
+        "max_overlap_ratio",
+        "spread_mm",
+        "gamma_m",
+    ] {
+        assert!(v.get(k).is_some(), "missing {k}");
+    }
+    assert_eq!(v["scenario"], "mortar-cone");
+}
+
+#[test]
+fn scenarios_are_listed_and_printed() {
+    let (ok, out, _) = scmflow(&["scenarios"]);
+    assert!(ok && out.contains("mortar-funnel") && out.contains("pipe-4"));
+    let (ok, out, _) = scmflow(&["scenario", "pipe-2"]);
+    assert!(ok && out.contains("height = 0.6"));
+}

@@ -1,0 +1,6 @@
+//! Integration tests (one binary, as ripgrep does). Each physics test states the closed form it
+//! checks and its tolerance.
+
+mod cli;
+mod physics;
+mod runs;

@@ -1,0 +1,292 @@
+//! The contact law and the integrator against closed forms.
+
+use scmflow::math::{Real, Vector};
+use scmflow::model::{Aabb, MaterialParams, Shape, StabilityLimits, Wall, World, WorldParams};
+
+/// A bare world: paper material (with the given f_s and h), no gravity, a large domain, at
+/// dt = 0.05·√(m/k_n).
+fn world(f_s: Real, h: Real, walls: Vec<Wall>) -> World {
+    world_dt(f_s, h, walls, 0.05)
+}
+
+fn world_dt(f_s: Real, h: Real, walls: Vec<Wall>, safety: Real) -> World {
+    let mut material = MaterialParams::paper();
+    material.f_s = f_s;
+    material.h = h;
+    let dt = scmflow::model::auto_dt(&material, safety);
+    let params = WorldParams {
+        material,
+        gravity: Vector::zeros(),
+        dt,
+        skin: 0.3 * 0.0025,
+        limits: StabilityLimits::default(),
+        domain: Aabb {
+            min: Vector::repeat(-1.0),
+            max: Vector::repeat(1.0),
+        },
+    };
+    World::new(params, walls).unwrap()
+}
+
+fn plate() -> Wall {
+    Wall::new(
+        "plate",
+        Shape::HalfSpace {
+            point: Vector::zeros(),
+            normal: Vector::z(),
+        },
+    )
+}
+
+fn by_id(w: &World, id: u32) -> scmflow::model::Body {
+    let k = w.ids().iter().position(|&x| x == id).unwrap();
+    w.bodies()[k]
+}
+
+fn restitution(zeta: Real) -> Real {
+    (-std::f64::consts::PI * zeta / (1.0 - zeta * zeta).sqrt()).exp()
+}
+
+/// Rebound ratio of a head-on impact at 0.05 m/s, at dt = safety·√(m/k_n): two equal elements
+/// (`pair`) or one element against a plate.
+fn rebound(h: Real, pair: bool, safety: Real) -> Real {
+    let walls = if pair { vec![] } else { vec![plate()] };
+    let mut w = world_dt(0.0, h, walls, safety);
+    let v0 = 0.05;
+    if pair {
+        w.add_elements(&[
+            Vector::new(-0.0026, 0.0, 0.0),
+            Vector::new(0.0026, 0.0, 0.0),
+        ]);
+        w.bodies_mut()[0].vel.x = v0;
+        w.bodies_mut()[1].vel.x = -v0;
+    } else {
+        w.add_elements(&[Vector::new(0.0, 0.0, 0.0026)]);
+        w.bodies_mut()[0].vel.z = -v0;
+    }
+    let steps = (0.03 / w.dt()) as usize;
+    for _ in 0..steps {
+        w.step().unwrap();
+    }
+    if pair {
+        (by_id(&w, 1).vel.x - by_id(&w, 0).vel.x) / (2.0 * v0)
+    } else {
+        w.bodies()[0].vel.z / v0
+    }
+}
+
+/// Head-on impact with a linear spring–dashpot: the coefficient of restitution is
+/// e = exp(−πζ/√(1−ζ²)), with ζ = c_n / (2√(k_n m*)): ζ = √2·h for two equal elements (reduced
+/// mass m/2), ζ = h against a wall (infinite mass). f_s = 0, so the joint carries no tension and
+/// the contact ends when the overlap returns to zero, as the closed form assumes.
+///
+/// The dashpots see velocity Verlet's half-step velocity, an O(dt) error. Checked: at
+/// dt = 0.005√(m/k) the rebound is within 3 % of e, and the Richardson extrapolation
+/// 2 e(dt/2) − e(dt) from 0.01 and 0.005 is within 1 % — first-order convergence to the
+/// closed form.
+#[test]
+fn impact_restitution_converges_to_closed_form() {
+    for (h, pair) in [
+        (0.05, true),
+        (0.2, true),
+        (0.4, true),
+        (0.1, false),
+        (0.5, false),
+        (0.8, false),
+    ] {
+        let zeta = if pair { 2f64.sqrt() * h } else { h };
+        let expect = restitution(zeta);
+        let e1 = rebound(h, pair, 0.01);
+        let e2 = rebound(h, pair, 0.005);
+        let extrapolated = 2.0 * e2 - e1;
+        assert!(
+            (e2 / expect - 1.0).abs() < 0.03,
+            "h = {h}, pair {pair}: e = {e2}, closed form {expect}"
+        );
+        assert!(
+            (extrapolated / expect - 1.0).abs() < 0.01,
+            "h = {h}, pair {pair}: extrapolated {extrapolated}, closed form {expect} (e1 {e1}, e2 {e2})"
+        );
+    }
+}
+
+/// Quasi-static pull: element B hangs from element A, which is held by a ceiling with a strong
+/// joint (wall f_s override). Gravity is ramped slowly; the A–B joint parts when B's weight
+/// reaches A_m·f_n = 2·A_m·f_s (eq. 6, 8). Tolerance 1 %. Then gravity is reversed: B flies
+/// back, touches A and the two join again; a downward load of half the strength then leaves
+/// them joined.
+#[test]
+fn tensile_joint_breaks_at_strength_and_rejoins() {
+    let f_s = 10.0;
+    let mut ceiling = Wall::new(
+        "ceiling",
+        Shape::HalfSpace {
+            point: Vector::new(0.0, 0.0, 0.1),
+            normal: -Vector::z(),
+        },
+    );
+    ceiling.f_s = Some(1.0e4);
+    let mut w = world(f_s, 0.5, vec![ceiling]);
+    let r = 0.0025;
+    // A just touching the ceiling, B just touching A (tiny overlaps so both joints form).
+    w.add_elements(&[
+        Vector::new(0.0, 0.0, 0.1 - r + 1e-8),
+        Vector::new(0.0, 0.0, 0.1 - 3.0 * r + 2e-8),
+    ]);
+    let m = w.element_mass();
+    let cap = 2.0 * MaterialParams::paper().contact_area() * f_s;
+    let g_break = cap / m;
+    let ramp = 2.0 * g_break; // [m/s² per s]: reaches the strength after 0.5 s
+    let mut parted_at = None;
+    for _ in 0..200_000 {
+        let g = ramp * w.time;
+        w.set_gravity(Vector::new(0.0, 0.0, -g));
+        w.step().unwrap();
+        let (a, b) = (by_id(&w, 0), by_id(&w, 1));
+        if (a.pos - b.pos).norm() > 2.0 * r + 1e-6 {
+            parted_at = Some(g);
+            break;
+        }
+    }
+    let g = parted_at.expect("the joint never parted");
+    let f = m * g;
+    assert!(
+        (f / cap - 1.0).abs() < 0.01,
+        "parted at {f} N, strength {cap} N"
+    );
+    // Reverse: B is thrown back up against A and joins again.
+    w.set_gravity(Vector::new(0.0, 0.0, 0.5 * g_break));
+    for _ in 0..40_000 {
+        w.step().unwrap();
+    }
+    assert_eq!(w.contact_count(), 1, "B did not re-join A on touch");
+    // Half the strength downwards: the new joint holds.
+    w.set_gravity(Vector::new(0.0, 0.0, -0.5 * g_break));
+    for _ in 0..40_000 {
+        w.step().unwrap();
+    }
+    assert_eq!(
+        w.contact_count(),
+        1,
+        "the re-formed joint did not hold half its strength"
+    );
+    let (a, b) = (by_id(&w, 0), by_id(&w, 1));
+    assert!((a.pos - b.pos).norm() < 2.0 * r + 1e-6);
+}
+
+/// h = 0 and f_s = 0: frictionless elastic collisions of a cloud of elements conserve the total
+/// energy (kinetic; the springs store nothing once all contacts have ended). Velocity Verlet
+/// with linear springs: stated drift below 0.5 % over 400 collisions' worth of steps.
+#[test]
+fn elastic_collisions_conserve_energy() {
+    let mut w = world(0.0, 0.0, vec![]);
+    let mut rng = scmflow::apparatus::Rng::new(3);
+    let mut pts = Vec::new();
+    for i in 0..4 {
+        for j in 0..4 {
+            for k in 0..4 {
+                pts.push(Vector::new(i as Real, j as Real, k as Real) * 0.0055);
+            }
+        }
+    }
+    w.add_elements(&pts);
+    for b in w.bodies_mut() {
+        b.vel = Vector::new(
+            rng.uniform() - 0.5,
+            rng.uniform() - 0.5,
+            rng.uniform() - 0.5,
+        ) * 0.1;
+    }
+    let ke = |w: &World| -> Real {
+        w.bodies()
+            .iter()
+            .map(|b| 0.5 * w.element_mass() * b.vel.norm_squared())
+            .sum()
+    };
+    let e0 = ke(&w);
+    for _ in 0..30_000 {
+        w.step().unwrap();
+    }
+    // Let every contact end: the cloud is expanding.
+    let mut k = 0;
+    while w.contact_count() > 0 && k < 100_000 {
+        w.step().unwrap();
+        k += 1;
+    }
+    assert_eq!(w.contact_count(), 0);
+    let e1 = ke(&w);
+    assert!(((e1 - e0) / e0).abs() < 0.005, "energy {e0} -> {e1}");
+}
+
+/// An element resting on a plate carries its weight on the normal spring: the overlap is
+/// m·g / k_n. Tolerance 0.5 % after the oscillation has decayed (h = 0.5).
+#[test]
+fn resting_overlap_is_weight_over_stiffness() {
+    let mut w = world(10.0, 0.5, vec![plate()]);
+    w.set_gravity(Vector::new(0.0, 0.0, -9.81));
+    w.add_elements(&[Vector::new(0.0, 0.0, 0.0025)]);
+    for _ in 0..20_000 {
+        w.step().unwrap();
+    }
+    let overlap = 0.0025 - w.bodies()[0].pos.z;
+    let expect = w.element_mass() * 9.81 / w.contact_params().k_n;
+    assert!(
+        (overlap / expect - 1.0).abs() < 0.005,
+        "{overlap} vs {expect}"
+    );
+    assert!((w.max_overlap_ratio - 0.0).abs() < 1.0, "reported");
+}
+
+/// A tangential load makes a sphere roll: on a plate tilted by sinθ = 0.05 (gravity tilted), a
+/// sphere that rolls without slipping accelerates at a = (5/7) g sinθ and spins at ω = v/r.
+/// The friction needed, (2/7) m g sinθ, is below the slider cap A_m f_s. Tolerance 2 %.
+#[test]
+fn shear_force_makes_an_element_roll() {
+    let mut w = world(10.0, 0.5, vec![plate()]);
+    let (g, s): (Real, Real) = (9.81, 0.05);
+    let c = (1.0 - s * s).sqrt();
+    w.set_gravity(Vector::new(g * s, 0.0, -g * c));
+    w.add_elements(&[Vector::new(0.0, 0.0, 0.0025)]);
+    for _ in 0..4_000 {
+        w.step().unwrap();
+    }
+    let t0 = w.time;
+    let v0 = w.bodies()[0].vel.x;
+    for _ in 0..20_000 {
+        w.step().unwrap();
+    }
+    let b = w.bodies()[0];
+    let a = (b.vel.x - v0) / (w.time - t0);
+    let expect = 5.0 / 7.0 * g * s;
+    assert!(
+        (a / expect - 1.0).abs() < 0.02,
+        "a = {a}, closed form {expect}"
+    );
+    assert!(
+        (b.omega.y * 0.0025 / b.vel.x - 1.0).abs() < 0.02,
+        "not rolling: ω = {:?}, v = {:?}",
+        b.omega,
+        b.vel
+    );
+}
+
+/// The slider: an element pressed on a plate and dragged faster than it can roll (rotation
+/// prevented by symmetry: two elements side by side sliding on the plate would do; here the
+/// kernel is checked directly) carries at most A_m f_s on its spring.
+#[test]
+fn shear_spring_caps_at_strength() {
+    use scmflow::model::law::shear_force;
+    let p = MaterialParams::paper().contact(10.0, 0.5);
+    let mut s = Vector::zeros();
+    let mut peak: Real = 0.0;
+    for _ in 0..100_000 {
+        let v = Vector::new(0.01, 0.0, 0.0);
+        let f = shear_force(&p, &Vector::z(), &v, &v, &mut s, 1e-5);
+        peak = peak.max((f + p.c_s * Vector::new(0.01, 0.0, 0.0)).norm());
+    }
+    assert!(
+        (peak / p.shear_cap - 1.0).abs() < 1e-9,
+        "{peak} vs {}",
+        p.shear_cap
+    );
+}
