@@ -77,7 +77,7 @@ impl Default for MaterialConfig {
 pub struct ModelConfig {
     /// Reading of eq. (1): `literal` | `mm` | `bar` | `area` (default `mm`).
     pub stiffness: StiffnessReading,
-    /// Shear dashpot `parallel` to the slider or `inside_cap` (default `parallel`).
+    /// Shear dashpot `inside_cap` (default) or `parallel` to the slider.
     pub shear_dashpot: ShearDashpot,
     /// Whether the normal dashpot counts in the tensile test (default false: eq. 6 tests the spring).
     pub tensile_dashpot: bool,

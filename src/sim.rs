@@ -7,7 +7,7 @@
 
 use crate::apparatus::{self, Kind};
 use crate::math::{Real, Vector};
-use crate::metrics::{front, gamma_m, main_body, Discharge, DischargeState};
+use crate::metrics::{front, gamma_m, main_body, Arrest, Discharge, DischargeState};
 use crate::model::{ModelError, World};
 use crate::scenario::{Scenario, ScenarioConfig};
 use serde::Serialize;
@@ -165,8 +165,7 @@ pub struct Simulation {
     gate_opening: Real,
     next_sample: Real,
     samples: Vec<Sample>,
-    last_radius: Option<Real>,
-    slow_since: Option<Real>,
+    arrest: Arrest,
     discharge: Discharge,
     end_reason: Option<EndReason>,
     until: Real,
@@ -199,8 +198,7 @@ impl Simulation {
             overlap_before_release: 0.0,
             next_sample: 0.0,
             samples: Vec::new(),
-            last_radius: None,
-            slow_since: None,
+            arrest: Arrest::new(cfg.metrics.arrest_speed, cfg.metrics.arrest_time),
             end_reason: None,
             wall_time: 0.0,
             cfg,
@@ -412,12 +410,7 @@ impl Simulation {
         let on_plate = !matches!(self.kind, Kind::Funnel { .. });
         let (front_radius, radii, d1, d2, g) = if on_plate {
             let pos: Vec<Vector> = self.world.bodies().iter().map(|b| b.pos).collect();
-            let link = 2.1 * self.world.radius();
-            let body = if self.world.row_start_len() == pos.len() + 1 {
-                main_body(&pos, self.world.candidate_pairs(), link)
-            } else {
-                vec![true; pos.len()]
-            };
+            let body = main_body(&pos, 3.0 * self.world.radius());
             let f = front(
                 pos.iter().zip(&body).filter(|(_, k)| **k).map(|(p, _)| p),
                 self.world.radius(),
@@ -476,21 +469,13 @@ impl Simulation {
                 }
             }
             _ => {
-                if self.phase == Phase::Flowing {
-                    if s.front_speed.abs() < self.cfg.metrics.arrest_speed {
-                        let since = *self.slow_since.get_or_insert(t);
-                        if t - since >= self.cfg.metrics.arrest_time {
-                            self.finish(Phase::Arrested, EndReason::Arrested);
-                        }
-                    } else {
-                        self.slow_since = None;
-                    }
+                if self.phase == Phase::Flowing && self.arrest.sample(t, s.front_speed) {
+                    self.finish(Phase::Arrested, EndReason::Arrested);
                 }
             }
         }
         let mut s = s;
         s.phase = self.phase;
-        self.last_radius = Some(s.front_radius);
         self.samples.push(s);
     }
 

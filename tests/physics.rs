@@ -270,23 +270,37 @@ fn shear_force_makes_an_element_roll() {
     );
 }
 
-/// The slider: an element pressed on a plate and dragged faster than it can roll (rotation
-/// prevented by symmetry: two elements side by side sliding on the plate would do; here the
-/// kernel is checked directly) carries at most A_m f_s on its spring.
+/// The slider (eq. 7), in both readings of where the dashpot sits: a contact sheared steadily
+/// carries at most A_m·f_s on its spring (dashpot parallel: the total is cap + c_s v), or in
+/// total (dashpot inside the cap). Tolerance 1e-9 relative.
 #[test]
-fn shear_spring_caps_at_strength() {
+fn shear_force_caps_at_strength() {
     use scmflow::model::law::shear_force;
-    let p = MaterialParams::paper().contact(10.0, 0.5);
-    let mut s = Vector::zeros();
-    let mut peak: Real = 0.0;
-    for _ in 0..100_000 {
+    for inside in [false, true] {
+        let mut p = MaterialParams::paper().contact(10.0, 0.5);
+        p.dashpot_inside_cap = inside;
         let v = Vector::new(0.01, 0.0, 0.0);
-        let f = shear_force(&p, &Vector::z(), &v, &v, &mut s, 1e-5);
-        peak = peak.max((f + p.c_s * Vector::new(0.01, 0.0, 0.0)).norm());
+        let mut s = Vector::zeros();
+        let mut peak: Real = 0.0;
+        let mut peak_spring: Real = 0.0;
+        for _ in 0..100_000 {
+            let f = shear_force(&p, &Vector::z(), &v, &v, &mut s, 1e-5);
+            peak = peak.max(f.norm());
+            peak_spring = peak_spring.max(p.k_s * s.norm());
+        }
+        if inside {
+            assert!(
+                (peak / p.shear_cap - 1.0).abs() < 1e-9,
+                "total {peak} vs cap {}",
+                p.shear_cap
+            );
+        } else {
+            assert!(
+                (peak_spring / p.shear_cap - 1.0).abs() < 1e-9,
+                "spring {peak_spring} vs cap {}",
+                p.shear_cap
+            );
+            assert!((peak - (p.shear_cap + p.c_s * 0.01)).abs() < 1e-9 * peak);
+        }
     }
-    assert!(
-        (peak / p.shear_cap - 1.0).abs() < 1e-9,
-        "{peak} vs {}",
-        p.shear_cap
-    );
 }

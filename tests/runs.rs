@@ -13,6 +13,7 @@ fn small_pipe() -> Scenario {
         "apparatus.plate_size=0.5",
         "procedure.settle_time=0.05",
         "procedure.lift_speed=0.5",
+        "f_s=80",
     ] {
         s.apply_set(kv).unwrap();
     }
@@ -22,9 +23,9 @@ fn small_pipe() -> Scenario {
 fn state_bits(sim: &Simulation) -> Vec<u64> {
     let w = sim.world();
     let mut v: Vec<u64> = Vec::new();
-    for (b, id) in w.bodies().iter().zip(w.ids()) {
+    for ((b, l), id) in w.bodies().iter().zip(w.loads()).zip(w.ids()) {
         v.push(*id as u64);
-        for x in [b.pos, b.vel, b.omega, b.force, b.torque] {
+        for x in [b.pos, b.vel, b.omega, l.force, l.torque] {
             v.extend(x.iter().map(|c| c.to_bits()));
         }
     }
@@ -78,4 +79,62 @@ fn lifted_cylinder_releases_a_spreading_column() {
     );
     assert!(o.max_overlap_ratio < 0.2, "{}", o.max_overlap_ratio);
     assert_eq!(o.lost_bonds, 0);
+}
+
+/// A small flow cone (0.6 × the JIS cone: Ø60/Ø42 × 36 mm).
+fn small_cone(symmetry: &str) -> Scenario {
+    let mut s = Scenario::builtin("mortar-cone").unwrap();
+    for kv in [
+        "apparatus.bottom_diameter=0.06",
+        "apparatus.top_diameter=0.042",
+        "apparatus.height=0.036",
+        "apparatus.plate_size=0.6",
+        "procedure.settle_time=0.08",
+        "procedure.max_time=3.0",
+        "f_s=80",
+    ] {
+        s.apply_set(kv).unwrap();
+    }
+    s.apply_set(&format!("symmetry={symmetry}")).unwrap();
+    s
+}
+
+/// Quarter and full models of the same cone agree. The symmetry planes are mirrors (an element
+/// meets its mirror image with the element–element law), the full fill is four mirrored quarter
+/// fills, and every force is computed the same way on both sides of a plane: the quarter model
+/// reproduces the full model's quadrant. Compared like for like — the quarter model's axis
+/// diameters against the full model's diameters along the same axes — they agree within 2 %
+/// (one element diameter in ≈ 130 mm is 4 %). The full model's d1 (largest over all directions)
+/// is also reported and may exceed the axis diameters: the face-centred fill spreads further
+/// along its diagonals.
+#[test]
+fn quarter_and_full_models_agree() {
+    let run = |sym: &str| {
+        let mut sim = Simulation::new(&small_cone(sym)).unwrap();
+        sim.set_until(3.0);
+        let last = loop {
+            sim.advance_to(sim.time() + 0.05).unwrap();
+            if sim.phase().is_final() {
+                break sim.samples().last().cloned().unwrap();
+            }
+        };
+        (sim.outcome(), last)
+    };
+    let (q, _) = run("quarter");
+    let (f, fs) = run("full");
+    assert_eq!(f.elements, 4 * q.elements, "fills differ");
+    let [q1, q2] = q.spread_mm.unwrap();
+    let n = fs.front_radii.len();
+    let fx = (fs.front_radii[0] + fs.front_radii[n / 2]) * 1000.0;
+    let fy = (fs.front_radii[n / 4] + fs.front_radii[3 * n / 4]) * 1000.0;
+    let (f1, f2) = (fx.max(fy), fx.min(fy));
+    assert!(
+        (q1 / f1 - 1.0).abs() < 0.02,
+        "quarter d1 {q1:.1} mm vs full {f1:.1} mm"
+    );
+    assert!(
+        (q2 / f2 - 1.0).abs() < 0.02,
+        "quarter d2 {q2:.1} mm vs full {f2:.1} mm"
+    );
+    assert!(q1 > 80.0, "no spread: {q1}");
 }

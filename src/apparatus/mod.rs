@@ -176,9 +176,14 @@ pub fn build(cfg: &ScenarioConfig) -> Result<Apparatus, ModelError> {
     let mut rng = Rng::new(seed);
     let v_el = 4.0 / 3.0 * std::f64::consts::PI * r.powi(3);
     let solid = 1.0 - cfg.material.void_ratio;
+    // Per quarter, so that a full model holds exactly four mirrored quarter fills.
     let target_count = |vol: Real, quarter: bool| {
-        let part = if quarter { vol / 4.0 } else { vol };
-        (part * solid / v_el).round() as usize
+        let q = (vol / 4.0 * solid / v_el).round() as usize;
+        if quarter {
+            q
+        } else {
+            4 * q
+        }
     };
     let (kind, centres, nominal_volume) = match &cfg.apparatus {
         ApparatusConfig::Cone(c) => {

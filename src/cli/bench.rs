@@ -42,6 +42,8 @@ struct Case {
     ns_per_particle_step: f64,
     bytes_per_element: f64,
     pairs_per_element: f64,
+    rebuilds: u64,
+    stage_fraction: [f64; 4],
     peak_rss_bytes: u64,
     kinetic_energy_j: f64,
     runout_m: f64,
@@ -96,6 +98,17 @@ fn one(name: &str, counts: [u32; 3], steps: u64, threads: usize) -> anyhow::Resu
             ns_per_particle_step: 1e9 / ps,
             bytes_per_element: w.memory_bytes() as f64 / n as f64,
             pairs_per_element: w.pair_count() as f64 / n as f64,
+            rebuilds: w.rebuilds,
+            stage_fraction: {
+                let t = w.stage_times;
+                let sum = t.integrate_s + t.rebuild_s + t.pairs_s + t.elements_s;
+                [
+                    t.integrate_s / sum,
+                    t.rebuild_s / sum,
+                    t.pairs_s / sum,
+                    t.elements_s / sum,
+                ]
+            },
             peak_rss_bytes: peak_rss(),
             kinetic_energy_j: w.kinetic_energy,
             runout_m: runout,
@@ -120,14 +133,19 @@ pub fn bench(a: BenchArgs) -> anyhow::Result<ExitCode> {
                 let r = one(&c.to_uppercase(), counts, (steps / a.divide).max(2), t)?;
                 if !a.json {
                     eprintln!(
-                        "  {} threads={} elements={} steps={}: {:.2} M particle-steps/s ({:.0} ns each), {:.0} B/element",
+                        "  {} threads={} elements={} steps={}: {:.2} M particle-steps/s ({:.0} ns each), {:.0} B/element; \
+                         stages integrate/rebuild/pairs/elements {:.2}/{:.2}/{:.2}/{:.2}",
                         r.name,
                         r.threads,
                         r.elements,
                         r.steps,
                         r.particle_steps_per_s / 1e6,
                         r.ns_per_particle_step,
-                        r.bytes_per_element
+                        r.bytes_per_element,
+                        r.stage_fraction[0],
+                        r.stage_fraction[1],
+                        r.stage_fraction[2],
+                        r.stage_fraction[3]
                     );
                 }
                 runs.push(r);
@@ -142,10 +160,10 @@ pub fn bench(a: BenchArgs) -> anyhow::Result<ExitCode> {
             serde_json::to_string_pretty(&serde_json::json!({ "cases": cases }))?
         );
     } else {
-        println!("case threads elements   steps  M p-steps/s  ns/p-step  B/element  pairs/el  KE [J]     runout [m]");
+        println!("case threads elements   steps  M p-steps/s  ns/p-step  B/element  pairs/el  rebuilds  KE [J]     runout [m]");
         for c in &cases {
             println!(
-                "{:4} {:7} {:8} {:7} {:12.2} {:10.0} {:10.0} {:9.2}  {:.3e}  {:.3}",
+                "{:4} {:7} {:8} {:7} {:12.2} {:10.0} {:10.0} {:9.2} {:9}  {:.3e}  {:.3}",
                 c.name,
                 c.threads,
                 c.elements,
@@ -154,6 +172,7 @@ pub fn bench(a: BenchArgs) -> anyhow::Result<ExitCode> {
                 c.ns_per_particle_step,
                 c.bytes_per_element,
                 c.pairs_per_element,
+                c.rebuilds,
                 c.kinetic_energy_j,
                 c.runout_m
             );

@@ -1,7 +1,9 @@
 //! Command-line front end: one file per subcommand.
 
+mod batch;
 mod bench;
 mod progress;
+mod reproduce;
 mod run;
 mod scenarios;
 
@@ -29,6 +31,8 @@ enum Command {
     },
     /// Throughput benchmark on the peer problem (shared/peers/README.md).
     Bench(bench::BenchArgs),
+    /// Reproduce the paper's Table 2 (and, with --studies, the readings and trends).
+    Reproduce(reproduce::ReproduceArgs),
 }
 
 /// Parse arguments and run; errors propagate to `main`.
@@ -39,6 +43,7 @@ pub fn main() -> anyhow::Result<ExitCode> {
         Command::Scenarios => scenarios::list(),
         Command::Scenario { name } => scenarios::print(&name),
         Command::Bench(a) => bench::bench(a),
+        Command::Reproduce(a) => reproduce::reproduce(a),
     }
 }
 

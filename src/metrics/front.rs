@@ -10,8 +10,9 @@
 //!
 //! Elements that have broken away from the spread (without rolling resistance, single elements
 //! roll off across the plate and never stop) are not part of it: [`main_body`] keeps only the
-//! largest connected cluster of elements (centres closer than `link` count as connected), as
-//! an operator measures the continuous spread and ignores loose grains.
+//! largest connected cluster of elements (centres closer than `link`, by default 3 r: a gap of
+//! less than one radius counts as continuous), as an operator measures the continuous spread
+//! and ignores loose grains.
 
 use crate::math::{Real, Vector};
 
@@ -115,13 +116,10 @@ pub fn front<'a>(
     }
 }
 
-/// Mask of the largest cluster of elements connected through `pairs` (index pairs whose centres
-/// are closer than `link`). Ties go to the cluster of the lowest index.
-pub fn main_body(
-    positions: &[Vector],
-    pairs: impl Iterator<Item = (usize, usize)>,
-    link: Real,
-) -> Vec<bool> {
+/// Mask of the largest cluster of elements whose centres are closer than `link` (neighbours
+/// found on a hashed cell grid of edge `link`). Ties go to the cluster of the lowest index.
+pub fn main_body(positions: &[Vector], link: Real) -> Vec<bool> {
+    use std::collections::HashMap;
     let n = positions.len();
     let mut parent: Vec<usize> = (0..n).collect();
     fn find(p: &mut [usize], mut x: usize) -> usize {
@@ -131,13 +129,36 @@ pub fn main_body(
         }
         x
     }
+    let cell = |p: &Vector| {
+        (
+            (p.x / link).floor() as i64,
+            (p.y / link).floor() as i64,
+            (p.z / link).floor() as i64,
+        )
+    };
+    let mut grid: HashMap<(i64, i64, i64), Vec<usize>> = HashMap::new();
+    for (i, p) in positions.iter().enumerate() {
+        grid.entry(cell(p)).or_default().push(i);
+    }
     let l2 = link * link;
-    for (i, j) in pairs {
-        if (positions[i] - positions[j]).norm_squared() < l2 {
-            let (a, b) = (find(&mut parent, i), find(&mut parent, j));
-            if a != b {
-                let (lo, hi) = if a < b { (a, b) } else { (b, a) };
-                parent[hi] = lo;
+    for (i, p) in positions.iter().enumerate() {
+        let (cx, cy, cz) = cell(p);
+        for dz in -1..=1 {
+            for dy in -1..=1 {
+                for dx in -1..=1 {
+                    let Some(members) = grid.get(&(cx + dx, cy + dy, cz + dz)) else {
+                        continue;
+                    };
+                    for &j in members {
+                        if j > i && (positions[j] - p).norm_squared() < l2 {
+                            let (a, b) = (find(&mut parent, i), find(&mut parent, j));
+                            if a != b {
+                                let (lo, hi) = if a < b { (a, b) } else { (b, a) };
+                                parent[hi] = lo;
+                            }
+                        }
+                    }
+                }
             }
         }
     }
@@ -209,8 +230,7 @@ mod tests {
             Vector::new(0.010, 0.0, 0.0),
             Vector::new(0.3, 0.0, 0.0),
         ];
-        let pairs = vec![(0, 1), (1, 2), (2, 3)];
-        let m = main_body(&pts, pairs.into_iter(), 0.0055);
+        let m = main_body(&pts, 0.0075);
         assert_eq!(m, vec![true, true, true, false]);
     }
 

@@ -98,9 +98,9 @@ pub fn shear_force(
             trial
         }
     } else {
-        let spring = p.k_s * shear.norm();
-        if spring > p.shear_cap {
-            *shear *= p.shear_cap / spring;
+        let s2 = shear.norm_squared();
+        if p.k_s * p.k_s * s2 > p.shear_cap * p.shear_cap {
+            *shear *= p.shear_cap / (p.k_s * s2.sqrt());
         }
         -p.k_s * *shear - p.c_s * v_t_damp
     }
@@ -165,7 +165,8 @@ mod tests {
     /// The spring force of a sliding contact saturates at A_m f_s.
     #[test]
     fn slider_caps_shear_spring() {
-        let p = params();
+        let mut p = params();
+        p.dashpot_inside_cap = false;
         let n = Vector::z();
         let v_t = Vector::new(0.1, 0.0, 0.0);
         let mut s = Vector::zeros();

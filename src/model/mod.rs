@@ -13,4 +13,7 @@ pub mod world;
 pub use law::{evaluate, ContactOutcome};
 pub use params::{ContactParams, MaterialParams, ShearDashpot, StiffnessReading};
 pub use walls::{Shape, Wall, WallGeom};
-pub use world::{auto_dt, Aabb, Body, ModelError, StabilityLimits, World, WorldParams, MAX_WALLS};
+pub use world::{
+    auto_dt, Aabb, Body, Load, ModelError, StabilityLimits, StageTimes, World, WorldParams,
+    MAX_WALLS,
+};

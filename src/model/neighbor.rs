@@ -7,7 +7,7 @@
 //! far the mortar spreads. Contact history (joined flag and shear spring) is carried over by
 //! stable element ids; it survives every rebuild and reorder.
 
-use super::world::{Body, Pair, WallContact, World, BLOCK};
+use super::world::{Body, Load, Pair, WallContact, World, BLOCK};
 use crate::math::{Real, Vector};
 use rayon::prelude::*;
 
@@ -77,11 +77,13 @@ impl World {
         let n = order.len();
         let mut old_to_new = vec![u32::MAX; n_old];
         let mut bodies: Vec<Body> = Vec::with_capacity(n);
+        let mut loads: Vec<Load> = Vec::with_capacity(n);
         let mut ids: Vec<u32> = Vec::with_capacity(n);
         let mut keys: Vec<u64> = Vec::with_capacity(n);
         for (new, &(k, id, old)) in order.iter().enumerate() {
             old_to_new[old as usize] = new as u32;
             bodies.push(self.bodies[old as usize]);
+            loads.push(self.loads[old as usize]);
             ids.push(id);
             keys.push(k);
         }
@@ -263,8 +265,10 @@ impl World {
 
         self.pos_at_rebuild = bodies.iter().map(|b| b.pos).collect();
         self.bodies = bodies;
+        self.loads = loads;
         self.ids = ids;
         self.row_start = row_start;
+        self.pair_loads = vec![Load::default(); pairs.len()];
         self.pairs = pairs;
         self.rev_start = rev_start;
         self.rev_pair = rev_pair;

@@ -31,10 +31,13 @@ pub enum StiffnessReading {
 pub enum ShearDashpot {
     /// The dashpot acts in parallel with the capped spring: only the spring force is limited by
     /// the slider, the viscous force `c_s v_t` is always added (a Bingham body: yield + viscosity).
-    #[default]
+    /// With the `mm` stiffness this is a plastic viscosity of order 10² Pa·s, which dominates the
+    /// slider: Γm then hardly depends on f_s, against the paper (see `docs/reproduction-notes.md`).
     Parallel,
     /// The dashpot is inside the cap: the whole tangential force, spring plus dashpot, is limited
     /// to `A_m f_s` (the usual Coulomb-slider DEM convention, as in LAMMPS `tangential linear_history`).
+    /// Default: the reading under which Γm is governed by f_s, as the paper reports.
+    #[default]
     InsideCap,
 }
 
@@ -73,7 +76,7 @@ impl MaterialParams {
             f_s: 10.0,
             h: 0.5,
             stiffness: StiffnessReading::Mm,
-            shear_dashpot: ShearDashpot::Parallel,
+            shear_dashpot: ShearDashpot::InsideCap,
             tensile_dashpot: false,
         }
     }

@@ -220,7 +220,10 @@ pub struct Wall {
     pub f_s: Option<Real>,
     /// See `f_s`.
     pub h: Option<Real>,
-    /// A symmetry plane: no friction, no cohesion.
+    /// A symmetry plane (a `HalfSpace`), treated as a mirror: each element meets its mirror
+    /// image with the element–element law — the normal spring, dashpot and tensile joint act,
+    /// friction cannot (the image's contact point moves with the element's), so the plane has
+    /// no friction and holds elements only as strongly as the full model's mid-plane would.
     pub symmetry: bool,
 }
 

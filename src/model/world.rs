@@ -109,7 +109,7 @@ pub enum ModelError {
     Invalid(String),
 }
 
-/// Dynamic state of one element \[SI\].
+/// Kinematic state of one element \[SI\] (what the pair pass reads; loads live apart).
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
 #[repr(C)]
 pub struct Body {
@@ -119,9 +119,15 @@ pub struct Body {
     pub vel: Vector,
     /// Angular velocity \[rad/s\].
     pub omega: Vector,
-    /// Force of the last evaluation \[N\].
+}
+
+/// Force and torque of one evaluation \[N\], \[N·m\].
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+#[repr(C)]
+pub struct Load {
+    /// Force \[N\].
     pub force: Vector,
-    /// Torque of the last evaluation \[N·m\].
+    /// Torque \[N·m\].
     pub torque: Vector,
 }
 
@@ -134,10 +140,6 @@ pub struct Pair {
     pub bonded: bool,
     /// Shear-spring history δ_s from i's side \[m\].
     pub shear: Vector,
-    /// Force of the last evaluation on i \[N\] (j gets −force).
-    pub force: Vector,
-    /// Torque of the last evaluation on i and on j (equal for equal radii) \[N·m\].
-    pub torque: Vector,
 }
 
 /// A candidate element–wall contact and its history.
@@ -149,6 +151,19 @@ pub struct WallContact {
     pub bonded: bool,
     /// Shear-spring history \[m\].
     pub shear: Vector,
+}
+
+/// Wall-clock seconds spent in each stage of the step (counters, not log lines).
+#[derive(Clone, Copy, Debug, PartialEq, Default, serde::Serialize)]
+pub struct StageTimes {
+    /// Kick and drift.
+    pub integrate_s: f64,
+    /// Neighbour-list rebuilds.
+    pub rebuild_s: f64,
+    /// Pair pass (contact law).
+    pub pairs_s: f64,
+    /// Element pass (gather, walls, kick).
+    pub elements_s: f64,
 }
 
 /// Counts of elements removed from the domain.
@@ -196,10 +211,14 @@ pub struct World {
     /// Stable element ids (creation order).
     pub(crate) ids: Vec<u32>,
     pub(crate) bodies: Vec<Body>,
+    /// Loads of the last evaluation, aligned with `bodies`.
+    pub(crate) loads: Vec<Load>,
     pub(crate) walls: Vec<Wall>,
     // Verlet list (CSR by row i) and its transpose (pair indices by partner j).
     pub(crate) row_start: Vec<u32>,
     pub(crate) pairs: Vec<Pair>,
+    /// Load of each pair on its i (j gets −force and the same torque), aligned with `pairs`.
+    pub(crate) pair_loads: Vec<Load>,
     pub(crate) rev_start: Vec<u32>,
     pub(crate) rev_pair: Vec<u32>,
     pub(crate) wall_start: Vec<u32>,
@@ -220,6 +239,8 @@ pub struct World {
     pub lost_bonds: u64,
     /// Elements removed from the domain.
     pub removed: Removed,
+    /// Time spent per stage.
+    pub stage_times: StageTimes,
     /// Largest overlap seen since the start, as a fraction of r \[-\].
     pub max_overlap_ratio: Real,
     /// Largest overlap in the last step \[m\].
@@ -277,10 +298,12 @@ impl World {
             params,
             ids: Vec::new(),
             bodies: Vec::new(),
+            loads: Vec::new(),
             wall_offset_at_rebuild: walls.iter().map(|w| w.offset).collect(),
             walls,
             row_start: vec![0],
             pairs: Vec::new(),
+            pair_loads: Vec::new(),
             rev_start: vec![0],
             rev_pair: Vec::new(),
             wall_start: vec![0],
@@ -295,6 +318,7 @@ impl World {
             rebuilds: 0,
             lost_bonds: 0,
             removed: Removed::default(),
+            stage_times: StageTimes::default(),
             max_overlap_ratio: 0.0,
             last_max_overlap: 0.0,
             kinetic_energy: 0.0,
@@ -313,6 +337,7 @@ impl World {
                 pos: *c,
                 ..Default::default()
             });
+            self.loads.push(Load::default());
         }
         self.needs_rebuild = true;
     }
@@ -323,15 +348,18 @@ impl World {
         for i in 0..self.bodies.len() {
             if keep(&self.bodies[i]) {
                 self.bodies[k] = self.bodies[i];
+                self.loads[k] = self.loads[i];
                 self.ids[k] = self.ids[i];
                 k += 1;
             }
         }
         self.bodies.truncate(k);
+        self.loads.truncate(k);
         self.ids.truncate(k);
         // Contact history refers to old indices: start it afresh.
         self.row_start = vec![0; k + 1];
         self.pairs.clear();
+        self.pair_loads.clear();
         self.wall_start = vec![0; k + 1];
         self.wall_contacts.clear();
         self.pos_at_rebuild = self.bodies.iter().map(|b| b.pos).collect();
@@ -361,6 +389,10 @@ impl World {
     /// Element states (order changes at rebuilds; see [`World::ids`]).
     pub fn bodies(&self) -> &[Body] {
         &self.bodies
+    }
+    /// Loads of the last step, aligned with [`World::bodies`].
+    pub fn loads(&self) -> &[Load] {
+        &self.loads
     }
     /// Mutable element states (set-up only: initial velocities).
     pub fn bodies_mut(&mut self) -> &mut [Body] {
@@ -438,6 +470,7 @@ impl World {
             self.pair_pass();
             self.element_pass(false);
         }
+        let t0 = std::time::Instant::now();
         let max_disp2 = self.kick_drift();
         let dt = self.params.dt;
         let mut max_wall_disp: Real = 0.0;
@@ -448,11 +481,20 @@ impl World {
             max_wall_disp = max_wall_disp.max((w.offset - self.wall_offset_at_rebuild[k]).norm());
         }
         let d = max_disp2.sqrt();
+        let t1 = std::time::Instant::now();
         if 2.0 * d >= self.params.skin || d + max_wall_disp >= self.params.skin {
             self.rebuild();
         }
+        let t2 = std::time::Instant::now();
         self.pair_pass();
+        let t3 = std::time::Instant::now();
         self.element_pass(true);
+        let t4 = std::time::Instant::now();
+        let st = &mut self.stage_times;
+        st.integrate_s += (t1 - t0).as_secs_f64();
+        st.rebuild_s += (t2 - t1).as_secs_f64();
+        st.pairs_s += (t3 - t2).as_secs_f64();
+        st.elements_s += (t4 - t3).as_secs_f64();
         self.time += dt;
         self.steps += 1;
         self.check()
@@ -525,12 +567,13 @@ impl World {
         let since = &self.pos_at_rebuild;
         self.bodies
             .par_chunks_mut(BLOCK)
+            .zip(self.loads.par_chunks(BLOCK))
             .enumerate()
-            .map(|(b, chunk)| {
+            .map(|(b, (chunk, loads))| {
                 let mut m: Real = 0.0;
-                for (k, body) in chunk.iter_mut().enumerate() {
-                    body.vel += body.force * half_inv_m;
-                    body.omega += body.torque * half_inv_i;
+                for (k, (body, load)) in chunk.iter_mut().zip(loads).enumerate() {
+                    body.vel += load.force * half_inv_m;
+                    body.omega += load.torque * half_inv_i;
                     body.pos += body.vel * dt;
                     m = m.max((body.pos - since[b * BLOCK + k]).norm_squared());
                 }
@@ -551,6 +594,7 @@ impl World {
         let two_r = 2.0 * r;
         let dt = self.params.dt;
         let pairs = SharedMut(self.pairs.as_mut_ptr());
+        let pair_loads = SharedMut(self.pair_loads.as_mut_ptr());
         self.pair_block_overlap
             .par_iter_mut()
             .enumerate()
@@ -560,18 +604,19 @@ impl World {
                 let (p0, p1) = (rows[i0] as usize, rows[i1] as usize);
                 // SAFETY: rows of different blocks own disjoint pair ranges (CSR is monotone).
                 let block = unsafe { pairs.slice(p0, p1) };
+                // SAFETY: as above, `pair_loads` is aligned with `pairs`.
+                let block_loads = unsafe { pair_loads.slice(p0, p1) };
                 let mut m: Real = 0.0;
                 for i in i0..i1 {
                     let bi = &bodies[i];
                     let lo = rows[i] as usize - p0;
                     let hi = rows[i + 1] as usize - p0;
-                    for pr in &mut block[lo..hi] {
+                    for (pr, pl) in block[lo..hi].iter_mut().zip(&mut block_loads[lo..hi]) {
                         let bj = &bodies[pr.j as usize];
                         let d = bj.pos - bi.pos;
                         let dist2 = d.norm_squared();
                         if !pr.bonded && dist2 >= two_r * two_r {
-                            pr.force = Vector::zeros();
-                            pr.torque = Vector::zeros();
+                            *pl = Load::default();
                             continue;
                         }
                         let dist = dist2.sqrt();
@@ -584,15 +629,14 @@ impl World {
                         let v_rel = bi.vel - bj.vel + (bi.omega + bj.omega).cross(&nrm) * r;
                         match evaluate(&p, &nrm, overlap, &v_rel, &mut pr.shear, dt) {
                             ContactOutcome::Holds { force, tangential } => {
-                                pr.force = force;
-                                pr.torque = (nrm * r).cross(&tangential);
+                                pl.force = force;
+                                pl.torque = (nrm * r).cross(&tangential);
                                 m = m.max(overlap);
                             }
                             ContactOutcome::Parted => {
                                 pr.bonded = false;
                                 pr.shear = Vector::zeros();
-                                pr.force = Vector::zeros();
-                                pr.torque = Vector::zeros();
+                                *pl = Load::default();
                             }
                         }
                     }
@@ -613,18 +657,20 @@ impl World {
         let inertia = self.inertia;
         let r = self.radius;
         let g = self.params.gravity * self.mass;
-        let pairs = &self.pairs;
+        let pairs = &self.pair_loads;
         let rows = &self.row_start;
         let rev_start = &self.rev_start;
         let rev_pair = &self.rev_pair;
         let walls = &self.walls;
+        let ee = self.ee;
         let wall_start = &self.wall_start;
         let wcs = SharedMut(self.wall_contacts.as_mut_ptr());
         self.bodies
             .par_chunks_mut(BLOCK)
+            .zip(self.loads.par_chunks_mut(BLOCK))
             .zip(self.block_stats.par_iter_mut())
             .enumerate()
-            .for_each(|(b, (chunk, stats))| {
+            .for_each(|(b, ((chunk, loads), stats))| {
                 let i0 = b * BLOCK;
                 let (w0, w1) = (
                     wall_start[i0] as usize,
@@ -633,7 +679,7 @@ impl World {
                 // SAFETY: wall contacts of different blocks are disjoint CSR ranges.
                 let block_wc = unsafe { wcs.slice(w0, w1) };
                 let mut s = BlockStats::default();
-                for (k, body) in chunk.iter_mut().enumerate() {
+                for (k, (body, load)) in chunk.iter_mut().zip(loads.iter_mut()).enumerate() {
                     let i = i0 + k;
                     let mut f = g;
                     let mut t = Vector::zeros();
@@ -656,7 +702,17 @@ impl World {
                         let Some(geom) = wall.query(&body.pos) else {
                             continue;
                         };
-                        let overlap = r - geom.distance;
+                        // A symmetry plane is a mirror: the element meets its own mirror image
+                        // (centre 2d away, velocity reflected) with the element–element law.
+                        // The image's contact point moves with the element's tangentially, so
+                        // only the normal part acts: no friction, but the joint (cohesion)
+                        // across the plane is kept, as in the full model.
+                        let mirror = wall.symmetry;
+                        let overlap = if mirror {
+                            2.0 * (r - geom.distance)
+                        } else {
+                            r - geom.distance
+                        };
                         if !wc.bonded {
                             if overlap <= 0.0 {
                                 continue;
@@ -665,13 +721,22 @@ impl World {
                             wc.shear = Vector::zeros();
                         }
                         let nrm = geom.normal;
-                        let v_rel = body.vel + body.omega.cross(&nrm) * r - wall.velocity;
-                        match evaluate(&wall.contact, &nrm, overlap, &v_rel, &mut wc.shear, dt) {
+                        let (law, v_rel) = if mirror {
+                            (&ee, nrm * (2.0 * (body.vel - wall.velocity).dot(&nrm)))
+                        } else {
+                            (
+                                &wall.contact,
+                                body.vel + body.omega.cross(&nrm) * r - wall.velocity,
+                            )
+                        };
+                        match evaluate(law, &nrm, overlap, &v_rel, &mut wc.shear, dt) {
                             ContactOutcome::Holds { force, tangential } => {
                                 f += force;
                                 t += (nrm * r).cross(&tangential);
                                 s.wall_force[wc.wall as usize] -= force;
-                                s.max_overlap = s.max_overlap.max(overlap);
+                                s.max_overlap =
+                                    s.max_overlap
+                                        .max(if mirror { 0.5 * overlap } else { overlap });
                             }
                             ContactOutcome::Parted => {
                                 wc.bonded = false;
@@ -679,8 +744,8 @@ impl World {
                             }
                         }
                     }
-                    body.force = f;
-                    body.torque = t;
+                    load.force = f;
+                    load.torque = t;
                     if kick {
                         body.vel += f * half_inv_m;
                         body.omega += t * half_inv_i;
@@ -705,6 +770,8 @@ impl World {
         use std::mem::size_of;
         self.ids.capacity() * size_of::<u32>()
             + self.bodies.capacity() * size_of::<Body>()
+            + self.loads.capacity() * size_of::<Load>()
+            + self.pair_loads.capacity() * size_of::<Load>()
             + self.row_start.capacity() * size_of::<u32>()
             + self.pairs.capacity() * size_of::<Pair>()
             + self.rev_start.capacity() * size_of::<u32>()

@@ -1,0 +1,616 @@
+//! `scmflow reproduce [--json] [--out DIR] [--studies] [--jobs N]`: the paper's Table 2.
+//!
+//! 1. The five Table 2 tests and the funnel with the paper's f_s = 10 Pa, h = 0.5.
+//! 2. The paper's own validation: f_s calibrated (h = 0.5) on the mortar cone's measured spread
+//!    alone, then the four pipe cones predicted with it.
+//! 3. With `--studies`: the runs that decide the readings of the paper's ambiguities, a quarter
+//!    against full comparison, a halved time step, and the f_s × h trends of Figs. 9–10.
+//!
+//! Every run is cached in `OUT/runs/` (resumable); `docs/reproduction.md`, `.json` and the
+//! figures are written at the end from whatever has been run.
+
+use super::batch::{run_all, Cached, Job};
+use clap::Args;
+use scmflow::report::svg::{Chart, Series};
+use serde_json::json;
+use std::fmt::Write as _;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(Args, Debug)]
+pub struct ReproduceArgs {
+    /// Print the summary as JSON.
+    #[arg(long)]
+    pub json: bool,
+    /// Where runs are cached and the report is written (default: docs/).
+    #[arg(long, value_name = "DIR", default_value = "docs")]
+    pub out: PathBuf,
+    /// Also run the studies (readings, quarter vs full, dt, trends).
+    #[arg(long)]
+    pub studies: bool,
+    /// Parallel runs (each on one thread).
+    #[arg(long, default_value_t = 2)]
+    pub jobs: usize,
+    /// Skip the f_s calibration on the mortar cone.
+    #[arg(long)]
+    pub no_calibration: bool,
+    /// Extra `--set` applied to every run (e.g. lift_speed=0.3).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
+}
+
+/// Table 2 of the paper: test, measured spread, the paper's simulated spread [mm].
+pub const TABLE2: &[(&str, f64, f64)] = &[
+    ("mortar-cone", 246.0, 247.0),
+    ("pipe-1", 563.0, 576.0),
+    ("pipe-2", 806.0, 790.0),
+    ("pipe-3", 317.5, 325.0),
+    ("pipe-4", 412.0, 432.0),
+];
+
+fn gamma(d: f64) -> f64 {
+    (d * d - 100.0 * 100.0) / (100.0 * 100.0)
+}
+
+struct Ctx<'a> {
+    dir: PathBuf,
+    jobs: usize,
+    extra: &'a [String],
+}
+
+impl Ctx<'_> {
+    fn job(&self, key: &str, scenario: &str, sets: &[String]) -> Job {
+        let mut all: Vec<String> = self.extra.to_vec();
+        all.extend(sets.iter().cloned());
+        Job {
+            key: key.to_string(),
+            scenario: scenario.to_string(),
+            sets: all,
+        }
+    }
+    fn run(&self, jobs: &[Job]) -> anyhow::Result<Vec<Cached>> {
+        run_all(jobs, self.jobs, &self.dir)
+    }
+}
+
+fn fs_set(f: f64) -> String {
+    format!("f_s={f}")
+}
+
+/// Calibrate f_s (h = 0.5) on the mortar cone: Γm falls with f_s; each round evaluates two
+/// interior points of the bracket in log f_s in parallel and keeps the third that holds the
+/// target. Returns (f_s, Γm, trials).
+fn calibrate(
+    ctx: &Ctx,
+    target_d: f64,
+    trials: &mut Vec<(f64, f64)>,
+) -> anyhow::Result<Option<(f64, f64)>> {
+    let target = gamma(target_d);
+    let tol = 2.0 * target_d * 0.01 * target_d / 1.0e4; // Γm of a 1 % spread error
+    let eval = |fs: &[f64], trials: &mut Vec<(f64, f64)>| -> anyhow::Result<Vec<Option<f64>>> {
+        let jobs: Vec<Job> = fs
+            .iter()
+            .map(|&f| ctx.job(&format!("calibrate-fs-{f:.4}"), "mortar-cone", &[fs_set(f)]))
+            .collect();
+        let r = ctx.run(&jobs)?;
+        Ok(fs
+            .iter()
+            .zip(&r)
+            .map(|(&f, c)| {
+                let g = c.f64("gamma_m");
+                if let Some(g) = g {
+                    trials.push((f, g));
+                }
+                g
+            })
+            .collect())
+    };
+    let (mut lo, mut hi) = (5.0f64, 320.0f64);
+    let ends = eval(&[lo, hi], trials)?;
+    let (Some(g_lo), Some(g_hi)) = (ends[0], ends[1]) else {
+        return Ok(None);
+    };
+    if !(g_lo >= target && g_hi <= target) {
+        eprintln!("  calibration: target Γm = {target:.2} outside [{g_hi:.2}, {g_lo:.2}] for f_s in [{lo}, {hi}] Pa");
+        return Ok(None);
+    }
+    for _ in 0..4 {
+        let (a, b) = (lo.ln(), hi.ln());
+        let p1 = (a + (b - a) / 3.0).exp();
+        let p2 = (a + 2.0 * (b - a) / 3.0).exp();
+        let g = eval(&[p1, p2], trials)?;
+        let (Some(g1), Some(g2)) = (g[0], g[1]) else {
+            return Ok(None);
+        };
+        for (f, gv) in [(p1, g1), (p2, g2)] {
+            if (gv - target).abs() < tol {
+                return Ok(Some((f, gv)));
+            }
+        }
+        if g1 < target {
+            hi = p1;
+        } else if g2 < target {
+            lo = p1;
+            hi = p2;
+        } else {
+            lo = p2;
+        }
+    }
+    // Closest trial inside the final bracket.
+    let best = trials
+        .iter()
+        .filter(|(f, _)| *f >= lo * 0.999 && *f <= hi * 1.001)
+        .min_by(|x, y| (x.1 - target).abs().total_cmp(&(y.1 - target).abs()))
+        .copied();
+    Ok(best)
+}
+
+pub fn reproduce(a: ReproduceArgs) -> anyhow::Result<ExitCode> {
+    let ctx = Ctx {
+        dir: a.out.join("runs"),
+        jobs: a.jobs,
+        extra: &a.set,
+    };
+    eprintln!("Table 2 with the paper's parameters (f_s = 10 Pa, h = 0.5):");
+    let mut paper_jobs: Vec<Job> = TABLE2
+        .iter()
+        .map(|(t, _, _)| ctx.job(&format!("paper-{t}"), t, &[fs_set(10.0), "h=0.5".into()]))
+        .collect();
+    paper_jobs.push(ctx.job(
+        "paper-mortar-funnel",
+        "mortar-funnel",
+        &[fs_set(10.0), "h=0.5".into()],
+    ));
+    let paper = ctx.run(&paper_jobs)?;
+
+    let mut trials = Vec::new();
+    let mut calibrated = None;
+    let mut predicted = Vec::new();
+    if !a.no_calibration {
+        eprintln!("Calibrating f_s on the mortar cone (measured 246 mm, h = 0.5):");
+        calibrated = calibrate(&ctx, 246.0, &mut trials)?;
+        if let Some((fs, _)) = calibrated {
+            eprintln!("Pipe cones and funnel predicted with f_s = {fs:.2} Pa:");
+            let mut jobs: Vec<Job> = TABLE2
+                .iter()
+                .map(|(t, _, _)| {
+                    ctx.job(&format!("calibrated-{t}"), t, &[fs_set(fs), "h=0.5".into()])
+                })
+                .collect();
+            jobs.push(ctx.job(
+                "calibrated-mortar-funnel",
+                "mortar-funnel",
+                &[fs_set(fs), "h=0.5".into()],
+            ));
+            predicted = ctx.run(&jobs)?;
+        }
+    }
+
+    let mut studies = serde_json::Map::new();
+    if a.studies {
+        let fs_c = calibrated.map(|c| c.0).unwrap_or(10.0);
+        let mut jobs = Vec::new();
+        for reading in ["parallel", "inside_cap"] {
+            for f in [10.0, 40.0, 80.0, 160.0] {
+                jobs.push(ctx.job(
+                    &format!("reading-{reading}-fs-{f}"),
+                    "mortar-cone",
+                    &[format!("shear_dashpot={reading}"), fs_set(f)],
+                ));
+            }
+        }
+        jobs.push(ctx.job(
+            "reading-tensile-dashpot",
+            "mortar-cone",
+            &["tensile_dashpot=true".into(), fs_set(fs_c)],
+        ));
+        jobs.push(ctx.job(
+            "reading-stiffness-area",
+            "mortar-cone",
+            &["stiffness=area".into(), fs_set(fs_c)],
+        ));
+        jobs.push(ctx.job(
+            "reading-stiffness-bar",
+            "mortar-cone",
+            &["stiffness=bar".into(), fs_set(fs_c)],
+        ));
+        jobs.push(ctx.job(
+            "symmetry-full",
+            "mortar-cone",
+            &["symmetry=full".into(), fs_set(fs_c)],
+        ));
+        jobs.push(ctx.job(
+            "symmetry-quarter",
+            "mortar-cone",
+            &["symmetry=quarter".into(), fs_set(fs_c)],
+        ));
+        jobs.push(ctx.job(
+            "dt-half",
+            "mortar-cone",
+            &["dt_safety=0.05".into(), fs_set(fs_c)],
+        ));
+        let trend_fs = [fs_c / 2.0, fs_c, fs_c * 2.0];
+        let trend_h = [0.2, 0.5, 0.8];
+        for f in trend_fs {
+            for h in trend_h {
+                jobs.push(ctx.job(
+                    &format!("trend-cone-fs-{f:.3}-h-{h}"),
+                    "mortar-cone",
+                    &[fs_set(f), format!("h={h}")],
+                ));
+                jobs.push(ctx.job(
+                    &format!("trend-funnel-fs-{f:.3}-h-{h}"),
+                    "mortar-funnel",
+                    &[fs_set(f), format!("h={h}")],
+                ));
+            }
+        }
+        let res = ctx.run(&jobs)?;
+        for c in res {
+            studies.insert(
+                c.key.clone(),
+                serde_json::to_value(&c.outcome).unwrap_or_default(),
+            );
+            if let Some(e) = &c.error {
+                studies.insert(format!("{}-error", c.key), json!(e));
+            }
+        }
+    }
+
+    let report = write_report(&a.out, &paper, calibrated, &trials, &predicted, &studies)?;
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&report)?);
+    } else {
+        println!("wrote {}", a.out.join("reproduction.md").display());
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn test_row(c: &Cached, test: &str) -> serde_json::Value {
+    let table = TABLE2.iter().find(|(t, _, _)| *t == test);
+    let mut v = json!({
+        "test": test,
+        "elements": c.get("elements"),
+        "steps": c.get("steps"),
+        "wall_time_s": c.get("wall_time_s"),
+        "f_s_pa": c.get("f_s"),
+        "h": c.get("h"),
+        "end_reason": c.get("end_reason"),
+        "max_overlap_ratio": c.get("max_overlap_ratio"),
+        "error": c.error,
+    });
+    if let Some([d1, d2]) = c.spread() {
+        v["spread_mm"] = json!([d1, d2]);
+        v["gamma_m"] = json!(c.f64("gamma_m"));
+        if let Some((_, meas, paper)) = table {
+            let d = (d1 * d2).sqrt();
+            v["measured_mm"] = json!(meas);
+            v["paper_simulated_mm"] = json!(paper);
+            v["ratio_to_measured"] = json!(d / meas);
+        }
+    }
+    if test == "mortar-funnel" {
+        v["funnel_time_s"] = json!(c.f64("funnel_time_s"));
+        v["r_m"] = json!(c.f64("r_m"));
+        v["jammed"] = json!(c.get("jammed"));
+    }
+    v
+}
+
+fn write_report(
+    out: &std::path::Path,
+    paper: &[Cached],
+    calibrated: Option<(f64, f64)>,
+    trials: &[(f64, f64)],
+    predicted: &[Cached],
+    studies: &serde_json::Map<String, serde_json::Value>,
+) -> anyhow::Result<serde_json::Value> {
+    let names: Vec<&str> = TABLE2
+        .iter()
+        .map(|t| t.0)
+        .chain(["mortar-funnel"])
+        .collect();
+    let tests: Vec<serde_json::Value> = paper
+        .iter()
+        .zip(&names)
+        .map(|(c, t)| test_row(c, t))
+        .collect();
+    let pred: Vec<serde_json::Value> = predicted
+        .iter()
+        .zip(&names)
+        .map(|(c, t)| test_row(c, t))
+        .collect();
+    let report = json!({
+        "parameters": {"f_s_pa": 10.0, "h": 0.5},
+        "tests": tests,
+        "calibration": {
+            "target_spread_mm": 246.0,
+            "f_s_pa": calibrated.map(|c| c.0),
+            "gamma_m": calibrated.map(|c| c.1),
+            "trials": trials.iter().map(|(f, g)| json!({"f_s_pa": f, "gamma_m": g})).collect::<Vec<_>>(),
+            "predicted": pred,
+        },
+        "studies": studies,
+    });
+    std::fs::create_dir_all(out)?;
+    std::fs::write(
+        out.join("reproduction.json"),
+        serde_json::to_string_pretty(&report)?,
+    )?;
+
+    // Fig. 14 equivalent: simulated against measured spread.
+    let mut series = vec![Series {
+        label: "paper's DEM".into(),
+        points: TABLE2.iter().map(|(_, m, p)| (*m, *p)).collect(),
+        markers: true,
+    }];
+    let ours = |rows: &[serde_json::Value]| -> Vec<(f64, f64)> {
+        rows.iter()
+            .filter_map(|r| {
+                let m = r.get("measured_mm")?.as_f64()?;
+                let s = r.get("spread_mm")?.as_array()?;
+                Some((m, (s[0].as_f64()? * s[1].as_f64()?).sqrt()))
+            })
+            .collect()
+    };
+    series.push(Series {
+        label: "scmflow, f_s = 10 Pa".into(),
+        points: ours(report["tests"].as_array().expect("array")),
+        markers: true,
+    });
+    if let Some((fs, _)) = calibrated {
+        series.push(Series {
+            label: format!("scmflow, f_s = {fs:.1} Pa"),
+            points: ours(
+                report["calibration"]["predicted"]
+                    .as_array()
+                    .expect("array"),
+            ),
+            markers: true,
+        });
+    }
+    series.push(Series {
+        label: "measured (1:1)".into(),
+        points: vec![(200.0, 200.0), (850.0, 850.0)],
+        markers: false,
+    });
+    series.push(Series {
+        label: "+5 %".into(),
+        points: vec![(200.0, 210.0), (850.0, 892.5)],
+        markers: false,
+    });
+    series.push(Series {
+        label: "-5 %".into(),
+        points: vec![(200.0, 190.0), (850.0, 807.5)],
+        markers: false,
+    });
+    let fig = Chart {
+        title: "Table 2 / Fig. 14: simulated against measured spread".into(),
+        x_label: "measured spread [mm]".into(),
+        y_label: "simulated spread √(d1·d2) [mm]".into(),
+        series,
+        boxes: vec![],
+        y_from_zero: false,
+    };
+    std::fs::write(out.join("reproduction-fig14.svg"), fig.to_svg())?;
+    write_trend_figures(out, studies)?;
+    std::fs::write(out.join("reproduction.md"), markdown(&report, studies))?;
+    Ok(report)
+}
+
+fn write_trend_figures(
+    out: &std::path::Path,
+    studies: &serde_json::Map<String, serde_json::Value>,
+) -> anyhow::Result<()> {
+    let mut by_h: std::collections::BTreeMap<String, (Vec<(f64, f64)>, Vec<(f64, f64)>)> =
+        Default::default();
+    for (k, v) in studies {
+        let Some(rest) = k.strip_prefix("trend-") else {
+            continue;
+        };
+        let parts: Vec<&str> = rest.split('-').collect();
+        if parts.len() != 5 {
+            continue;
+        }
+        let (kind, f, h) = (
+            parts[0],
+            parts[2].parse::<f64>().unwrap_or(f64::NAN),
+            parts[4].to_string(),
+        );
+        let e = by_h.entry(h).or_default();
+        if kind == "cone" {
+            if let Some(g) = v.get("gamma_m").and_then(|x| x.as_f64()) {
+                e.0.push((f, g));
+            }
+        } else if let Some(r) = v.get("r_m").and_then(|x| x.as_f64()) {
+            e.1.push((f, r));
+        }
+    }
+    if by_h.is_empty() {
+        return Ok(());
+    }
+    let mk =
+        |title: &str,
+         y: &str,
+         pick: &dyn Fn(&(Vec<(f64, f64)>, Vec<(f64, f64)>)) -> Vec<(f64, f64)>| Chart {
+            title: title.into(),
+            x_label: "f_s [Pa]".into(),
+            y_label: y.into(),
+            series: by_h
+                .iter()
+                .map(|(h, v)| {
+                    let mut p = pick(v);
+                    p.sort_by(|a, b| a.0.total_cmp(&b.0));
+                    Series {
+                        label: format!("h = {h}"),
+                        points: p,
+                        markers: false,
+                    }
+                })
+                .collect(),
+            boxes: vec![],
+            y_from_zero: true,
+        };
+    std::fs::write(
+        out.join("reproduction-fig9.svg"),
+        mk("Fig. 9: Γm against f_s", "Γm", &|v| v.0.clone()).to_svg(),
+    )?;
+    std::fs::write(
+        out.join("reproduction-fig10.svg"),
+        mk("Fig. 10: Rm against f_s", "Rm", &|v| v.1.clone()).to_svg(),
+    )?;
+    Ok(())
+}
+
+fn fmt_opt(v: Option<f64>, digits: usize) -> String {
+    v.map(|x| format!("{x:.digits$}"))
+        .unwrap_or_else(|| "—".into())
+}
+
+fn markdown(
+    report: &serde_json::Value,
+    studies: &serde_json::Map<String, serde_json::Value>,
+) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "# Reproduction of the paper's Table 2\n");
+    let _ = writeln!(
+        s,
+        "Generated by `scmflow reproduce{}` from the runs cached in `docs/runs/`. Quarter-symmetry models (the paper's choice); \
+         default readings (see `docs/ARCHITECTURE.md`). Measurement repeatability of a spread is about 5 % (1σ).\n",
+        if studies.is_empty() { "" } else { " --studies" }
+    );
+    let table = |s: &mut String, rows: &serde_json::Value| {
+        let _ = writeln!(s, "| test | measured [mm] | paper's DEM [mm] | scmflow d1 × d2 [mm] | √(d1 d2) / measured | Γm | elements | steps | wall time [s] | end |");
+        let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|");
+        for r in rows.as_array().into_iter().flatten() {
+            if r["test"] == "mortar-funnel" {
+                continue;
+            }
+            let sp = r["spread_mm"].as_array().map(|a| {
+                format!(
+                    "{:.0} × {:.0}",
+                    a[0].as_f64().unwrap_or(0.0),
+                    a[1].as_f64().unwrap_or(0.0)
+                )
+            });
+            let _ = writeln!(
+                s,
+                "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+                r["test"].as_str().unwrap_or(""),
+                fmt_opt(r["measured_mm"].as_f64(), 1),
+                fmt_opt(r["paper_simulated_mm"].as_f64(), 0),
+                sp.unwrap_or_else(|| r["error"]
+                    .as_str()
+                    .map(|e| format!("failed: {e}"))
+                    .unwrap_or("—".into())),
+                fmt_opt(r["ratio_to_measured"].as_f64(), 3),
+                fmt_opt(r["gamma_m"].as_f64(), 2),
+                r["elements"],
+                r["steps"],
+                fmt_opt(r["wall_time_s"].as_f64(), 0),
+                r["end_reason"].as_str().unwrap_or(""),
+            );
+        }
+        for r in rows.as_array().into_iter().flatten() {
+            if r["test"] == "mortar-funnel" {
+                let _ = writeln!(
+                    s,
+                    "\nMortar funnel: t = {} s, Rm = {}, jammed: {}, {} elements, {} steps, {} s wall time.",
+                    fmt_opt(r["funnel_time_s"].as_f64(), 2),
+                    fmt_opt(r["r_m"].as_f64(), 3),
+                    r["jammed"],
+                    r["elements"],
+                    r["steps"],
+                    fmt_opt(r["wall_time_s"].as_f64(), 0)
+                );
+            }
+        }
+    };
+    let _ = writeln!(s, "## 1. The paper's parameters: f_s = 10 Pa, h = 0.5\n");
+    table(&mut s, &report["tests"]);
+    let cal = &report["calibration"];
+    let _ = writeln!(
+        s,
+        "\n## 2. The paper's validation: f_s calibrated on the mortar cone alone (h = 0.5)\n"
+    );
+    match cal["f_s_pa"].as_f64() {
+        Some(fs) => {
+            let _ = writeln!(
+                s,
+                "Target: the measured mortar-cone spread 246 mm (Γm = {:.2}). Result: f_s = {fs:.2} Pa (Γm = {:.2}) after {} trial runs:\n",
+                gamma(246.0),
+                cal["gamma_m"].as_f64().unwrap_or(f64::NAN),
+                cal["trials"].as_array().map(|a| a.len()).unwrap_or(0)
+            );
+            let _ = writeln!(s, "| f_s [Pa] | Γm |\n|---|---|");
+            for t in cal["trials"].as_array().into_iter().flatten() {
+                let _ = writeln!(
+                    s,
+                    "| {:.3} | {:.3} |",
+                    t["f_s_pa"].as_f64().unwrap_or(0.0),
+                    t["gamma_m"].as_f64().unwrap_or(0.0)
+                );
+            }
+            let _ = writeln!(
+                s,
+                "\nThe four pipe cones (and the funnel) predicted with this f_s:\n"
+            );
+            table(&mut s, &cal["predicted"]);
+        }
+        None => {
+            let _ = writeln!(
+                s,
+                "Not run or not bracketed (see the trials in `reproduction.json`)."
+            );
+        }
+    }
+    let _ = writeln!(s, "\n![Fig. 14 equivalent](reproduction-fig14.svg)\n");
+    if !studies.is_empty() {
+        let _ = writeln!(s, "## 3. Studies\n");
+        let _ = writeln!(s, "| run | f_s [Pa] | h | d1 × d2 [mm] | Γm | funnel t [s] | Rm | max overlap / r | end |\n|---|---|---|---|---|---|---|---|---|");
+        for (k, v) in studies {
+            if k.ends_with("-error") {
+                let _ = writeln!(
+                    s,
+                    "| {k} | | | failed: {} | | | | | |",
+                    v.as_str().unwrap_or("")
+                );
+                continue;
+            }
+            if v.is_null() {
+                continue;
+            }
+            let sp = v["spread_mm"].as_array().map(|a| {
+                format!(
+                    "{:.0} × {:.0}",
+                    a[0].as_f64().unwrap_or(0.0),
+                    a[1].as_f64().unwrap_or(0.0)
+                )
+            });
+            let _ = writeln!(
+                s,
+                "| {k} | {} | {} | {} | {} | {} | {} | {} | {} |",
+                fmt_opt(v["f_s"].as_f64(), 2),
+                fmt_opt(v["h"].as_f64(), 2),
+                sp.unwrap_or_else(|| "—".into()),
+                fmt_opt(v["gamma_m"].as_f64(), 2),
+                fmt_opt(v["funnel_time_s"].as_f64(), 2),
+                fmt_opt(v["r_m"].as_f64(), 3),
+                fmt_opt(v["max_overlap_ratio"].as_f64(), 4),
+                v["end_reason"].as_str().unwrap_or("")
+            );
+        }
+        let _ = writeln!(
+            s,
+            "\n![Fig. 9](reproduction-fig9.svg)\n\n![Fig. 10](reproduction-fig10.svg)\n"
+        );
+    }
+    s.push_str(INTERPRETATION_MARKER);
+    s
+}
+
+/// Hand-written interpretation is kept in `docs/reproduction-notes.md`; the generated file
+/// links to it so a regeneration never overwrites the analysis.
+const INTERPRETATION_MARKER: &str =
+    "\nThe interpretation of these numbers — which reading of each ambiguity reproduces the paper, and why — is in \
+     [reproduction-notes.md](reproduction-notes.md).\n";
