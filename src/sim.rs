@@ -7,7 +7,7 @@
 
 use crate::apparatus::{self, Kind};
 use crate::math::{Real, Vector};
-use crate::metrics::{front, gamma_m, main_body, Arrest, Discharge, DischargeState};
+use crate::metrics::{front_dropping, gamma_m, main_body, Arrest, Discharge, DischargeState};
 use crate::model::{ModelError, World};
 use crate::scenario::{Scenario, ScenarioConfig};
 use serde::Serialize;
@@ -71,6 +71,9 @@ pub struct Sample {
     pub kinetic_energy: Real,
     /// Largest overlap so far / r \[-\].
     pub max_overlap_ratio: Real,
+    /// Fraction of the elements in the largest connected cluster (1 for a coherent spread;
+    /// below 0.5 the flow has broken up and the spread is measured over all elements).
+    pub main_body_fraction: Real,
     /// Force of the material on each wall \[N\] (model as run: a quarter model's loads are a quarter).
     pub wall_loads: Vec<[Real; 3]>,
 }
@@ -122,6 +125,10 @@ pub struct RunOutcome {
     pub r_m: Option<Real>,
     /// Whether the funnel jammed.
     pub jammed: Option<bool>,
+    /// Fraction of the elements in the largest connected cluster at the end (spread tests).
+    pub main_body_fraction: Option<Real>,
+    /// The spread broke up into loose elements (no cluster holds half of them).
+    pub disintegrated: Option<bool>,
     /// Why the run ended.
     pub end_reason: EndReason,
     /// Levelled fill mass, full-apparatus equivalent \[kg\].
@@ -408,16 +415,31 @@ impl Simulation {
     pub fn measure(&self) -> Sample {
         let m = &self.cfg.metrics;
         let on_plate = !matches!(self.kind, Kind::Funnel { .. });
+        let mut body_fraction = 1.0;
         let (front_radius, radii, d1, d2, g) = if on_plate {
             let pos: Vec<Vector> = self.world.bodies().iter().map(|b| b.pos).collect();
             let body = main_body(&pos, 3.0 * self.world.radius());
-            let f = front(
-                pos.iter().zip(&body).filter(|(_, k)| **k).map(|(p, _)| p),
-                self.world.radius(),
-                self.quarter,
-                m.bins,
-                m.stray_elements,
-            );
+            let in_body = body.iter().filter(|k| **k).count();
+            body_fraction = if pos.is_empty() {
+                0.0
+            } else {
+                in_body as Real / pos.len() as Real
+            };
+            let r = self.world.radius();
+            // A flow that has broken up (no cluster holds half the elements) is measured over
+            // all elements, ignoring the outermost 5 % in each direction.
+            let f = if body_fraction >= 0.5 {
+                front_dropping(
+                    pos.iter().zip(&body).filter(|(_, k)| **k).map(|(p, _)| p),
+                    r,
+                    self.quarter,
+                    m.bins,
+                    m.stray_elements,
+                    0.0,
+                )
+            } else {
+                front_dropping(pos.iter(), r, self.quarter, m.bins, m.stray_elements, 0.05)
+            };
             let g = gamma_m(f.d1, f.d2, m.d0);
             (f.mean_radius, f.radii, f.d1, f.d2, g)
         } else {
@@ -446,6 +468,7 @@ impl Simulation {
             },
             kinetic_energy: self.world.kinetic_energy * self.symmetry_factor(),
             max_overlap_ratio: self.world.max_overlap_ratio,
+            main_body_fraction: body_fraction,
             wall_loads: self
                 .world
                 .wall_loads
@@ -554,6 +577,8 @@ impl Simulation {
             funnel_time_s: self.discharge.funnel_time,
             r_m: self.discharge.r_m(),
             jammed: is_funnel.then_some(self.discharge.state == DischargeState::Jammed),
+            main_body_fraction: (!is_funnel).then_some(last.main_body_fraction),
+            disintegrated: (!is_funnel).then_some(last.main_body_fraction < 0.5),
             end_reason: self.end_reason.unwrap_or(EndReason::TimeLimit),
             fill_mass_kg: fill_mass,
             fill_ratio: fill_mass / (self.nominal_volume * bulk),

@@ -110,3 +110,21 @@ fn scenarios_are_listed_and_printed() {
     let (ok, out, _) = scmflow(&["scenario", "pipe-2"]);
     assert!(ok && out.contains("height = 0.6"));
 }
+
+/// A time step far beyond the stable one stops the run with an error that says what happened
+/// and what to change, instead of writing NaNs.
+#[test]
+fn unstable_run_stops_with_advice() {
+    let (ok, _, err) = scmflow(&[
+        "run",
+        "mortar-cone",
+        "--set",
+        "dt=0.002",
+        "--until",
+        "0.2",
+        "-q",
+    ]);
+    assert!(!ok);
+    assert!(err.contains("unstable"), "{err}");
+    assert!(err.contains("dt"), "{err}");
+}

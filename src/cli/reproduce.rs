@@ -73,6 +73,16 @@ impl Ctx<'_> {
     }
 }
 
+/// With f_s = 10 Pa the spread breaks up into elements that roll on without end; these runs stop
+/// at a fixed simulated time: 5 s for the cone, 8 s for the pipes (lifting a 600 mm pipe takes 4 s).
+fn paper_time(test: &str) -> String {
+    if test == "mortar-cone" {
+        "max_time=5".into()
+    } else {
+        "max_time=8".into()
+    }
+}
+
 fn fs_set(f: f64) -> String {
     format!("f_s={f}")
 }
@@ -151,18 +161,6 @@ pub fn reproduce(a: ReproduceArgs) -> anyhow::Result<ExitCode> {
         jobs: a.jobs,
         extra: &a.set,
     };
-    eprintln!("Table 2 with the paper's parameters (f_s = 10 Pa, h = 0.5):");
-    let mut paper_jobs: Vec<Job> = TABLE2
-        .iter()
-        .map(|(t, _, _)| ctx.job(&format!("paper-{t}"), t, &[fs_set(10.0), "h=0.5".into()]))
-        .collect();
-    paper_jobs.push(ctx.job(
-        "paper-mortar-funnel",
-        "mortar-funnel",
-        &[fs_set(10.0), "h=0.5".into()],
-    ));
-    let paper = ctx.run(&paper_jobs)?;
-
     let mut trials = Vec::new();
     let mut calibrated = None;
     let mut predicted = Vec::new();
@@ -185,6 +183,24 @@ pub fn reproduce(a: ReproduceArgs) -> anyhow::Result<ExitCode> {
             predicted = ctx.run(&jobs)?;
         }
     }
+
+    eprintln!("Table 2 with the paper's parameters (f_s = 10 Pa, h = 0.5):");
+    let mut paper_jobs: Vec<Job> = TABLE2
+        .iter()
+        .map(|(t, _, _)| {
+            ctx.job(
+                &format!("paper-{t}"),
+                t,
+                &[fs_set(10.0), "h=0.5".into(), paper_time(t)],
+            )
+        })
+        .collect();
+    paper_jobs.push(ctx.job(
+        "paper-mortar-funnel",
+        "mortar-funnel",
+        &[fs_set(10.0), "h=0.5".into()],
+    ));
+    let paper = ctx.run(&paper_jobs)?;
 
     let mut studies = serde_json::Map::new();
     if a.studies {
@@ -398,12 +414,14 @@ fn write_report(
     Ok(report)
 }
 
+/// Cone runs (f_s, Γm) and funnel runs (f_s, Rm) of one h.
+type TrendPair = (Vec<(f64, f64)>, Vec<(f64, f64)>);
+
 fn write_trend_figures(
     out: &std::path::Path,
     studies: &serde_json::Map<String, serde_json::Value>,
 ) -> anyhow::Result<()> {
-    let mut by_h: std::collections::BTreeMap<String, (Vec<(f64, f64)>, Vec<(f64, f64)>)> =
-        Default::default();
+    let mut by_h: std::collections::BTreeMap<String, TrendPair> = Default::default();
     for (k, v) in studies {
         let Some(rest) = k.strip_prefix("trend-") else {
             continue;
@@ -429,28 +447,25 @@ fn write_trend_figures(
     if by_h.is_empty() {
         return Ok(());
     }
-    let mk =
-        |title: &str,
-         y: &str,
-         pick: &dyn Fn(&(Vec<(f64, f64)>, Vec<(f64, f64)>)) -> Vec<(f64, f64)>| Chart {
-            title: title.into(),
-            x_label: "f_s [Pa]".into(),
-            y_label: y.into(),
-            series: by_h
-                .iter()
-                .map(|(h, v)| {
-                    let mut p = pick(v);
-                    p.sort_by(|a, b| a.0.total_cmp(&b.0));
-                    Series {
-                        label: format!("h = {h}"),
-                        points: p,
-                        markers: false,
-                    }
-                })
-                .collect(),
-            boxes: vec![],
-            y_from_zero: true,
-        };
+    let mk = |title: &str, y: &str, pick: &dyn Fn(&TrendPair) -> Vec<(f64, f64)>| Chart {
+        title: title.into(),
+        x_label: "f_s [Pa]".into(),
+        y_label: y.into(),
+        series: by_h
+            .iter()
+            .map(|(h, v)| {
+                let mut p = pick(v);
+                p.sort_by(|a, b| a.0.total_cmp(&b.0));
+                Series {
+                    label: format!("h = {h}"),
+                    points: p,
+                    markers: false,
+                }
+            })
+            .collect(),
+        boxes: vec![],
+        y_from_zero: true,
+    };
     std::fs::write(
         out.join("reproduction-fig9.svg"),
         mk("Fig. 9: Γm against f_s", "Γm", &|v| v.0.clone()).to_svg(),

@@ -134,6 +134,13 @@ fn print_human(o: &RunOutcome) {
     );
     if let (Some([d1, d2]), Some(g)) = (o.spread_mm, o.gamma_m) {
         println!("spread       d1 = {d1:.1} mm, d2 = {d2:.1} mm, Gamma_m = {g:.3}");
+        if o.disintegrated == Some(true) {
+            println!(
+                "             the spread broke up into loose elements (largest cluster {:.0} % of them): \
+                 measured over all elements, ignoring the outermost 5 % per direction",
+                100.0 * o.main_body_fraction.unwrap_or(0.0)
+            );
+        }
     }
     if let Some(j) = o.jammed {
         match (o.funnel_time_s, o.r_m) {

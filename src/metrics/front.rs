@@ -43,6 +43,19 @@ pub fn front<'a>(
     bins: usize,
     stray_elements: usize,
 ) -> Front {
+    front_dropping(positions, r, quarter, bins, stray_elements, 0.0)
+}
+
+/// As [`front`], and also ignoring the outermost `drop_fraction` of the elements in each
+/// direction's strip (used when the flow has broken up and no main body is left).
+pub fn front_dropping<'a>(
+    positions: impl Iterator<Item = &'a Vector>,
+    r: Real,
+    quarter: bool,
+    bins: usize,
+    stray_elements: usize,
+    drop_fraction: Real,
+) -> Front {
     assert!(bins >= 4 && bins % 4 == 0, "bins must be a multiple of 4");
     let keep = stray_elements + 1;
     let q = bins / 4;
@@ -55,29 +68,26 @@ pub fn front<'a>(
         })
         .collect();
     let strip = 2.0 * r;
-    // Per direction, the `keep` largest projections in descending order.
-    let mut top: Vec<Vec<Real>> = vec![Vec::with_capacity(keep + 1); measured];
+    // Per direction, every projection within the strip.
+    let mut top: Vec<Vec<Real>> = vec![Vec::new(); measured];
     for p in positions {
         for (k, &(c, s)) in dirs.iter().enumerate() {
             let along = p.x * c + p.y * s;
             if along <= 0.0 || (p.y * c - p.x * s).abs() > strip {
                 continue;
             }
-            let t = &mut top[k];
-            let pos = t.partition_point(|&v| v >= along);
-            if pos < keep {
-                t.insert(pos, along);
-                t.truncate(keep);
-            }
+            top[k].push(along);
         }
     }
-    let radius_of = |t: &Vec<Real>| -> Real {
-        match t.len() {
-            0 => 0.0,
-            n => t[(keep - 1).min(n - 1)] + r,
+    let radius_of = |t: &mut Vec<Real>| -> Real {
+        if t.is_empty() {
+            return 0.0;
         }
+        t.sort_unstable_by(|a, b| b.total_cmp(a));
+        let skip = keep - 1 + (drop_fraction * t.len() as Real).ceil() as usize;
+        t[skip.min(t.len() - 1)] + r
     };
-    let measured_r: Vec<Real> = top.iter().map(radius_of).collect();
+    let measured_r: Vec<Real> = top.iter_mut().map(radius_of).collect();
     let radii: Vec<Real> = if quarter {
         // Mirror the first quadrant into the others.
         (0..bins)

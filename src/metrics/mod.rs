@@ -11,5 +11,5 @@ mod front;
 mod funnel;
 
 pub use arrest::Arrest;
-pub use front::{front, gamma_m, main_body, Front};
+pub use front::{front, front_dropping, gamma_m, main_body, Front};
 pub use funnel::{Discharge, DischargeState};

@@ -7,7 +7,7 @@ use std::fmt::Write;
 /// CSV with one row per sample; wall loads as `<wall>_fx,_fy,_fz` \[N\].
 pub fn samples_csv(samples: &[Sample], wall_names: &[String]) -> String {
     let mut s = String::from(
-        "t_s,phase,elements,front_radius_m,d1_m,d2_m,gamma_m,front_speed_m_s,discharged_mass_kg,kinetic_energy_j,max_overlap_ratio",
+        "t_s,phase,elements,front_radius_m,d1_m,d2_m,gamma_m,front_speed_m_s,discharged_mass_kg,kinetic_energy_j,max_overlap_ratio,main_body_fraction",
     );
     for w in wall_names {
         let _ = write!(s, ",{w}_fx_n,{w}_fy_n,{w}_fz_n");
@@ -20,7 +20,7 @@ pub fn samples_csv(samples: &[Sample], wall_names: &[String]) -> String {
             .unwrap_or_default();
         let _ = write!(
             s,
-            "{},{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{}",
             x.t,
             phase,
             x.elements,
@@ -31,7 +31,8 @@ pub fn samples_csv(samples: &[Sample], wall_names: &[String]) -> String {
             x.front_speed,
             x.discharged_mass,
             x.kinetic_energy,
-            x.max_overlap_ratio
+            x.max_overlap_ratio,
+            x.main_body_fraction
         );
         for l in &x.wall_loads {
             let _ = write!(s, ",{},{},{}", l[0], l[1], l[2]);
