@@ -19,6 +19,7 @@
 //! ```
 
 pub mod apparatus;
+pub mod calibrate;
 pub mod math;
 pub mod metrics;
 pub mod model;

@@ -17,6 +17,13 @@ pub struct Job {
     pub sets: Vec<String>,
 }
 
+/// Read the cached result of one job, if present (without running it).
+pub fn read_cached(dir: &Path, key: &str) -> Option<Cached> {
+    std::fs::read_to_string(path_of(dir, key))
+        .ok()
+        .and_then(|t| serde_json::from_str(&t).ok())
+}
+
 /// A cached result: the outcome, or the error of a run that failed (an honest result too).
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Cached {
@@ -45,6 +52,16 @@ fn path_of(dir: &Path, key: &str) -> PathBuf {
 
 /// Run the jobs with `workers` parallel runs of one thread each; results in `dir`.
 pub fn run_all(jobs: &[Job], workers: usize, dir: &Path) -> anyhow::Result<Vec<Cached>> {
+    run_all_threads(jobs, workers, 1, dir)
+}
+
+/// As [`run_all`] with `threads` threads per run (a sequential search uses every core).
+pub fn run_all_threads(
+    jobs: &[Job],
+    workers: usize,
+    threads: usize,
+    dir: &Path,
+) -> anyhow::Result<Vec<Cached>> {
     std::fs::create_dir_all(dir)?;
     // Validate every scenario first: a typo fails before hours of work.
     let scenarios: Vec<Scenario> = jobs
@@ -91,7 +108,7 @@ pub fn run_all(jobs: &[Job], workers: usize, dir: &Path) -> anyhow::Result<Vec<C
                         );
                         let t0 = Instant::now();
                         let pool = rayon::ThreadPoolBuilder::new()
-                            .num_threads(1)
+                            .num_threads(threads.max(1))
                             .build()
                             .expect("a pool");
                         let r: Result<RunOutcome, String> = pool.install(|| {

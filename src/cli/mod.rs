@@ -2,10 +2,12 @@
 
 mod batch;
 mod bench;
+mod calibrate;
 mod progress;
 mod reproduce;
 mod run;
 mod scenarios;
+mod sweep;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -31,6 +33,10 @@ enum Command {
     },
     /// Throughput benchmark on the peer problem (shared/peers/README.md).
     Bench(bench::BenchArgs),
+    /// Calibrate f_s (and h) from a measured mortar flow (and funnel time), the paper's Fig. 11.
+    Calibrate(calibrate::CalibrateArgs),
+    /// Run an f_s × h grid and draw the paper's Figs. 8–10 (or write a Slurm manifest).
+    Sweep(sweep::SweepArgs),
     /// Reproduce the paper's Table 2 (and, with --studies, the readings and trends).
     Reproduce(reproduce::ReproduceArgs),
 }
@@ -44,6 +50,8 @@ pub fn main() -> anyhow::Result<ExitCode> {
         Command::Scenario { name } => scenarios::print(&name),
         Command::Bench(a) => bench::bench(a),
         Command::Reproduce(a) => reproduce::reproduce(a),
+        Command::Calibrate(a) => calibrate::run(a),
+        Command::Sweep(a) => sweep::run(a),
     }
 }
 

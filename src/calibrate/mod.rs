@@ -1,0 +1,543 @@
+//! Calibration of f_s and h from lab tests (the paper's Fig. 11).
+//!
+//! The paper's procedure: h = 0.5; adjust f_s until the simulated mortar flow test matches the
+//! measured Γm; with that f_s adjust h until the simulated funnel matches Rm; repeat until both
+//! hold. Each adjustment is a one-dimensional root find on a monotone response — Γm falls with
+//! f_s, the funnel time rises with h — solved by [`solve_monotone`], a bracketing
+//! (Illinois regula falsi) search in log-parameter space. The simulations are behind the
+//! [`Response`] trait, so the procedure is tested on fast synthetic responses and run on the DEM.
+
+use crate::math::Real;
+
+/// What a trial run measured.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct Trial {
+    /// f_s \[Pa\].
+    pub f_s: Real,
+    /// h \[-\].
+    pub h: Real,
+    /// Measured quantity (Γm for the cone, funnel time \[s\] for the funnel).
+    pub value: Real,
+    /// Which test.
+    pub test: &'static str,
+    /// Wall-clock time of the run \[s\].
+    pub wall_time_s: Real,
+}
+
+/// Why a calibration stopped without a result.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum CalibrationError {
+    /// The target lies outside what the model reaches over the allowed parameter range.
+    #[error(
+        "the target {what} = {target:.4} is outside what the model reaches: {what} goes from {at_lo:.4} \
+         at {param} = {lo} to {at_hi:.4} at {param} = {hi}. {advice}"
+    )]
+    OutOfRange {
+        /// Measured quantity.
+        what: &'static str,
+        /// Parameter name.
+        param: &'static str,
+        /// Target value.
+        target: Real,
+        /// Lower parameter bound and the response there.
+        lo: Real,
+        /// Response at `lo`.
+        at_lo: Real,
+        /// Upper parameter bound.
+        hi: Real,
+        /// Response at `hi`.
+        at_hi: Real,
+        /// What to do.
+        advice: String,
+    },
+    /// A trial run failed.
+    #[error("trial run failed: {0}")]
+    Run(String),
+    /// No convergence within the allowed trials.
+    #[error("no convergence after {0} trials")]
+    NoConvergence(usize),
+}
+
+/// Result of a one-dimensional solve.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Solved {
+    /// Parameter value.
+    pub x: Real,
+    /// Response there.
+    pub y: Real,
+    /// Evaluations used.
+    pub evaluations: usize,
+}
+
+/// Settings of a one-dimensional solve.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Solve {
+    /// Target response.
+    pub target: Real,
+    /// Parameter bracket (lo, hi), both > 0.
+    pub bracket: (Real, Real),
+    /// Accepted |response − target|.
+    pub tol: Real,
+    /// First trial (inside the bracket), if any.
+    pub start: Option<Real>,
+    /// Most trials.
+    pub max_evaluations: usize,
+    /// Names for messages: (response, parameter).
+    pub names: (&'static str, &'static str),
+    /// Interpolate on ln(response + offset) instead of the response (a power-law response
+    /// becomes a straight line in ln–ln: Γm + 1 = d1 d2 / d0², funnel time t).
+    pub log_offset: Option<Real>,
+}
+
+/// Find x in the bracket with |f(x) − target| ≤ tol for a monotone f (either direction), by
+/// Illinois regula falsi on ln x (and on ln(f + offset) with `log_offset`), starting from `start`
+/// if given. A target outside what the bracket reaches is reported with both end values
+/// (`OutOfRange`), never chased.
+pub fn solve_monotone(
+    mut f: impl FnMut(Real) -> Result<Real, CalibrationError>,
+    s: &Solve,
+) -> Result<Solved, CalibrationError> {
+    let Solve {
+        target,
+        bracket: (lo, hi),
+        tol,
+        start,
+        max_evaluations,
+        names,
+        log_offset,
+    } = *s;
+    let tr = |y: Real| match log_offset {
+        Some(c) if y + c > 0.0 => (y + c).ln(),
+        Some(_) => Real::NEG_INFINITY,
+        None => y,
+    };
+    assert!(
+        lo > 0.0 && hi > lo,
+        "the bracket must be positive and ordered"
+    );
+    let mut evals = 0;
+    let mut eval = |x: Real, evals: &mut usize| -> Result<Real, CalibrationError> {
+        *evals += 1;
+        f(x)
+    };
+    // A start point first: when it is already within tolerance, one trial suffices.
+    let (a, fa, b, fb);
+    if let Some(s) = start.filter(|s| *s > lo && *s < hi) {
+        let fs = eval(s, &mut evals)?;
+        if (fs - target).abs() <= tol {
+            return Ok(Solved {
+                x: s,
+                y: fs,
+                evaluations: evals,
+            });
+        }
+        // Probe outward geometrically towards the target until it is bracketed.
+        let f_lo_side = {
+            let probe = (s * 0.5).max(lo);
+            (probe, eval(probe, &mut evals)?)
+        };
+        let increasing = f_lo_side.1 < fs;
+        let need_up = (target > fs) == increasing;
+        let (mut p, mut fp) = (s, fs);
+        let mut other = f_lo_side;
+        if need_up {
+            let mut step = 2.0;
+            loop {
+                let q = (p * step).min(hi);
+                let fq = eval(q, &mut evals)?;
+                if (fq - target).abs() <= tol {
+                    return Ok(Solved {
+                        x: q,
+                        y: fq,
+                        evaluations: evals,
+                    });
+                }
+                if (fq - target) * (fp - target) <= 0.0 {
+                    other = (q, fq);
+                    break;
+                }
+                if q >= hi {
+                    return Err(out_of_range(names, target, lo, f_lo_side.1, hi, fq));
+                }
+                p = q;
+                fp = fq;
+                step *= 2.0;
+                if evals >= max_evaluations {
+                    return Err(CalibrationError::NoConvergence(evals));
+                }
+            }
+        } else if (f_lo_side.1 - target).abs() <= tol {
+            return Ok(Solved {
+                x: f_lo_side.0,
+                y: f_lo_side.1,
+                evaluations: evals,
+            });
+        } else if (f_lo_side.1 - target) * (fs - target) > 0.0 {
+            // Further down.
+            let (mut p2, mut fp2) = f_lo_side;
+            loop {
+                let q = (p2 * 0.5).max(lo);
+                let fq = eval(q, &mut evals)?;
+                if (fq - target).abs() <= tol {
+                    return Ok(Solved {
+                        x: q,
+                        y: fq,
+                        evaluations: evals,
+                    });
+                }
+                if (fq - target) * (fp2 - target) <= 0.0 {
+                    p = p2;
+                    fp = fp2;
+                    other = (q, fq);
+                    break;
+                }
+                if q <= lo {
+                    return Err(out_of_range(names, target, lo, fq, hi, fs));
+                }
+                p2 = q;
+                fp2 = fq;
+                if evals >= max_evaluations {
+                    return Err(CalibrationError::NoConvergence(evals));
+                }
+            }
+        }
+        (a, fa, b, fb) = (p, fp, other.0, other.1);
+    } else {
+        a = lo;
+        fa = eval(lo, &mut evals)?;
+        b = hi;
+        fb = eval(hi, &mut evals)?;
+        for (x, y) in [(a, fa), (b, fb)] {
+            if (y - target).abs() <= tol {
+                return Ok(Solved {
+                    x,
+                    y,
+                    evaluations: evals,
+                });
+            }
+        }
+        if (fa - target) * (fb - target) > 0.0 {
+            return Err(out_of_range(names, target, lo, fa, hi, fb));
+        }
+    }
+    // Illinois regula falsi on u = ln x, g = tr(f) − tr(target).
+    let tt = tr(target);
+    let (mut ua, mut ga, mut ub, mut gb) = (a.ln(), tr(fa) - tt, b.ln(), tr(fb) - tt);
+    let mut side = 0i8;
+    while evals < max_evaluations {
+        let mut u = (ua * gb - ub * ga) / (gb - ga);
+        if !u.is_finite() || u <= ua.min(ub) || u >= ua.max(ub) {
+            u = 0.5 * (ua + ub);
+        }
+        let x = u.exp();
+        let y = eval(x, &mut evals)?;
+        if (y - target).abs() <= tol {
+            return Ok(Solved {
+                x,
+                y,
+                evaluations: evals,
+            });
+        }
+        let g = tr(y) - tt;
+        if g * gb < 0.0 {
+            // The root is between u and b: a takes b's place.
+            ua = ub;
+            ga = gb;
+            side = 0;
+        } else if side == 1 {
+            // b is replaced twice in a row: halve a's weight (Illinois).
+            ga *= 0.5;
+        } else {
+            side = 1;
+        }
+        ub = u;
+        gb = g;
+    }
+    Err(CalibrationError::NoConvergence(evals))
+}
+
+fn out_of_range(
+    names: (&'static str, &'static str),
+    target: Real,
+    lo: Real,
+    at_lo: Real,
+    hi: Real,
+    at_hi: Real,
+) -> CalibrationError {
+    CalibrationError::OutOfRange {
+        what: names.0,
+        param: names.1,
+        target,
+        lo,
+        at_lo,
+        hi,
+        at_hi,
+        advice: "Check the measurement and units, or widen the parameter range.".into(),
+    }
+}
+
+/// Γm of a spread: (d1 d2 − d0²) / d0² (all in the same unit).
+pub fn gamma_of(d1: Real, d2: Real, d0: Real) -> Real {
+    (d1 * d2 - d0 * d0) / (d0 * d0)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A synthetic cone response in the DEM's shape: Γm falls as a power of f_s.
+    fn gamma_of_fs(fs: Real) -> Real {
+        60.0 * fs.powf(-0.55) - 1.0
+    }
+
+    fn cone(target: Real, tol: Real, start: Option<Real>) -> Solve {
+        Solve {
+            target,
+            bracket: (1.0, 1000.0),
+            tol,
+            start,
+            max_evaluations: 40,
+            names: ("Γm", "f_s"),
+            log_offset: Some(1.0),
+        }
+    }
+
+    #[test]
+    fn finds_root_of_decreasing_response_in_few_evaluations() {
+        let target = 5.05;
+        let exact = ((target + 1.0) / 60.0 as Real).powf(-1.0 / 0.55);
+        let mut n = 0;
+        let r = solve_monotone(
+            |x| {
+                n += 1;
+                Ok(gamma_of_fs(x))
+            },
+            &cone(target, 0.05, None),
+        )
+        .unwrap();
+        assert!((r.y - target).abs() <= 0.05);
+        assert!((r.x / exact - 1.0).abs() < 0.02, "{} vs {exact}", r.x);
+        assert!(r.evaluations <= 5, "{} evaluations", r.evaluations);
+        assert_eq!(n, r.evaluations);
+    }
+
+    /// From two different starting points the same root is found within the tolerance.
+    #[test]
+    fn different_starts_agree() {
+        let target = 5.05;
+        let solve = |start| {
+            solve_monotone(|x| Ok(gamma_of_fs(x)), &cone(target, 0.02, Some(start))).unwrap()
+        };
+        let (a, b) = (solve(10.0), solve(400.0));
+        assert!((a.x / b.x - 1.0).abs() < 0.01, "{} vs {}", a.x, b.x);
+    }
+
+    /// An increasing response (funnel time against h) works the same way.
+    #[test]
+    fn increasing_response() {
+        let s = Solve {
+            target: 10.0,
+            bracket: (0.01, 0.99),
+            tol: 0.05,
+            start: Some(0.5),
+            max_evaluations: 30,
+            names: ("t", "h"),
+            log_offset: Some(0.0),
+        };
+        let r = solve_monotone(|h| Ok(2.0 + 20.0 * h * h), &s).unwrap();
+        assert!((r.y - 10.0).abs() <= 0.05);
+        assert!((r.x - (0.4f64).sqrt()).abs() < 0.01);
+    }
+
+    /// A target the model cannot reach is reported with the range it does reach.
+    #[test]
+    fn out_of_range_target_is_reported() {
+        let e = solve_monotone(|x| Ok(gamma_of_fs(x)), &cone(80.0, 0.05, None)).unwrap_err();
+        let msg = e.to_string();
+        assert!(matches!(e, CalibrationError::OutOfRange { .. }));
+        assert!(
+            msg.contains("outside what the model reaches") && msg.contains("f_s = 1"),
+            "{msg}"
+        );
+        let e = solve_monotone(|x| Ok(gamma_of_fs(x)), &cone(80.0, 0.05, Some(20.0))).unwrap_err();
+        assert!(matches!(e, CalibrationError::OutOfRange { .. }), "{e}");
+    }
+}
+
+/// Measured targets of a calibration.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct Targets {
+    /// Γm of the measured mortar flow.
+    pub gamma_m: Real,
+    /// Accepted |Γm − target|.
+    pub gamma_tol: Real,
+    /// Measured funnel time \[s\], if any (then h is calibrated too).
+    pub funnel_time: Option<Real>,
+    /// Accepted relative error of the funnel time \[-\].
+    pub time_rel_tol: Real,
+}
+
+/// Result of a calibration.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct Calibrated {
+    /// f_s \[Pa\].
+    pub f_s: Real,
+    /// h \[-\].
+    pub h: Real,
+    /// Γm at the result.
+    pub gamma_m: Real,
+    /// Funnel time at the result \[s\].
+    pub funnel_time: Option<Real>,
+    /// Every trial, in order.
+    pub trials: Vec<Trial>,
+    /// Rounds of the alternation (1 when h is fixed).
+    pub rounds: usize,
+}
+
+/// The paper's procedure (Fig. 11): h fixed at `start.1`, f_s solved on the cone's Γm; then,
+/// with a funnel time, h solved on the funnel with that f_s; repeated until both targets hold
+/// at the same (f_s, h) (at most `max_rounds`). `cone(f_s, h)` returns (Γm, wall seconds),
+/// `funnel(f_s, h)` the funnel time and wall seconds.
+pub fn calibrate(
+    mut cone: impl FnMut(Real, Real) -> Result<(Real, Real), CalibrationError>,
+    mut funnel: impl FnMut(Real, Real) -> Result<(Real, Real), CalibrationError>,
+    targets: &Targets,
+    start: (Real, Real),
+    fs_range: (Real, Real),
+    max_rounds: usize,
+) -> Result<Calibrated, CalibrationError> {
+    let mut trials: Vec<Trial> = Vec::new();
+    let (mut f_s, mut h) = start;
+    for round in 1..=max_rounds.max(1) {
+        let hh = h;
+        let solved = solve_monotone(
+            |fs| {
+                let (g, w) = cone(fs, hh)?;
+                trials.push(Trial {
+                    f_s: fs,
+                    h: hh,
+                    value: g,
+                    test: "mortar-cone",
+                    wall_time_s: w,
+                });
+                Ok(g)
+            },
+            &Solve {
+                target: targets.gamma_m,
+                bracket: fs_range,
+                tol: targets.gamma_tol,
+                start: Some(f_s),
+                max_evaluations: 12,
+                names: ("Γm", "f_s"),
+                log_offset: Some(1.0),
+            },
+        )?;
+        f_s = solved.x;
+        let gamma = solved.y;
+        let Some(t_target) = targets.funnel_time else {
+            return Ok(Calibrated {
+                f_s,
+                h,
+                gamma_m: gamma,
+                funnel_time: None,
+                trials,
+                rounds: round,
+            });
+        };
+        let fs_now = f_s;
+        let solved_h = solve_monotone(
+            |hv| {
+                let (t, w) = funnel(fs_now, hv)?;
+                trials.push(Trial {
+                    f_s: fs_now,
+                    h: hv,
+                    value: t,
+                    test: "mortar-funnel",
+                    wall_time_s: w,
+                });
+                Ok(t)
+            },
+            &Solve {
+                target: t_target,
+                bracket: (0.01, 0.99),
+                tol: targets.time_rel_tol * t_target,
+                start: Some(h),
+                max_evaluations: 12,
+                names: ("funnel time", "h"),
+                log_offset: Some(0.0),
+            },
+        )?;
+        let h_new = solved_h.x;
+        // Both hold when h did not move the cone off its target.
+        let (g_check, w) = if (h_new - h).abs() < 1e-12 {
+            (gamma, 0.0)
+        } else {
+            let r = cone(f_s, h_new)?;
+            trials.push(Trial {
+                f_s,
+                h: h_new,
+                value: r.0,
+                test: "mortar-cone",
+                wall_time_s: r.1,
+            });
+            r
+        };
+        let _ = w;
+        h = h_new;
+        if (g_check - targets.gamma_m).abs() <= targets.gamma_tol {
+            return Ok(Calibrated {
+                f_s,
+                h,
+                gamma_m: g_check,
+                funnel_time: Some(solved_h.y),
+                trials,
+                rounds: round,
+            });
+        }
+    }
+    Err(CalibrationError::NoConvergence(trials.len()))
+}
+
+#[cfg(test)]
+mod procedure_tests {
+    use super::*;
+
+    /// Synthetic responses shaped like the paper's Figs. 9–10: Γm set by f_s (weakly by h), the
+    /// funnel time by both. The alternation converges in a few rounds, and a second calibration
+    /// from a different start lands on the same parameters within tolerance.
+    #[test]
+    fn alternation_converges_from_different_starts() {
+        let cone = |fs: Real, h: Real| Ok((60.0 * fs.powf(-0.55) * (1.1 - 0.2 * h) - 1.0, 0.0));
+        let funnel = |fs: Real, h: Real| Ok((2.0 + 0.05 * fs + 12.0 * h, 0.0));
+        let targets = Targets {
+            gamma_m: 5.05,
+            gamma_tol: 0.02,
+            funnel_time: Some(10.0),
+            time_rel_tol: 0.01,
+        };
+        let a = calibrate(cone, funnel, &targets, (10.0, 0.5), (1.0, 1000.0), 6).unwrap();
+        let b = calibrate(cone, funnel, &targets, (200.0, 0.2), (1.0, 1000.0), 6).unwrap();
+        assert!((a.f_s / b.f_s - 1.0).abs() < 0.02, "{} vs {}", a.f_s, b.f_s);
+        assert!((a.h - b.h).abs() < 0.02, "{} vs {}", a.h, b.h);
+        assert!(
+            a.rounds <= 4 && a.trials.len() <= 24,
+            "{} rounds, {} trials",
+            a.rounds,
+            a.trials.len()
+        );
+        // Without a funnel time h stays where it started.
+        let c = calibrate(
+            cone,
+            funnel,
+            &Targets {
+                funnel_time: None,
+                ..targets
+            },
+            (10.0, 0.5),
+            (1.0, 1000.0),
+            6,
+        )
+        .unwrap();
+        assert_eq!(c.h, 0.5);
+    }
+}

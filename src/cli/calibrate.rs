@@ -1,0 +1,192 @@
+//! `scmflow calibrate --spread-mm D [--spread2-mm D2] [--funnel-time-s T] ...`: the paper's
+//! parameter selection (Fig. 11) on the DEM.
+
+use super::batch::{run_all_threads, Job};
+use clap::Args;
+use scmflow::calibrate::{calibrate, gamma_of, CalibrationError, Targets};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(Args, Debug)]
+pub struct CalibrateArgs {
+    /// Measured mortar-flow spread d1 [mm].
+    #[arg(long, value_name = "MM")]
+    pub spread_mm: f64,
+    /// Measured perpendicular spread d2 [mm] (default: equal to d1).
+    #[arg(long, value_name = "MM")]
+    pub spread2_mm: Option<f64>,
+    /// Measured funnel time [s]; with it h is calibrated too (else h stays at --h).
+    #[arg(long, value_name = "S")]
+    pub funnel_time_s: Option<f64>,
+    /// Accepted spread error, relative [-] (default 1 %).
+    #[arg(long, default_value_t = 0.01)]
+    pub tolerance: f64,
+    /// Accepted funnel-time error, relative [-].
+    #[arg(long, default_value_t = 0.03)]
+    pub time_tolerance: f64,
+    /// Starting f_s [Pa].
+    #[arg(long, default_value_t = 50.0)]
+    pub start_fs: f64,
+    /// Starting (and, without a funnel time, fixed) h.
+    #[arg(long, default_value_t = 0.5)]
+    pub h: f64,
+    /// Cone scenario (built-in or file).
+    #[arg(long, default_value = "mortar-cone")]
+    pub cone: String,
+    /// Funnel scenario (built-in or file).
+    #[arg(long, default_value = "mortar-funnel")]
+    pub funnel: String,
+    /// Extra `--set` for every trial.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
+    /// Print JSON (`f_s_pa`, `h`, `gamma_m`, `r_m`, `trials`).
+    #[arg(long)]
+    pub json: bool,
+    /// Trial runs are cached here (a repeated calibration reuses them) and the result written.
+    #[arg(long, value_name = "DIR", default_value = "calibration")]
+    pub out: PathBuf,
+    /// Threads per trial run (0 = all cores).
+    #[arg(long, default_value_t = 0)]
+    pub threads: usize,
+}
+
+pub fn run(a: CalibrateArgs) -> anyhow::Result<ExitCode> {
+    let d2 = a.spread2_mm.unwrap_or(a.spread_mm);
+    anyhow::ensure!(
+        a.spread_mm.is_finite() && a.spread_mm > 100.0,
+        "--spread-mm must exceed the cone's 100 mm base, got {}",
+        a.spread_mm
+    );
+    anyhow::ensure!(
+        d2.is_finite() && d2 > 0.0,
+        "--spread2-mm must be positive, got {d2}"
+    );
+    anyhow::ensure!(
+        a.tolerance > 0.0 && a.tolerance < 0.5,
+        "--tolerance must be in (0, 0.5), got {}",
+        a.tolerance
+    );
+    if let Some(t) = a.funnel_time_s {
+        anyhow::ensure!(
+            t.is_finite() && t > 0.0,
+            "--funnel-time-s must be positive, got {t}"
+        );
+    }
+    scmflow::model::params::check_h("--h", a.h).map_err(anyhow::Error::msg)?;
+    let threads = if a.threads == 0 {
+        std::thread::available_parallelism()
+            .map(|n| n.get())
+            .unwrap_or(1)
+    } else {
+        a.threads
+    };
+    let dir = a.out.join("runs");
+    let target_g = gamma_of(a.spread_mm, d2, 100.0);
+    // Γm of a spread that is off by the tolerance.
+    let gamma_tol = gamma_of(
+        a.spread_mm * (1.0 + a.tolerance),
+        d2 * (1.0 + a.tolerance),
+        100.0,
+    ) - target_g;
+    let targets = Targets {
+        gamma_m: target_g,
+        gamma_tol,
+        funnel_time: a.funnel_time_s,
+        time_rel_tol: a.time_tolerance,
+    };
+    eprintln!(
+        "calibrating: target Γm = {target_g:.3} (± {gamma_tol:.3}){}",
+        a.funnel_time_s
+            .map(|t| format!(", funnel time {t} s (± {:.0} %)", 100.0 * a.time_tolerance))
+            .unwrap_or_default()
+    );
+    let run_one = |scenario: &str,
+                   kind: &str,
+                   fs: f64,
+                   h: f64|
+     -> Result<(serde_json::Value, f64), CalibrationError> {
+        let mut sets = a.set.clone();
+        sets.push(format!("f_s={fs}"));
+        sets.push(format!("h={h}"));
+        let job = Job {
+            key: format!("{kind}-fs-{fs:.5}-h-{h:.5}"),
+            scenario: scenario.to_string(),
+            sets,
+        };
+        let r = run_all_threads(&[job], 1, threads, &dir)
+            .map_err(|e| CalibrationError::Run(e.to_string()))?;
+        let c = &r[0];
+        if let Some(e) = &c.error {
+            return Err(CalibrationError::Run(e.clone()));
+        }
+        Ok((
+            c.outcome.clone().unwrap_or_default(),
+            c.f64("wall_time_s").unwrap_or(0.0),
+        ))
+    };
+    let cone = |fs: f64, h: f64| {
+        let (o, w) = run_one(&a.cone, "cone", fs, h)?;
+        let g = o
+            .get("gamma_m")
+            .and_then(|v| v.as_f64())
+            .ok_or_else(|| CalibrationError::Run("no Γm".into()))?;
+        eprintln!("  trial  cone    f_s = {fs:9.3} Pa  h = {h:.3}  Γm = {g:7.3}  ({w:.0} s)");
+        Ok((g, w))
+    };
+    let funnel = |fs: f64, h: f64| {
+        let (o, w) = run_one(&a.funnel, "funnel", fs, h)?;
+        if o.get("jammed").and_then(|v| v.as_bool()) == Some(true) {
+            return Err(CalibrationError::Run(format!(
+                "the funnel jammed at f_s = {fs}, h = {h}: no funnel time"
+            )));
+        }
+        let t = o
+            .get("funnel_time_s")
+            .and_then(|v| v.as_f64())
+            .ok_or_else(|| {
+                CalibrationError::Run(format!("the funnel did not empty at f_s = {fs}, h = {h}"))
+            })?;
+        eprintln!(
+            "  trial  funnel  f_s = {fs:9.3} Pa  h = {h:.3}  t = {t:7.3} s  Rm = {:.3}  ({w:.0} s)",
+            10.0 / t
+        );
+        Ok((t, w))
+    };
+    let start = std::time::Instant::now();
+    let result = calibrate(cone, funnel, &targets, (a.start_fs, a.h), (1.0, 2000.0), 5);
+    let out = match result {
+        Ok(c) => c,
+        Err(e) => anyhow::bail!("calibration failed: {e}"),
+    };
+    let json = serde_json::json!({
+        "f_s_pa": out.f_s,
+        "h": out.h,
+        "gamma_m": out.gamma_m,
+        "funnel_time_s": out.funnel_time,
+        "r_m": out.funnel_time.map(|t| 10.0 / t),
+        "trials": out.trials,
+        "rounds": out.rounds,
+        "target_gamma_m": target_g,
+        "wall_time_s": start.elapsed().as_secs_f64(),
+    });
+    std::fs::create_dir_all(&a.out)?;
+    std::fs::write(
+        a.out.join("calibration.json"),
+        serde_json::to_string_pretty(&json)?,
+    )?;
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&json)?);
+    } else {
+        println!(
+            "f_s = {:.3} Pa, h = {:.3}: Γm = {:.3} (target {target_g:.3}){} after {} trials in {} round(s), {:.0} s",
+            out.f_s,
+            out.h,
+            out.gamma_m,
+            out.funnel_time.map(|t| format!(", t = {t:.2} s, Rm = {:.3}", 10.0 / t)).unwrap_or_default(),
+            out.trials.len(),
+            out.rounds,
+            start.elapsed().as_secs_f64()
+        );
+    }
+    Ok(ExitCode::SUCCESS)
+}
