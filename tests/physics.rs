@@ -304,3 +304,39 @@ fn shear_force_caps_at_strength() {
         }
     }
 }
+
+/// Contact history survives a neighbour-list rebuild and the spatial reorder that comes with it:
+/// the same joined pairs, by stable id, with the same shear-spring history (bit for bit, the sign
+/// following the pair's orientation).
+#[test]
+fn contact_history_survives_rebuild_and_reorder() {
+    let mut w = world(100.0, 0.5, vec![plate()]);
+    w.set_gravity(Vector::new(2.0, 1.0, -9.81));
+    let mut pts = Vec::new();
+    for i in 0..6 {
+        for j in 0..6 {
+            for k in 0..4 {
+                pts.push(Vector::new(
+                    i as Real * 0.005,
+                    j as Real * 0.005,
+                    0.0025 + k as Real * 0.005,
+                ));
+            }
+        }
+    }
+    // Reverse the order so the first rebuild's reorder really permutes the elements.
+    pts.reverse();
+    w.add_elements(&pts);
+    for _ in 0..10_000 {
+        w.step().unwrap();
+    }
+    let before = w.joined_contacts();
+    assert!(before.len() > 100, "too few contacts: {}", before.len());
+    assert!(
+        before.iter().any(|c| c.2.norm() > 0.0),
+        "no shear history to carry"
+    );
+    w.rebuild_now();
+    let after = w.joined_contacts();
+    assert_eq!(before, after);
+}

@@ -798,6 +798,35 @@ impl World {
         self.row_start.len()
     }
 
+    /// Rebuild the neighbour list now (elements are reordered; contact history is carried over).
+    pub fn rebuild_now(&mut self) {
+        self.rebuild();
+    }
+
+    /// Joined element–element contacts by stable ids: (lower id, higher id, shear history seen
+    /// from the lower id's element), sorted.
+    pub fn joined_contacts(&self) -> Vec<(u32, u32, Vector)> {
+        let mut v = Vec::new();
+        for i in 0..self
+            .bodies
+            .len()
+            .min(self.row_start.len().saturating_sub(1))
+        {
+            for p in &self.pairs[self.row_start[i] as usize..self.row_start[i + 1] as usize] {
+                if p.bonded {
+                    let (a, b) = (self.ids[i], self.ids[p.j as usize]);
+                    v.push(if a < b {
+                        (a, b, p.shear)
+                    } else {
+                        (b, a, -p.shear)
+                    });
+                }
+            }
+        }
+        v.sort_by_key(|e| (e.0, e.1));
+        v
+    }
+
     /// Candidate pairs in the Verlet list.
     pub fn pair_count(&self) -> usize {
         self.pairs.len()
