@@ -521,6 +521,24 @@ pub const BUILTINS: &[(&str, &str)] = &[
     ),
 ];
 
+/// The TOML text of a built-in scenario (with its comments), or an error listing the built-ins.
+pub fn builtin_text(name: &str) -> Result<&'static str, ScenarioError> {
+    BUILTINS
+        .iter()
+        .find(|(n, _)| *n == name)
+        .map(|(_, t)| *t)
+        .ok_or_else(|| {
+            ScenarioError::NotFound(format!(
+                "no built-in scenario `{name}`; built-ins: {}",
+                BUILTINS
+                    .iter()
+                    .map(|(n, _)| *n)
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ))
+        })
+}
+
 /// A scenario: its TOML table (for `--set` and printing) and the parsed, validated config.
 #[derive(Clone, Debug)]
 pub struct Scenario {
@@ -549,21 +567,7 @@ impl Scenario {
 
     /// A built-in scenario by name.
     pub fn builtin(name: &str) -> Result<Self, ScenarioError> {
-        let text = BUILTINS
-            .iter()
-            .find(|(n, _)| *n == name)
-            .map(|(_, t)| *t)
-            .ok_or_else(|| {
-                ScenarioError::NotFound(format!(
-                    "no built-in scenario `{name}`; built-ins: {}",
-                    BUILTINS
-                        .iter()
-                        .map(|(n, _)| *n)
-                        .collect::<Vec<_>>()
-                        .join(", ")
-                ))
-            })?;
-        Self::from_toml(name, text)
+        Self::from_toml(name, builtin_text(name)?)
     }
 
     /// A built-in name or a path to a TOML file.

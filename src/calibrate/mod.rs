@@ -30,7 +30,7 @@ pub enum CalibrationError {
     /// The target lies outside what the model reaches over the allowed parameter range.
     #[error(
         "the target {what} = {target:.4} is outside what the model reaches: {what} goes from {at_lo:.4} \
-         at {param} = {lo} to {at_hi:.4} at {param} = {hi}. {advice}"
+         at {param} = {lo} to {at_hi:.4} at {param} = {hi} (the search reached a bound of the allowed range). {advice}"
     )]
     OutOfRange {
         /// Measured quantity.
@@ -136,71 +136,57 @@ pub fn solve_monotone(
             let probe = (s * 0.5).max(lo);
             (probe, eval(probe, &mut evals)?)
         };
-        let increasing = f_lo_side.1 < fs;
-        let need_up = (target > fs) == increasing;
-        let (mut p, mut fp) = (s, fs);
-        let mut other = f_lo_side;
-        if need_up {
-            let mut step = 2.0;
-            loop {
-                let q = (p * step).min(hi);
-                let fq = eval(q, &mut evals)?;
-                if (fq - target).abs() <= tol {
-                    return Ok(Solved {
-                        x: q,
-                        y: fq,
-                        evaluations: evals,
-                    });
-                }
-                if (fq - target) * (fp - target) <= 0.0 {
-                    other = (q, fq);
-                    break;
-                }
-                if q >= hi {
-                    return Err(out_of_range(names, target, lo, f_lo_side.1, hi, fq));
-                }
-                p = q;
-                fp = fq;
-                step *= 2.0;
-                if evals >= max_evaluations {
-                    return Err(CalibrationError::NoConvergence(evals));
-                }
-            }
-        } else if (f_lo_side.1 - target).abs() <= tol {
+        if (f_lo_side.1 - target).abs() <= tol {
             return Ok(Solved {
                 x: f_lo_side.0,
                 y: f_lo_side.1,
                 evaluations: evals,
             });
-        } else if (f_lo_side.1 - target) * (fs - target) > 0.0 {
-            // Further down.
-            let (mut p2, mut fp2) = f_lo_side;
-            loop {
-                let q = (p2 * 0.5).max(lo);
-                let fq = eval(q, &mut evals)?;
-                if (fq - target).abs() <= tol {
-                    return Ok(Solved {
-                        x: q,
-                        y: fq,
-                        evaluations: evals,
-                    });
-                }
-                if (fq - target) * (fp2 - target) <= 0.0 {
-                    p = p2;
-                    fp = fp2;
-                    other = (q, fq);
-                    break;
-                }
-                if q <= lo {
-                    return Err(out_of_range(names, target, lo, fq, hi, fs));
-                }
-                p2 = q;
-                fp2 = fq;
-                if evals >= max_evaluations {
-                    return Err(CalibrationError::NoConvergence(evals));
-                }
+        }
+        let increasing = f_lo_side.1 < fs;
+        let up = (target > fs) == increasing;
+        // Start from the evaluated point nearest the target's side.
+        let (mut p, mut fp) = if up { (s, fs) } else { f_lo_side };
+        let mut bracket = None;
+        if !up && (f_lo_side.1 - target) * (fs - target) <= 0.0 {
+            bracket = Some(((s, fs), f_lo_side));
+        }
+        let mut factor: Real = if up { 2.0 } else { 0.5 };
+        while bracket.is_none() {
+            let q = if up {
+                (p * factor).min(hi)
+            } else {
+                (p * factor).max(lo)
+            };
+            let fq = eval(q, &mut evals)?;
+            if (fq - target).abs() <= tol {
+                return Ok(Solved {
+                    x: q,
+                    y: fq,
+                    evaluations: evals,
+                });
+            }
+            if (fq - target) * (fp - target) <= 0.0 {
+                bracket = Some(((p, fp), (q, fq)));
+                break;
+            }
+            if q >= hi || q <= lo {
+                // Report the evaluated points that span the range reached.
+                let ((x0, f0), (x1, f1)) = if up {
+                    (f_lo_side, (q, fq))
+                } else {
+                    ((q, fq), (s, fs))
+                };
+                return Err(out_of_range(names, target, x0, f0, x1, f1));
+            }
+            p = q;
+            fp = fq;
+            factor *= if up { 2.0 } else { 0.5 };
+            if evals >= max_evaluations {
+                return Err(CalibrationError::NoConvergence(evals));
             }
         }
+        let ((p, fp), other) = bracket.expect("bracketed");
         (a, fa, b, fb) = (p, fp, other.0, other.1);
     } else {
         a = lo;

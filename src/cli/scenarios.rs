@@ -12,18 +12,6 @@ pub fn list() -> anyhow::Result<ExitCode> {
 }
 
 pub fn print(name: &str) -> anyhow::Result<ExitCode> {
-    match BUILTINS.iter().find(|(n, _)| *n == name) {
-        Some((_, text)) => {
-            print!("{text}");
-            Ok(ExitCode::SUCCESS)
-        }
-        None => anyhow::bail!(
-            "no built-in scenario `{name}`; built-ins: {}",
-            BUILTINS
-                .iter()
-                .map(|(n, _)| *n)
-                .collect::<Vec<_>>()
-                .join(", ")
-        ),
-    }
+    print!("{}", scmflow::scenario::builtin_text(name)?);
+    Ok(ExitCode::SUCCESS)
 }
