@@ -9,7 +9,10 @@
 //! [`fill_to_count`] uses a face-centred lattice whose spacing is searched so that the
 //! levelled mould holds exactly the number of elements of its volume at the paper's bulk
 //! density (the denser interior makes up for the wall layer). Sites are jittered by at most the
-//! gap between neighbours, so the fill starts without overlaps and settles into contact.
+//! gap between neighbours, so the fill starts without significant overlaps and settles into
+//! contact — but never by less than [`MIN_JITTER`]·r: where the mould can only be filled at the
+//! densest spacing (neighbours touching), a zero jitter would make every seed give the same run.
+//! The floor costs overlaps of at most ≈ 0.4 % of r, which the settling phase absorbs.
 
 use crate::math::{Real, Vector};
 
@@ -45,6 +48,10 @@ pub fn bcc_spacing(r: Real, void_ratio: Real) -> Real {
     (2.0 * v / (1.0 - void_ratio)).cbrt()
 }
 
+/// Smallest jitter of a site, as a fraction of r: enough for different seeds to give different
+/// realisations of a chaotic flow.
+pub const MIN_JITTER: Real = 1e-3;
+
 /// Sites of a face-centred cubic lattice with nearest-neighbour distance `nn` in the quadrant
 /// x, y ≥ r, kept where `inside` holds, up to `extent` (x, y half-extents and the top z),
 /// mirrored into four quadrants for a full model (with the same jitter: the full fill is exactly
@@ -58,7 +65,8 @@ pub fn fcc_fill(
     inside: &dyn Fn(&Vector) -> bool,
 ) -> Vec<Vector> {
     let a = nn * std::f64::consts::SQRT_2;
-    let jitter = (0.04 * r).min(0.45 * (nn - 2.0 * r)).max(0.0);
+    // Two neighbours moved within cubes of half-width J close by at most 2√3 J: J ≤ gap / (2√3).
+    let jitter = (0.04 * r).min(0.28 * (nn - 2.0 * r)).max(MIN_JITTER * r);
     let basis = [
         (0.0, 0.0, 0.0),
         (0.5, 0.5, 0.0),
@@ -154,11 +162,11 @@ mod tests {
     }
 
     /// The mass-targeted fill of a cylinder holds the intended count within one layer's worth
-    /// and no two sites overlap.
+    /// and no two sites overlap by more than the jitter floor allows (2·√3·MIN_JITTER·r).
     #[test]
     fn fill_hits_target_without_overlap() {
         let r = 0.0025;
-        let (rad, h) = (0.08, 0.05);
+        let (rad, h) = (0.12, 0.06);
         let inside = |p: &Vector| (p.x.hypot(p.y)) <= rad - r && p.z >= r && p.z <= h + 0.01;
         let vol = std::f64::consts::PI * rad * rad * h / 4.0;
         let target =
@@ -179,9 +187,35 @@ mod tests {
         );
         for (k, a) in pts.iter().enumerate() {
             for b in &pts[k + 1..] {
-                assert!((a - b).norm() >= 2.0 * r * (1.0 - 1e-9), "overlap");
+                let floor = 2.0 * 3f64.sqrt() * MIN_JITTER * r;
+                assert!((a - b).norm() >= 2.0 * r - floor - 1e-12, "overlap");
             }
         }
+    }
+
+    /// Different seeds give different fills even at the densest spacing (the jitter floor).
+    #[test]
+    fn seeds_differ_at_the_densest_spacing() {
+        let r = 0.0025;
+        let inside = |p: &Vector| p.x.hypot(p.y) <= 0.02 && p.z <= 0.02;
+        let a = fcc_fill(
+            2.0 * r,
+            r,
+            Vector::new(0.02, 0.02, 0.02),
+            true,
+            &mut Rng::new(1),
+            &inside,
+        );
+        let b = fcc_fill(
+            2.0 * r,
+            r,
+            Vector::new(0.02, 0.02, 0.02),
+            true,
+            &mut Rng::new(2),
+            &inside,
+        );
+        assert_eq!(a.len(), b.len());
+        assert!(a.iter().zip(&b).any(|(p, q)| p != q));
     }
 
     #[test]

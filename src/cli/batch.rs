@@ -24,10 +24,18 @@ pub fn read_cached(dir: &Path, key: &str) -> Option<Cached> {
         .and_then(|t| serde_json::from_str(&t).ok())
 }
 
+/// Revision of the engine's results: bumped whenever a change alters what a run computes
+/// (a cached result of another revision is run again).
+pub const RESULTS_REVISION: u32 = 2;
+
 /// A cached result: the outcome, or the error of a run that failed (an honest result too).
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Cached {
     pub key: String,
+    #[serde(default)]
+    pub revision: u32,
+    #[serde(default)]
+    pub version: String,
     pub scenario_toml: String,
     pub outcome: Option<serde_json::Value>,
     pub error: Option<String>,
@@ -90,7 +98,7 @@ pub fn run_all_threads(
                 let cached = std::fs::read_to_string(&p)
                     .ok()
                     .and_then(|t| serde_json::from_str::<Cached>(&t).ok())
-                    .filter(|c| c.scenario_toml == toml);
+                    .filter(|c| c.scenario_toml == toml && c.revision == RESULTS_REVISION);
                 let c = match cached {
                     Some(c) => {
                         eprintln!(
@@ -117,6 +125,8 @@ pub fn run_all_threads(
                         });
                         let c = Cached {
                             key: job.key.clone(),
+                            revision: RESULTS_REVISION,
+                            version: env!("CARGO_PKG_VERSION").to_string(),
                             scenario_toml: toml,
                             outcome: r
                                 .as_ref()

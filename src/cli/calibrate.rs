@@ -45,9 +45,14 @@ pub struct CalibrateArgs {
     /// Trial runs are cached here (a repeated calibration reuses them) and the result written.
     #[arg(long, value_name = "DIR", default_value = "calibration")]
     pub out: PathBuf,
-    /// Threads per trial run (0 = all cores).
+    /// Threads per trial run (0 = all cores; with --ensemble, runs go in parallel instead).
     #[arg(long, default_value_t = 0)]
     pub threads: usize,
+    /// Realisations per trial (seeds 1..N): the trial's response is their mean. The DEM is
+    /// chaotic (a single cone run scatters by ≈ 4 % in spread), so N > 1 makes the response
+    /// smooth enough for the tolerance.
+    #[arg(long, default_value_t = 1)]
+    pub ensemble: usize,
 }
 
 pub fn run(a: CalibrateArgs) -> anyhow::Result<ExitCode> {
@@ -100,57 +105,104 @@ pub fn run(a: CalibrateArgs) -> anyhow::Result<ExitCode> {
             .map(|t| format!(", funnel time {t} s (± {:.0} %)", 100.0 * a.time_tolerance))
             .unwrap_or_default()
     );
+    anyhow::ensure!(
+        a.ensemble >= 1,
+        "--ensemble must be >= 1, got {}",
+        a.ensemble
+    );
+    // One trial = `ensemble` runs differing by seed; returns each run's outcome and the wall time.
     let run_one = |scenario: &str,
                    kind: &str,
                    fs: f64,
                    h: f64|
-     -> Result<(serde_json::Value, f64), CalibrationError> {
-        let mut sets = a.set.clone();
-        sets.push(format!("f_s={fs}"));
-        sets.push(format!("h={h}"));
-        let job = Job {
-            key: format!("{kind}-fs-{fs:.5}-h-{h:.5}"),
-            scenario: scenario.to_string(),
-            sets,
+     -> Result<(Vec<serde_json::Value>, f64), CalibrationError> {
+        let jobs: Vec<Job> = (1..=a.ensemble)
+            .map(|seed| {
+                let mut sets = a.set.clone();
+                sets.push(format!("f_s={fs}"));
+                sets.push(format!("h={h}"));
+                sets.push(format!("seed={seed}"));
+                Job {
+                    key: format!("{kind}-fs-{fs:.5}-h-{h:.5}-seed-{seed}"),
+                    scenario: scenario.to_string(),
+                    sets,
+                }
+            })
+            .collect();
+        let (workers, per_run) = if a.ensemble > 1 {
+            (threads, 1)
+        } else {
+            (1, threads)
         };
-        let r = run_all_threads(&[job], 1, threads, &dir)
+        let t0 = std::time::Instant::now();
+        let r = run_all_threads(&jobs, workers, per_run, &dir)
             .map_err(|e| CalibrationError::Run(e.to_string()))?;
-        let c = &r[0];
-        if let Some(e) = &c.error {
-            return Err(CalibrationError::Run(e.clone()));
+        let mut outs = Vec::new();
+        for c in &r {
+            if let Some(e) = &c.error {
+                return Err(CalibrationError::Run(e.clone()));
+            }
+            outs.push(c.outcome.clone().unwrap_or_default());
         }
-        Ok((
-            c.outcome.clone().unwrap_or_default(),
-            c.f64("wall_time_s").unwrap_or(0.0),
-        ))
+        Ok((outs, t0.elapsed().as_secs_f64()))
+    };
+    let mean_sd = |v: &[f64]| {
+        let n = v.len() as f64;
+        let m = v.iter().sum::<f64>() / n;
+        let sd = if v.len() > 1 {
+            (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0)).sqrt()
+        } else {
+            0.0
+        };
+        (m, sd)
     };
     let cone = |fs: f64, h: f64| {
-        let (o, w) = run_one(&a.cone, "cone", fs, h)?;
-        let g = o
-            .get("gamma_m")
-            .and_then(|v| v.as_f64())
-            .ok_or_else(|| CalibrationError::Run("no Γm".into()))?;
-        eprintln!("  trial  cone    f_s = {fs:9.3} Pa  h = {h:.3}  Γm = {g:7.3}  ({w:.0} s)");
-        Ok((g, w))
+        let (outs, w) = run_one(&a.cone, "cone", fs, h)?;
+        let g: Vec<f64> = outs
+            .iter()
+            .filter_map(|o| o.get("gamma_m").and_then(|v| v.as_f64()))
+            .collect();
+        if g.len() != outs.len() {
+            return Err(CalibrationError::Run("a cone run gave no Γm".into()));
+        }
+        let (m, sd) = mean_sd(&g);
+        let spread = if g.len() > 1 {
+            format!(" ± {sd:.3} (n = {})", g.len())
+        } else {
+            String::new()
+        };
+        eprintln!(
+            "  trial  cone    f_s = {fs:9.3} Pa  h = {h:.3}  Γm = {m:7.3}{spread}  ({w:.0} s)"
+        );
+        Ok((m, w))
     };
     let funnel = |fs: f64, h: f64| {
-        let (o, w) = run_one(&a.funnel, "funnel", fs, h)?;
-        if o.get("jammed").and_then(|v| v.as_bool()) == Some(true) {
-            return Err(CalibrationError::Run(format!(
-                "the funnel jammed at f_s = {fs}, h = {h}: no funnel time"
-            )));
+        let (outs, w) = run_one(&a.funnel, "funnel", fs, h)?;
+        let mut t = Vec::new();
+        for o in &outs {
+            if o.get("jammed").and_then(|v| v.as_bool()) == Some(true) {
+                return Err(CalibrationError::Run(format!(
+                    "the funnel jammed at f_s = {fs}, h = {h}: no funnel time"
+                )));
+            }
+            t.push(
+                o.get("funnel_time_s")
+                    .and_then(|v| v.as_f64())
+                    .ok_or_else(|| {
+                        CalibrationError::Run(format!(
+                            "the funnel did not empty at f_s = {fs}, h = {h}"
+                        ))
+                    })?,
+            );
         }
-        let t = o
-            .get("funnel_time_s")
-            .and_then(|v| v.as_f64())
-            .ok_or_else(|| {
-                CalibrationError::Run(format!("the funnel did not empty at f_s = {fs}, h = {h}"))
-            })?;
-        eprintln!(
-            "  trial  funnel  f_s = {fs:9.3} Pa  h = {h:.3}  t = {t:7.3} s  Rm = {:.3}  ({w:.0} s)",
-            10.0 / t
-        );
-        Ok((t, w))
+        let (m, sd) = mean_sd(&t);
+        let spread = if t.len() > 1 {
+            format!(" ± {sd:.3}")
+        } else {
+            String::new()
+        };
+        eprintln!("  trial  funnel  f_s = {fs:9.3} Pa  h = {h:.3}  t = {m:7.3}{spread} s  Rm = {:.3}  ({w:.0} s)", 10.0 / m);
+        Ok((m, w))
     };
     let start = std::time::Instant::now();
     let result = calibrate(cone, funnel, &targets, (a.start_fs, a.h), (1.0, 2000.0), 5);
@@ -167,6 +219,7 @@ pub fn run(a: CalibrateArgs) -> anyhow::Result<ExitCode> {
         "trials": out.trials,
         "rounds": out.rounds,
         "target_gamma_m": target_g,
+        "ensemble": a.ensemble,
         "wall_time_s": start.elapsed().as_secs_f64(),
     });
     std::fs::create_dir_all(&a.out)?;
