@@ -215,36 +215,17 @@ pub fn reproduce(a: ReproduceArgs) -> anyhow::Result<ExitCode> {
                 ));
             }
         }
-        jobs.push(ctx.job(
-            "reading-tensile-dashpot",
-            "mortar-cone",
-            &["tensile_dashpot=true".into(), fs_set(fs_c)],
-        ));
-        jobs.push(ctx.job(
-            "reading-stiffness-area",
-            "mortar-cone",
-            &["stiffness=area".into(), fs_set(fs_c)],
-        ));
-        jobs.push(ctx.job(
-            "reading-stiffness-bar",
-            "mortar-cone",
-            &["stiffness=bar".into(), fs_set(fs_c)],
-        ));
-        jobs.push(ctx.job(
-            "symmetry-full",
-            "mortar-cone",
-            &["symmetry=full".into(), fs_set(fs_c)],
-        ));
-        jobs.push(ctx.job(
-            "symmetry-quarter",
-            "mortar-cone",
-            &["symmetry=quarter".into(), fs_set(fs_c)],
-        ));
-        jobs.push(ctx.job(
-            "dt-half",
-            "mortar-cone",
-            &["dt_safety=0.05".into(), fs_set(fs_c)],
-        ));
+        // One-option variations of the mortar cone at the calibrated f_s.
+        for (key, option) in [
+            ("reading-tensile-dashpot", "tensile_dashpot=true"),
+            ("reading-stiffness-area", "stiffness=area"),
+            ("reading-stiffness-bar", "stiffness=bar"),
+            ("symmetry-full", "symmetry=full"),
+            ("symmetry-quarter", "symmetry=quarter"),
+            ("dt-half", "dt_safety=0.05"),
+        ] {
+            jobs.push(ctx.job(key, "mortar-cone", &[option.into(), fs_set(fs_c)]));
+        }
         let trend_fs = [fs_c / 2.0, fs_c, fs_c * 2.0];
         let trend_h = [0.2, 0.5, 0.8];
         for f in trend_fs {
