@@ -3,9 +3,9 @@
 //! The paper's procedure: h = 0.5; adjust f_s until the simulated mortar flow test matches the
 //! measured Γm; with that f_s adjust h until the simulated funnel matches Rm; repeat until both
 //! hold. Each adjustment is a one-dimensional root find on a monotone response — Γm falls with
-//! f_s, the funnel time rises with h — solved by [`solve_monotone`], a bracketing
-//! (Illinois regula falsi) search in log-parameter space. The simulations are behind the
-//! [`Response`] trait, so the procedure is tested on fast synthetic responses and run on the DEM.
+//! f_s, the funnel time is monotone in h — solved by [`solve_monotone`], a bracketing
+//! (Illinois regula falsi) search in log-parameter space. The simulations are behind closures,
+//! so the procedure is tested on fast synthetic responses and run on the DEM by the CLI.
 
 use crate::math::Real;
 

@@ -1,10 +1,10 @@
 //! The DEM world: elements, walls, contact store and the time step.
 //!
 //! One step (velocity Verlet, as LAMMPS' `fix nve/sphere`):
-//! 1. half kick + drift of every element with last step's forces ([`World::kick_drift`]);
+//! 1. half kick + drift of every element with last step's forces (`World::kick_drift`);
 //! 2. walls move with their prescribed velocities;
 //! 3. the neighbour list is rebuilt when an element or a wall may have moved half a skin
-//!    ([`World::rebuild`], in `neighbor.rs`): elements leaving the domain are removed and counted,
+//!    (`World::rebuild`, in `neighbor.rs`): elements leaving the domain are removed and counted,
 //!    elements are reordered by cell for cache locality, contact history is carried over;
 //! 4. pair pass: every candidate pair (i < j) evaluates the contact law once and stores its force
 //!    and torque in the pair record (parallel over blocks of rows, no shared writes);
