@@ -458,6 +458,16 @@ fn write_trend_figures(
     Ok(())
 }
 
+/// "d1 × d2" of a `spread_mm` array, rounded to mm.
+fn spread_text(v: &serde_json::Value) -> Option<String> {
+    let a = v.as_array()?;
+    Some(format!(
+        "{:.0} × {:.0}",
+        a.first()?.as_f64().unwrap_or(0.0),
+        a.get(1)?.as_f64().unwrap_or(0.0)
+    ))
+}
+
 fn fmt_opt(v: Option<f64>, digits: usize) -> String {
     v.map(|x| format!("{x:.digits$}"))
         .unwrap_or_else(|| "—".into())
@@ -482,13 +492,7 @@ fn markdown(
             if r["test"] == "mortar-funnel" {
                 continue;
             }
-            let sp = r["spread_mm"].as_array().map(|a| {
-                format!(
-                    "{:.0} × {:.0}",
-                    a[0].as_f64().unwrap_or(0.0),
-                    a[1].as_f64().unwrap_or(0.0)
-                )
-            });
+            let sp = spread_text(&r["spread_mm"]);
             let _ = writeln!(
                 s,
                 "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
@@ -576,13 +580,7 @@ fn markdown(
             if v.is_null() {
                 continue;
             }
-            let sp = v["spread_mm"].as_array().map(|a| {
-                format!(
-                    "{:.0} × {:.0}",
-                    a[0].as_f64().unwrap_or(0.0),
-                    a[1].as_f64().unwrap_or(0.0)
-                )
-            });
+            let sp = spread_text(&v["spread_mm"]);
             let _ = writeln!(
                 s,
                 "| {k} | {} | {} | {} | {} | {} | {} | {} | {} |",

@@ -138,25 +138,22 @@ pub fn run(a: SweepArgs) -> anyhow::Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
+/// The value of the last `KEY=VALUE` for `key` in a job's sets (NaN if absent).
+fn set_value(sets: &[String], key: &str) -> f64 {
+    sets.iter()
+        .rev()
+        .find_map(|s| s.strip_prefix(key).and_then(|r| r.strip_prefix('=')))
+        .and_then(|v| v.parse::<f64>().ok())
+        .unwrap_or(f64::NAN)
+}
+
 fn write_table(a: &SweepArgs, jobs: &[Job], results: &[Option<Cached>]) -> anyhow::Result<()> {
     let mut csv = String::from("test,f_s_pa,h,d1_mm,d2_mm,gamma_m,funnel_time_s,r_m,jammed,end_reason,elements,wall_time_s,error\n");
     let mut rows = Vec::new();
     let mut missing = 0;
     for (j, r) in jobs.iter().zip(results) {
-        let f = j
-            .sets
-            .iter()
-            .rev()
-            .find_map(|s| s.strip_prefix("f_s="))
-            .and_then(|v| v.parse::<f64>().ok())
-            .unwrap_or(f64::NAN);
-        let h = j
-            .sets
-            .iter()
-            .rev()
-            .find_map(|s| s.strip_prefix("h="))
-            .and_then(|v| v.parse::<f64>().ok())
-            .unwrap_or(f64::NAN);
+        let f = set_value(&j.sets, "f_s");
+        let h = set_value(&j.sets, "h");
         let Some(c) = r else {
             missing += 1;
             continue;
