@@ -20,6 +20,8 @@
 
 pub mod apparatus;
 pub mod calibrate;
+pub mod cosim;
+pub mod fmi;
 pub mod math;
 pub mod metrics;
 pub mod model;

@@ -565,6 +565,12 @@ impl Scenario {
         Ok(s)
     }
 
+    /// A scenario from a validated configuration (re-validated on the way).
+    pub fn from_config(cfg: ScenarioConfig) -> Self {
+        let text = toml::to_string(&cfg).expect("a configuration serialises");
+        Self::from_toml(&cfg.name, &text).expect("a validated configuration stays valid")
+    }
+
     /// A built-in scenario by name.
     pub fn builtin(name: &str) -> Result<Self, ScenarioError> {
         Self::from_toml(name, builtin_text(name)?)

@@ -13,7 +13,7 @@ use crate::scenario::{Scenario, ScenarioConfig};
 use serde::Serialize;
 
 /// Phase of the procedure (the catalogue's `phase` output uses these numbers).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Phase {
     /// Settling in the closed mould.
@@ -45,7 +45,7 @@ impl Phase {
 }
 
 /// Metrics at one instant.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, serde::Deserialize)]
 pub struct Sample {
     /// Simulated time \[s\].
     pub t: Real,
@@ -79,7 +79,7 @@ pub struct Sample {
 }
 
 /// Why a run ended.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum EndReason {
     /// The front arrested.
@@ -156,8 +156,9 @@ pub struct RunOutcome {
 }
 
 /// One run of a scenario.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct Simulation {
+    #[serde(with = "crate::cosim::toml_config")]
     cfg: ScenarioConfig,
     world: World,
     kind: Kind,
@@ -592,6 +593,44 @@ impl Simulation {
             k_n: mat.k_n(),
             threads: rayon::current_num_threads(),
         }
+    }
+
+    /// Funnel time once known \[s\].
+    pub fn funnel_time(&self) -> Option<Real> {
+        self.discharge.funnel_time
+    }
+
+    /// Downward force of the material on the mould (cone, pipe) or on the funnel's walls
+    /// (everything but the gate) in `s`, for the full apparatus \[N\].
+    pub fn mould_load(&self, s: &Sample) -> Real {
+        let walls = self.world.walls();
+        let pick = |k: usize| match &self.kind {
+            Kind::Cone { mould, .. } => k == *mould,
+            Kind::Funnel { gates, .. } => !gates.contains(&k) && !walls[k].symmetry,
+            Kind::Block { .. } => false,
+        };
+        self.downward(s, pick)
+    }
+
+    /// Downward force of the material on the base plate (cone, pipe, block) or on the gate
+    /// (funnel) in `s`, for the full apparatus \[N\].
+    pub fn plate_load(&self, s: &Sample) -> Real {
+        let pick = |k: usize| match &self.kind {
+            Kind::Cone { plate, .. } | Kind::Block { plate } => k == *plate,
+            Kind::Funnel { gates, .. } => gates.contains(&k),
+        };
+        self.downward(s, pick)
+    }
+
+    fn downward(&self, s: &Sample, pick: impl Fn(usize) -> bool) -> Real {
+        let f: Real = s
+            .wall_loads
+            .iter()
+            .enumerate()
+            .filter(|(k, _)| pick(*k))
+            .map(|(_, l)| -l[2])
+            .sum();
+        f * self.symmetry_factor()
     }
 
     /// Names of the walls, aligned with [`Sample::wall_loads`].

@@ -2,5 +2,8 @@
 //! checks and its tolerance.
 
 mod cli;
+mod cosim;
+mod fmu;
 mod physics;
+mod python;
 mod runs;

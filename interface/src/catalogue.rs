@@ -11,6 +11,8 @@ use serde::Serialize;
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "camelCase")]
 pub enum Causality {
+    /// The independent variable (simulated time).
+    Independent,
     /// Fixed or tunable parameter.
     Parameter,
     /// Input, may change at every communication point.
@@ -106,11 +108,52 @@ const fn var(
     }
 }
 
+/// An integer variable (otherwise as [`var`]).
+#[allow(clippy::too_many_arguments)]
+const fn int(
+    value_reference: u32,
+    name: &'static str,
+    causality: Causality,
+    variability: Variability,
+    start: f64,
+    min: f64,
+    max: f64,
+    scenario_path: &'static str,
+    description: &'static str,
+) -> Variable {
+    let mut v = var(
+        value_reference,
+        name,
+        "1",
+        causality,
+        variability,
+        start,
+        min,
+        max,
+        scenario_path,
+        description,
+    );
+    v.kind = VariableType::Int64;
+    v
+}
+
 use Causality::*;
 use Variability::*;
 
 /// Every variable, ordered by value reference.
 pub const CATALOGUE: &[Variable] = &[
+    var(
+        0,
+        "time",
+        "s",
+        Independent,
+        Continuous,
+        0.0,
+        0.0,
+        1.0e5,
+        "",
+        "Simulated time",
+    ),
     // Parameters and inputs.
     var(
         1,
@@ -172,10 +215,9 @@ pub const CATALOGUE: &[Variable] = &[
         "procedure.rest_time",
         "Rest between filling and release",
     ),
-    var(
+    int(
         6,
         "seed",
-        "1",
         Parameter,
         Fixed,
         1.0,
@@ -315,7 +357,7 @@ pub const CATALOGUE: &[Variable] = &[
         -1.0e6,
         1.0e6,
         "",
-        "Vertical force of the material on the mould (or funnel walls)",
+        "Downward force of the material on the mould (funnel: its walls), full apparatus",
     ),
     var(
         110,
@@ -327,12 +369,11 @@ pub const CATALOGUE: &[Variable] = &[
         -1.0e6,
         1.0e6,
         "",
-        "Vertical force of the material on the base plate (or gate)",
+        "Downward force of the material on the base plate (funnel: the gate), full apparatus",
     ),
-    var(
+    int(
         111,
         "phase",
-        "1",
         Output,
         Discrete,
         0.0,
@@ -341,10 +382,9 @@ pub const CATALOGUE: &[Variable] = &[
         "",
         "0 filling, 1 resting, 2 releasing, 3 flowing, 4 arrested, 5 empty, 6 jammed, 7 stopped",
     ),
-    var(
+    int(
         112,
         "elements",
-        "1",
         Output,
         Discrete,
         0.0,
@@ -365,7 +405,44 @@ pub const CATALOGUE: &[Variable] = &[
         "",
         "Largest overlap seen so far, as a fraction of the element radius",
     ),
+    Variable {
+        len: FRONT_BINS,
+        ..var(
+            114,
+            "front_radii",
+            "m",
+            Output,
+            Continuous,
+            0.0,
+            0.0,
+            1.0e3,
+            "",
+            "Flow-front radius per angular bin (10 degree bins from +x, counter-clockwise; a quarter model fills bins 0-8 and mirrors them)",
+        )
+    },
+    Variable {
+        kind: VariableType::Boolean,
+        ..var(
+            115,
+            "test_ended",
+            "1",
+            Output,
+            Discrete,
+            0.0,
+            0.0,
+            1.0,
+            "",
+            "The test has ended (arrest, funnel empty or jammed, time limit, stop)",
+        )
+    },
 ];
+
+/// Number of scalar values a variable occupies in a get/set buffer (its array length).
+pub fn values_of(vrs: &[u32]) -> Option<usize> {
+    vrs.iter()
+        .map(|vr| by_value_reference(*vr).map(|v| v.len))
+        .sum()
+}
 
 /// Short names accepted by `--set` besides dotted scenario paths.
 pub fn by_name(name: &str) -> Option<&'static Variable> {
@@ -389,6 +466,9 @@ mod tests {
                 assert_ne!(a.name, b.name);
             }
             assert!(a.min <= a.start && a.start <= a.max, "{}", a.name);
+            if a.kind != VariableType::Float64 {
+                assert_eq!(a.start.fract(), 0.0, "{}", a.name);
+            }
         }
     }
 }

@@ -7,4 +7,4 @@
 
 pub mod catalogue;
 
-pub use catalogue::{Causality, Variability, Variable, VariableType, CATALOGUE};
+pub use catalogue::{Causality, Variability, Variable, VariableType, CATALOGUE, FRONT_BINS};

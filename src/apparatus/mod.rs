@@ -15,7 +15,7 @@ use crate::model::{auto_dt, Aabb, ModelError, Shape, StabilityLimits, Wall, Worl
 use crate::scenario::{ApparatusConfig, ScenarioConfig, Symmetry};
 
 /// Which wall plays which role.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub enum Kind {
     /// Mould on a plate: lifted at release.
     Cone {

@@ -3,6 +3,7 @@
 mod batch;
 mod bench;
 mod calibrate;
+mod fmu;
 mod progress;
 mod reproduce;
 mod run;
@@ -37,6 +38,8 @@ enum Command {
     Calibrate(calibrate::CalibrateArgs),
     /// Run an f_s × h grid and draw the paper's Figs. 8–10 (or write a Slurm manifest).
     Sweep(sweep::SweepArgs),
+    /// Build a Co-Simulation FMU (FMI 3.0 or 2.0) of a scenario.
+    Fmu(fmu::FmuArgs),
     /// Reproduce the paper's Table 2 (and, with --studies, the readings and trends).
     Reproduce(reproduce::ReproduceArgs),
 }
@@ -52,6 +55,7 @@ pub fn main() -> anyhow::Result<ExitCode> {
         Command::Reproduce(a) => reproduce::reproduce(a),
         Command::Calibrate(a) => calibrate::run(a),
         Command::Sweep(a) => sweep::run(a),
+        Command::Fmu(a) => fmu::run(a),
     }
 }
 

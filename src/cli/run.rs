@@ -3,6 +3,7 @@
 use super::progress::Progress;
 use anyhow::Context;
 use clap::Args;
+use scmflow::cosim::Component;
 use scmflow::report::timeseries;
 use scmflow::scenario::Scenario;
 use scmflow::sim::{RunOutcome, Simulation};
@@ -52,24 +53,28 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
             "--until must be a positive time in seconds, got {u}"
         );
     }
-    let mut sim = Simulation::new(&sc)?;
-    if let Some(u) = a.until {
-        sim.set_until(u);
-    }
+    // Every front end steps the engine through the co-simulation component.
+    let mut comp = Component::new(&sc);
+    comp.enter_initialization_mode(0.0, a.until)?;
+    comp.exit_initialization_mode()?;
     let mut bar = Progress::new(a.quiet || a.json);
-    let end = sim.end_time();
+    let step = sc.config().procedure.output_interval;
     let result = (|| -> anyhow::Result<RunOutcome> {
-        while !sim.phase().is_final() {
-            let next = (sim.time() + sc.config().procedure.output_interval).min(end);
-            sim.advance_to(next)?;
+        loop {
+            let r = comp.do_step(comp.time(), step)?;
+            let sim = comp.simulation().expect("stepping");
             let phase = format!("{:?}", sim.phase()).to_lowercase();
-            bar.update(sim.time(), end, sim.world().steps, &phase);
+            bar.update(sim.time(), sim.end_time(), sim.world().steps, &phase);
+            if r.terminate_simulation {
+                break;
+            }
         }
-        Ok(sim.outcome())
+        Ok(comp.outcome().expect("stepping"))
     })();
     bar.finish();
+    let sim = comp.simulation().expect("stepping");
     if let Some(dir) = &a.out {
-        write_outputs(dir, &sim, result.as_ref().ok())?;
+        write_outputs(dir, sim, result.as_ref().ok())?;
     }
     let out = result?;
     if a.json {

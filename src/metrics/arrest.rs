@@ -4,7 +4,7 @@
 use crate::math::Real;
 
 /// Arrest detector, fed one (time, front speed) sample at a time.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Arrest {
     /// Threshold speed \[m/s\].
     pub speed: Real,

@@ -10,7 +10,7 @@
 use crate::math::Real;
 
 /// State of the discharge.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum DischargeState {
     /// Gate closed.
@@ -24,7 +24,7 @@ pub enum DischargeState {
 }
 
 /// Discharge tracker, fed one sample at a time.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Discharge {
     /// Levelled fill mass \[kg\].
     pub initial_mass: Real,

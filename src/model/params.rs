@@ -195,7 +195,7 @@ pub fn check_h(field: &str, v: Real) -> Result<(), String> {
 }
 
 /// Everything one contact-law evaluation needs \[SI\]. Computed once at set-up.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ContactParams {
     /// Normal stiffness \[N/m\].
     pub k_n: Real,

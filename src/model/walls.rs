@@ -202,7 +202,7 @@ fn frustum_query(base: &Vector, r0: Real, r1: Real, hgt: Real, x: &Vector) -> Op
 }
 
 /// A rigid wall and its contact parameters.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Wall {
     /// Name used in messages and wall-load outputs (`mould`, `plate`, `gate`, …).
     pub name: String,

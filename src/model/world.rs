@@ -67,7 +67,7 @@ impl Aabb {
 }
 
 /// Validated parameters of a world.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct WorldParams {
     /// Material and model options.
     pub material: MaterialParams,
@@ -110,7 +110,7 @@ pub enum ModelError {
 }
 
 /// Kinematic state of one element \[SI\] (what the pair pass reads; loads live apart).
-#[derive(Clone, Copy, Debug, PartialEq, Default)]
+#[derive(Clone, Copy, Debug, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 #[repr(C)]
 pub struct Body {
     /// Position of the centre \[m\].
@@ -122,7 +122,7 @@ pub struct Body {
 }
 
 /// Force and torque of one evaluation \[N\], \[N·m\].
-#[derive(Clone, Copy, Debug, PartialEq, Default)]
+#[derive(Clone, Copy, Debug, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 #[repr(C)]
 pub struct Load {
     /// Force \[N\].
@@ -132,7 +132,7 @@ pub struct Load {
 }
 
 /// A candidate pair (i < j) of the Verlet list and its contact history.
-#[derive(Clone, Copy, Debug, PartialEq, Default)]
+#[derive(Clone, Copy, Debug, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 pub struct Pair {
     /// Index of the partner j (> the row's i).
     pub j: u32,
@@ -143,7 +143,7 @@ pub struct Pair {
 }
 
 /// A candidate element–wall contact and its history.
-#[derive(Clone, Copy, Debug, PartialEq, Default)]
+#[derive(Clone, Copy, Debug, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 pub struct WallContact {
     /// Wall index.
     pub wall: u16,
@@ -154,7 +154,7 @@ pub struct WallContact {
 }
 
 /// Wall-clock seconds spent in each stage of the step (counters, not log lines).
-#[derive(Clone, Copy, Debug, PartialEq, Default, serde::Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 pub struct StageTimes {
     /// Kick and drift.
     pub integrate_s: f64,
@@ -167,7 +167,7 @@ pub struct StageTimes {
 }
 
 /// Counts of elements removed from the domain.
-#[derive(Clone, Copy, Debug, PartialEq, Default, serde::Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 pub struct Removed {
     /// Left through the bottom of the domain.
     pub below: usize,
@@ -176,7 +176,7 @@ pub struct Removed {
 }
 
 /// Per-block results of the element pass, reduced in block order.
-#[derive(Clone, Copy, Debug, Default)]
+#[derive(Clone, Copy, Debug, Default, serde::Serialize, serde::Deserialize)]
 pub(crate) struct BlockStats {
     pub kinetic: Real,
     pub max_overlap: Real,
@@ -201,7 +201,7 @@ impl<T> SharedMut<T> {
 }
 
 /// The DEM world. Cloning it is a full snapshot (rollback).
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct World {
     pub(crate) params: WorldParams,
     pub(crate) ee: ContactParams,

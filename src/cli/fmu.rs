@@ -1,0 +1,66 @@
+//! `scmflow fmu <SCENARIO> -o FILE.fmu [--fmi-version 3|2] [--set K=V]... [--library PATH]`
+
+use anyhow::Context;
+use clap::Args;
+use scmflow::fmi::package::build_fmu;
+use scmflow::fmi::xml::FmiVersion;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(Args, Debug)]
+pub struct FmuArgs {
+    /// Built-in scenario name or a TOML file; packed into the FMU as its resource.
+    pub scenario: String,
+    /// The FMU file to write.
+    #[arg(short, long, value_name = "FILE.fmu")]
+    pub output: PathBuf,
+    /// FMI version of the package: 3 (FMI 3.0) or 2 (FMI 2.0), both Co-Simulation.
+    #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u8).range(2..=3))]
+    pub fmi_version: u8,
+    /// Override a scenario value before packing (as for `run`). Repeatable.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
+    /// The shared library to pack (default: libscmflow.so next to this executable).
+    #[arg(long, value_name = "PATH")]
+    pub library: Option<PathBuf>,
+}
+
+/// The cdylib built with this binary.
+fn default_library() -> anyhow::Result<PathBuf> {
+    let exe = std::env::current_exe().context("cannot locate the scmflow executable")?;
+    let dir = exe.parent().context("the executable has no directory")?;
+    for d in [dir.to_path_buf(), dir.join("..")] {
+        let p = d.join("libscmflow.so");
+        if p.exists() {
+            return Ok(p);
+        }
+    }
+    anyhow::bail!(
+        "libscmflow.so not found next to {} — build it with `cargo build --release` (the library is a cdylib of the scmflow package) or pass --library",
+        exe.display()
+    )
+}
+
+pub fn run(a: FmuArgs) -> anyhow::Result<ExitCode> {
+    let sc = super::run::load(&a.scenario, &a.set)?;
+    let lib = match a.library {
+        Some(p) => p,
+        None => default_library()?,
+    };
+    let version = if a.fmi_version == 2 {
+        FmiVersion::V2
+    } else {
+        FmiVersion::V3
+    };
+    let bytes = build_fmu(&sc, version, &lib).map_err(anyhow::Error::msg)?;
+    std::fs::write(&a.output, &bytes)
+        .with_context(|| format!("cannot write {}", a.output.display()))?;
+    println!(
+        "wrote {} (FMI {}.0 Co-Simulation, scenario {}, {:.1} MB)",
+        a.output.display(),
+        a.fmi_version,
+        sc.config().name,
+        bytes.len() as f64 / 1e6
+    );
+    Ok(ExitCode::SUCCESS)
+}

@@ -1,0 +1,792 @@
+//! The FMI 3.0 Co-Simulation C ABI. All 75 `fmi3*` functions of `fmi3Functions.h` are
+//! exported (importers such as FMPy resolve every one); the Model Exchange, Scheduled
+//! Execution, clock and derivative ones answer `fmi3Error` with a logged reason.
+#![allow(non_snake_case, clippy::missing_safety_doc, clippy::too_many_arguments)]
+
+use super::types::*;
+use super::{c_str, cstring, guard, into_ptr, load_resource, slice, slice_mut, Instance, Logger};
+use crate::cosim::{Component, ComponentSnapshot, Intermediate};
+use std::ffi::{c_char, c_void};
+
+pub(crate) struct Log3 {
+    cb: fmi3LogMessageCallback,
+    env: fmi3InstanceEnvironment,
+}
+
+impl Logger for Log3 {
+    fn log(&self, status: i32, category: &str, message: &str) {
+        if let Some(f) = self.cb {
+            let (c, m) = (cstring(category), cstring(message));
+            // SAFETY: the importer's callback with its own environment and valid C strings.
+            unsafe { f(self.env, status, c.as_ptr(), m.as_ptr()) };
+        }
+    }
+}
+
+pub(crate) struct Fmu3 {
+    inst: Instance<Log3>,
+    intermediate: fmi3IntermediateUpdateCallback,
+    early_return_allowed: bool,
+}
+
+type Inst = Fmu3;
+
+/// Run `f` on the instance; null instance → Error, panic → Fatal.
+unsafe fn with(instance: fmi3Instance, f: impl FnOnce(&mut Inst) -> fmi3Status) -> fmi3Status {
+    if instance.is_null() {
+        return FMI3_ERROR;
+    }
+    guard(FMI3_FATAL, || f(&mut *(instance as *mut Inst)))
+}
+
+fn status<T>(i: &mut Inst, r: Result<T, crate::cosim::FmiError>) -> fmi3Status {
+    match r {
+        Ok(_) => FMI3_OK,
+        Err(e) => {
+            i.inst.error(&e);
+            FMI3_ERROR
+        }
+    }
+}
+
+fn refuse(i: &mut Inst, what: &str) -> fmi3Status {
+    let m = format!(
+        "{}: {what} is not supported by this Co-Simulation FMU",
+        i.inst.name
+    );
+    i.inst.logger.log(FMI3_ERROR, "logStatusError", &m);
+    i.inst.last_error = Some(m);
+    FMI3_ERROR
+}
+
+fn bad_args(i: &mut Inst, call: &str) -> fmi3Status {
+    let m = format!(
+        "{}: {call}: a null array was passed with a non-zero length",
+        i.inst.name
+    );
+    i.inst.logger.log(FMI3_ERROR, "logStatusError", &m);
+    FMI3_ERROR
+}
+
+#[no_mangle]
+pub extern "C" fn fmi3GetVersion() -> *const c_char {
+    c"3.0".as_ptr()
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3SetDebugLogging(
+    instance: fmi3Instance,
+    logging_on: fmi3Boolean,
+    _n: usize,
+    _categories: *const fmi3String,
+) -> fmi3Status {
+    with(instance, |i| {
+        i.inst.logging_on = logging_on;
+        FMI3_OK
+    })
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3InstantiateCoSimulation(
+    instance_name: fmi3String,
+    instantiation_token: fmi3String,
+    resource_path: fmi3String,
+    _visible: fmi3Boolean,
+    logging_on: fmi3Boolean,
+    event_mode_used: fmi3Boolean,
+    early_return_allowed: fmi3Boolean,
+    _required_intermediate: *const fmi3ValueReference,
+    _n_required: usize,
+    instance_environment: fmi3InstanceEnvironment,
+    log_message: fmi3LogMessageCallback,
+    intermediate_update: fmi3IntermediateUpdateCallback,
+) -> fmi3Instance {
+    let log = Log3 {
+        cb: log_message,
+        env: instance_environment,
+    };
+    guard(std::ptr::null_mut(), || {
+        let name = c_str(instance_name).unwrap_or("scmflow").to_string();
+        let fail = |m: String| {
+            log.log(FMI3_ERROR, "logStatusError", &format!("{name}: {m}"));
+            std::ptr::null_mut()
+        };
+        if event_mode_used {
+            return fail("event mode is not supported (hasEventMode = false)".into());
+        }
+        let Some(dir) = c_str(resource_path) else {
+            return fail("no resource path given".into());
+        };
+        let (sc, text) = match load_resource(std::path::Path::new(dir)) {
+            Ok(x) => x,
+            Err(m) => return fail(m),
+        };
+        let want = super::token(&text);
+        match c_str(instantiation_token) {
+            Some(t) if t == want => {}
+            t => {
+                return fail(format!(
+                    "instantiation token {t:?} does not match this FMU's {want} (model description and resources come from different builds)"
+                ))
+            }
+        }
+        into_ptr(Fmu3 {
+            inst: Instance {
+                comp: Component::new(&sc),
+                name,
+                logger: log,
+                logging_on,
+                last_error: None,
+            },
+            intermediate: intermediate_update,
+            early_return_allowed,
+        })
+    })
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3FreeInstance(instance: fmi3Instance) {
+    if !instance.is_null() {
+        guard((), || drop(Box::from_raw(instance as *mut Inst)));
+    }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3EnterInitializationMode(
+    instance: fmi3Instance,
+    _tolerance_defined: fmi3Boolean,
+    _tolerance: fmi3Float64,
+    start_time: fmi3Float64,
+    stop_time_defined: fmi3Boolean,
+    stop_time: fmi3Float64,
+) -> fmi3Status {
+    with(instance, |i| {
+        let r = i
+            .inst
+            .comp
+            .enter_initialization_mode(start_time, stop_time_defined.then_some(stop_time));
+        status(i, r)
+    })
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3ExitInitializationMode(instance: fmi3Instance) -> fmi3Status {
+    with(instance, |i| {
+        i.inst.progress("logProgress", "filling the apparatus");
+        let r = i.inst.comp.exit_initialization_mode();
+        if r.is_ok() {
+            let n = i.inst.comp.get("elements").unwrap_or(0.0);
+            i.inst
+                .progress("logProgress", &format!("filled with {n} elements"));
+        }
+        status(i, r)
+    })
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3EnterEventMode(instance: fmi3Instance) -> fmi3Status {
+    with(instance, |i| refuse(i, "event mode"))
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3Terminate(instance: fmi3Instance) -> fmi3Status {
+    with(instance, |i| {
+        let r = i.inst.comp.terminate();
+        status(i, r)
+    })
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3Reset(instance: fmi3Instance) -> fmi3Status {
+    with(instance, |i| {
+        i.inst.comp.reset();
+        FMI3_OK
+    })
+}
+
+macro_rules! unsupported_get_set {
+    ($($get:ident $set:ident $t:ty, $what:literal;)*) => {$(
+        #[no_mangle]
+        pub unsafe extern "C" fn $get(instance: fmi3Instance, _vr: *const fmi3ValueReference, _nvr: usize, _v: *mut $t, _n: usize) -> fmi3Status {
+            with(instance, |i| refuse(i, concat!("a ", $what, " variable (this FMU has none)")))
+        }
+        #[no_mangle]
+        pub unsafe extern "C" fn $set(instance: fmi3Instance, _vr: *const fmi3ValueReference, _nvr: usize, _v: *const $t, _n: usize) -> fmi3Status {
+            with(instance, |i| refuse(i, concat!("a ", $what, " variable (this FMU has none)")))
+        }
+    )*};
+}
+unsupported_get_set! {
+    fmi3GetFloat32 fmi3SetFloat32 fmi3Float32, "Float32";
+    fmi3GetInt8 fmi3SetInt8 fmi3Int8, "Int8";
+    fmi3GetUInt8 fmi3SetUInt8 fmi3UInt8, "UInt8";
+    fmi3GetInt16 fmi3SetInt16 fmi3Int16, "Int16";
+    fmi3GetUInt16 fmi3SetUInt16 fmi3UInt16, "UInt16";
+    fmi3GetInt32 fmi3SetInt32 fmi3Int32, "Int32";
+    fmi3GetUInt32 fmi3SetUInt32 fmi3UInt32, "UInt32";
+    fmi3GetUInt64 fmi3SetUInt64 fmi3UInt64, "UInt64";
+    fmi3GetString fmi3SetString fmi3String, "String";
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3GetFloat64(
+    instance: fmi3Instance,
+    vrs: *const fmi3ValueReference,
+    nvr: usize,
+    values: *mut fmi3Float64,
+    n: usize,
+) -> fmi3Status {
+    with(instance, |i| {
+        match (slice(vrs, nvr), slice_mut(values, n)) {
+            (Some(vr), Some(v)) => {
+                let r = i.inst.comp.get_float64(vr, v);
+                status(i, r)
+            }
+            _ => bad_args(i, "fmi3GetFloat64"),
+        }
+    })
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3SetFloat64(
+    instance: fmi3Instance,
+    vrs: *const fmi3ValueReference,
+    nvr: usize,
+    values: *const fmi3Float64,
+    n: usize,
+) -> fmi3Status {
+    with(instance, |i| match (slice(vrs, nvr), slice(values, n)) {
+        (Some(vr), Some(v)) => {
+            let r = i.inst.comp.set_float64(vr, v);
+            status(i, r)
+        }
+        _ => bad_args(i, "fmi3SetFloat64"),
+    })
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3GetInt64(
+    instance: fmi3Instance,
+    vrs: *const fmi3ValueReference,
+    nvr: usize,
+    values: *mut fmi3Int64,
+    n: usize,
+) -> fmi3Status {
+    with(instance, |i| {
+        match (slice(vrs, nvr), slice_mut(values, n)) {
+            (Some(vr), Some(v)) => {
+                let r = i.inst.comp.get_int64(vr, v);
+                status(i, r)
+            }
+            _ => bad_args(i, "fmi3GetInt64"),
+        }
+    })
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3SetInt64(
+    instance: fmi3Instance,
+    vrs: *const fmi3ValueReference,
+    nvr: usize,
+    values: *const fmi3Int64,
+    n: usize,
+) -> fmi3Status {
+    with(instance, |i| match (slice(vrs, nvr), slice(values, n)) {
+        (Some(vr), Some(v)) => {
+            let r = i.inst.comp.set_int64(vr, v);
+            status(i, r)
+        }
+        _ => bad_args(i, "fmi3SetInt64"),
+    })
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3GetBoolean(
+    instance: fmi3Instance,
+    vrs: *const fmi3ValueReference,
+    nvr: usize,
+    values: *mut fmi3Boolean,
+    n: usize,
+) -> fmi3Status {
+    with(instance, |i| {
+        match (slice(vrs, nvr), slice_mut(values, n)) {
+            (Some(vr), Some(v)) => {
+                let r = i.inst.comp.get_boolean(vr, v);
+                status(i, r)
+            }
+            _ => bad_args(i, "fmi3GetBoolean"),
+        }
+    })
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3SetBoolean(
+    instance: fmi3Instance,
+    vrs: *const fmi3ValueReference,
+    _nvr: usize,
+    _values: *const fmi3Boolean,
+    _n: usize,
+) -> fmi3Status {
+    with(instance, |i| {
+        let vr = slice(vrs, 1).and_then(|v| v.first().copied()).unwrap_or(0);
+        let r = i.inst.comp.validate_set(vr, 0.0).map(|_| ());
+        if r.is_err() {
+            return status(i, r);
+        }
+        refuse(i, "setting a Boolean")
+    })
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3GetBinary(
+    instance: fmi3Instance,
+    _vr: *const fmi3ValueReference,
+    _nvr: usize,
+    _sizes: *mut usize,
+    _v: *mut fmi3Binary,
+    _n: usize,
+) -> fmi3Status {
+    with(instance, |i| {
+        refuse(i, "a Binary variable (this FMU has none)")
+    })
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3SetBinary(
+    instance: fmi3Instance,
+    _vr: *const fmi3ValueReference,
+    _nvr: usize,
+    _sizes: *const usize,
+    _v: *const fmi3Binary,
+    _n: usize,
+) -> fmi3Status {
+    with(instance, |i| {
+        refuse(i, "a Binary variable (this FMU has none)")
+    })
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3GetClock(
+    instance: fmi3Instance,
+    _vr: *const fmi3ValueReference,
+    _nvr: usize,
+    _v: *mut fmi3Clock,
+) -> fmi3Status {
+    with(instance, |i| refuse(i, "clocks"))
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3SetClock(
+    instance: fmi3Instance,
+    _vr: *const fmi3ValueReference,
+    _nvr: usize,
+    _v: *const fmi3Clock,
+) -> fmi3Status {
+    with(instance, |i| refuse(i, "clocks"))
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3GetNumberOfVariableDependencies(
+    instance: fmi3Instance,
+    _vr: fmi3ValueReference,
+    _n: *mut usize,
+) -> fmi3Status {
+    with(instance, |i| refuse(i, "variable dependencies"))
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3GetVariableDependencies(
+    instance: fmi3Instance,
+    _dependent: fmi3ValueReference,
+    _a: *mut usize,
+    _b: *mut fmi3ValueReference,
+    _c: *mut usize,
+    _d: *mut fmi3DependencyKind,
+    _n: usize,
+) -> fmi3Status {
+    with(instance, |i| refuse(i, "variable dependencies"))
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3GetFMUState(
+    instance: fmi3Instance,
+    state: *mut fmi3FMUState,
+) -> fmi3Status {
+    with(instance, |i| {
+        if state.is_null() {
+            return bad_args(i, "fmi3GetFMUState");
+        }
+        match i.inst.comp.get_state() {
+            Ok(s) => {
+                if !(*state).is_null() {
+                    // FMI: a non-null state is overwritten in place.
+                    *((*state) as *mut ComponentSnapshot) = s;
+                } else {
+                    *state = into_ptr(s);
+                }
+                FMI3_OK
+            }
+            Err(e) => status::<()>(i, Err(e)),
+        }
+    })
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3SetFMUState(
+    instance: fmi3Instance,
+    state: fmi3FMUState,
+) -> fmi3Status {
+    with(instance, |i| {
+        if state.is_null() {
+            return bad_args(i, "fmi3SetFMUState");
+        }
+        let s = &*(state as *const ComponentSnapshot);
+        let r = i.inst.comp.set_state(s);
+        status(i, r)
+    })
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3FreeFMUState(
+    instance: fmi3Instance,
+    state: *mut fmi3FMUState,
+) -> fmi3Status {
+    with(instance, |_| {
+        if !state.is_null() && !(*state).is_null() {
+            drop(Box::from_raw(*state as *mut ComponentSnapshot));
+            *state = std::ptr::null_mut();
+        }
+        FMI3_OK
+    })
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3SerializedFMUStateSize(
+    instance: fmi3Instance,
+    state: fmi3FMUState,
+    size: *mut usize,
+) -> fmi3Status {
+    with(instance, |i| {
+        if state.is_null() || size.is_null() {
+            return bad_args(i, "fmi3SerializedFMUStateSize");
+        }
+        match Component::serialize_state(&*(state as *const ComponentSnapshot)) {
+            Ok(b) => {
+                *size = b.len();
+                FMI3_OK
+            }
+            Err(e) => status::<()>(i, Err(e)),
+        }
+    })
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3SerializeFMUState(
+    instance: fmi3Instance,
+    state: fmi3FMUState,
+    out: *mut fmi3Byte,
+    size: usize,
+) -> fmi3Status {
+    with(instance, |i| {
+        if state.is_null() {
+            return bad_args(i, "fmi3SerializeFMUState");
+        }
+        match Component::serialize_state(&*(state as *const ComponentSnapshot)) {
+            Ok(b) if b.len() == size && !out.is_null() => {
+                std::ptr::copy_nonoverlapping(b.as_ptr(), out, size);
+                FMI3_OK
+            }
+            Ok(b) => {
+                let m = format!("fmi3SerializeFMUState: buffer of {size} bytes given, the state needs {} (ask fmi3SerializedFMUStateSize)", b.len());
+                i.inst.logger.log(FMI3_ERROR, "logStatusError", &m);
+                FMI3_ERROR
+            }
+            Err(e) => status::<()>(i, Err(e)),
+        }
+    })
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3DeserializeFMUState(
+    instance: fmi3Instance,
+    bytes: *const fmi3Byte,
+    size: usize,
+    state: *mut fmi3FMUState,
+) -> fmi3Status {
+    with(instance, |i| {
+        let (Some(b), false) = (slice(bytes, size), state.is_null()) else {
+            return bad_args(i, "fmi3DeserializeFMUState");
+        };
+        match Component::deserialize_state(b) {
+            Ok(s) => {
+                if !(*state).is_null() {
+                    *((*state) as *mut ComponentSnapshot) = s;
+                } else {
+                    *state = into_ptr(s);
+                }
+                FMI3_OK
+            }
+            Err(e) => status::<()>(i, Err(e)),
+        }
+    })
+}
+
+macro_rules! unsupported {
+    ($($name:ident ($($arg:ident : $t:ty),*) $what:literal;)*) => {$(
+        #[no_mangle]
+        pub unsafe extern "C" fn $name(instance: fmi3Instance, $($arg: $t),*) -> fmi3Status {
+            $(let _ = $arg;)*
+            with(instance, |i| refuse(i, $what))
+        }
+    )*};
+}
+unsupported! {
+    fmi3GetDirectionalDerivative(a: *const fmi3ValueReference, b: usize, c: *const fmi3ValueReference, d: usize, e: *const fmi3Float64, f: usize, g: *mut fmi3Float64, h: usize) "directional derivatives";
+    fmi3GetAdjointDerivative(a: *const fmi3ValueReference, b: usize, c: *const fmi3ValueReference, d: usize, e: *const fmi3Float64, f: usize, g: *mut fmi3Float64, h: usize) "adjoint derivatives";
+    fmi3EnterConfigurationMode() "configuration mode";
+    fmi3ExitConfigurationMode() "configuration mode";
+    fmi3GetIntervalDecimal(a: *const fmi3ValueReference, b: usize, c: *mut fmi3Float64, d: *mut fmi3IntervalQualifier) "clocks";
+    fmi3GetIntervalFraction(a: *const fmi3ValueReference, b: usize, c: *mut fmi3UInt64, d: *mut fmi3UInt64, e: *mut fmi3IntervalQualifier) "clocks";
+    fmi3GetShiftDecimal(a: *const fmi3ValueReference, b: usize, c: *mut fmi3Float64) "clocks";
+    fmi3GetShiftFraction(a: *const fmi3ValueReference, b: usize, c: *mut fmi3UInt64, d: *mut fmi3UInt64) "clocks";
+    fmi3SetIntervalDecimal(a: *const fmi3ValueReference, b: usize, c: *const fmi3Float64) "clocks";
+    fmi3SetIntervalFraction(a: *const fmi3ValueReference, b: usize, c: *const fmi3UInt64, d: *const fmi3UInt64) "clocks";
+    fmi3SetShiftDecimal(a: *const fmi3ValueReference, b: usize, c: *const fmi3Float64) "clocks";
+    fmi3SetShiftFraction(a: *const fmi3ValueReference, b: usize, c: *const fmi3UInt64, d: *const fmi3UInt64) "clocks";
+    fmi3EvaluateDiscreteStates() "event mode";
+    fmi3UpdateDiscreteStates(a: *mut fmi3Boolean, b: *mut fmi3Boolean, c: *mut fmi3Boolean, d: *mut fmi3Boolean, e: *mut fmi3Boolean, f: *mut fmi3Float64) "event mode";
+    fmi3EnterContinuousTimeMode() "Model Exchange";
+    fmi3CompletedIntegratorStep(a: fmi3Boolean, b: *mut fmi3Boolean, c: *mut fmi3Boolean) "Model Exchange";
+    fmi3SetTime(a: fmi3Float64) "Model Exchange";
+    fmi3SetContinuousStates(a: *const fmi3Float64, b: usize) "Model Exchange";
+    fmi3GetContinuousStateDerivatives(a: *mut fmi3Float64, b: usize) "Model Exchange";
+    fmi3GetEventIndicators(a: *mut fmi3Float64, b: usize) "Model Exchange";
+    fmi3GetContinuousStates(a: *mut fmi3Float64, b: usize) "Model Exchange";
+    fmi3GetNominalsOfContinuousStates(a: *mut fmi3Float64, b: usize) "Model Exchange";
+    fmi3GetNumberOfEventIndicators(a: *mut usize) "Model Exchange";
+    fmi3GetNumberOfContinuousStates(a: *mut usize) "Model Exchange";
+    fmi3EnterStepMode() "event mode (the FMU enters step mode from initialization directly)";
+    fmi3GetOutputDerivatives(a: *const fmi3ValueReference, b: usize, c: *const fmi3Int32, d: *mut fmi3Float64, e: usize) "output derivatives";
+    fmi3ActivateModelPartition(a: fmi3ValueReference, b: fmi3Float64) "Scheduled Execution";
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3InstantiateModelExchange(
+    _name: fmi3String,
+    _token: fmi3String,
+    _resources: fmi3String,
+    _visible: fmi3Boolean,
+    _logging_on: fmi3Boolean,
+    env: fmi3InstanceEnvironment,
+    log_message: fmi3LogMessageCallback,
+) -> fmi3Instance {
+    Log3 {
+        cb: log_message,
+        env,
+    }
+    .log(
+        FMI3_ERROR,
+        "logStatusError",
+        "scmflow is a Co-Simulation FMU: Model Exchange is not provided",
+    );
+    std::ptr::null_mut()
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3InstantiateScheduledExecution(
+    _name: fmi3String,
+    _token: fmi3String,
+    _resources: fmi3String,
+    _visible: fmi3Boolean,
+    _logging_on: fmi3Boolean,
+    env: fmi3InstanceEnvironment,
+    log_message: fmi3LogMessageCallback,
+    _clock_update: fmi3ClockUpdateCallback,
+    _lock: fmi3LockPreemptionCallback,
+    _unlock: fmi3UnlockPreemptionCallback,
+) -> fmi3Instance {
+    Log3 {
+        cb: log_message,
+        env,
+    }
+    .log(
+        FMI3_ERROR,
+        "logStatusError",
+        "scmflow is a Co-Simulation FMU: Scheduled Execution is not provided",
+    );
+    std::ptr::null_mut()
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3DoStep(
+    instance: fmi3Instance,
+    current: fmi3Float64,
+    step: fmi3Float64,
+    _no_set_state_prior: fmi3Boolean,
+    event_handling_needed: *mut fmi3Boolean,
+    terminate_simulation: *mut fmi3Boolean,
+    early_return: *mut fmi3Boolean,
+    last_successful_time: *mut fmi3Float64,
+) -> fmi3Status {
+    with(instance, |i| {
+        let Fmu3 {
+            inst,
+            intermediate,
+            early_return_allowed,
+        } = i;
+        let env = inst.logger.env;
+        let logging = inst.logging_on;
+        let log = &inst.logger;
+        let cb = *intermediate;
+        let can_early = *early_return_allowed;
+        let r = inst.comp.do_step_with(current, step, |t| {
+            if logging {
+                log.log(FMI3_OK, "logProgress", &format!("t = {t:.4} s"));
+            }
+            let mut requested = false;
+            let mut when = t;
+            if let Some(f) = cb {
+                f(
+                    env,
+                    t,
+                    false,
+                    true,
+                    false,
+                    can_early,
+                    &mut requested,
+                    &mut when,
+                );
+            }
+            if requested && can_early {
+                Intermediate::ReturnEarly
+            } else {
+                Intermediate::Continue
+            }
+        });
+        match r {
+            Ok(s) => {
+                let out = |p: *mut bool, v: bool| {
+                    if !p.is_null() {
+                        *p = v;
+                    }
+                };
+                out(event_handling_needed, false);
+                out(terminate_simulation, s.terminate_simulation);
+                out(early_return, s.early_return);
+                if !last_successful_time.is_null() {
+                    *last_successful_time = s.last_successful_time;
+                }
+                if s.event_encountered || s.terminate_simulation {
+                    let phase = inst
+                        .comp
+                        .phase()
+                        .map(|p| format!("{p:?}"))
+                        .unwrap_or_default();
+                    inst.progress(
+                        "logEvents",
+                        &format!(
+                            "t = {:.4} s: phase {phase}{}",
+                            s.last_successful_time,
+                            if s.terminate_simulation {
+                                " — the test has ended (terminateSimulation)"
+                            } else {
+                                ""
+                            }
+                        ),
+                    );
+                }
+                FMI3_OK
+            }
+            Err(e) => {
+                inst.error(&e);
+                if !last_successful_time.is_null() {
+                    *last_successful_time = inst.comp.time();
+                }
+                FMI3_ERROR
+            }
+        }
+    })
+}
+
+// Compile-time checks against the official typedefs.
+const _: fmi3GetVersionTYPE = fmi3GetVersion;
+const _: fmi3SetDebugLoggingTYPE = fmi3SetDebugLogging;
+const _: fmi3InstantiateModelExchangeTYPE = fmi3InstantiateModelExchange;
+const _: fmi3InstantiateCoSimulationTYPE = fmi3InstantiateCoSimulation;
+const _: fmi3InstantiateScheduledExecutionTYPE = fmi3InstantiateScheduledExecution;
+const _: fmi3FreeInstanceTYPE = fmi3FreeInstance;
+const _: fmi3EnterInitializationModeTYPE = fmi3EnterInitializationMode;
+const _: fmi3InstanceOnlyTYPE = fmi3ExitInitializationMode;
+const _: fmi3InstanceOnlyTYPE = fmi3EnterEventMode;
+const _: fmi3InstanceOnlyTYPE = fmi3Terminate;
+const _: fmi3InstanceOnlyTYPE = fmi3Reset;
+const _: fmi3GetFloat32TYPE = fmi3GetFloat32;
+const _: fmi3SetFloat32TYPE = fmi3SetFloat32;
+const _: fmi3GetFloat64TYPE = fmi3GetFloat64;
+const _: fmi3SetFloat64TYPE = fmi3SetFloat64;
+const _: fmi3GetInt8TYPE = fmi3GetInt8;
+const _: fmi3SetInt8TYPE = fmi3SetInt8;
+const _: fmi3GetUInt8TYPE = fmi3GetUInt8;
+const _: fmi3SetUInt8TYPE = fmi3SetUInt8;
+const _: fmi3GetInt16TYPE = fmi3GetInt16;
+const _: fmi3SetInt16TYPE = fmi3SetInt16;
+const _: fmi3GetUInt16TYPE = fmi3GetUInt16;
+const _: fmi3SetUInt16TYPE = fmi3SetUInt16;
+const _: fmi3GetInt32TYPE = fmi3GetInt32;
+const _: fmi3SetInt32TYPE = fmi3SetInt32;
+const _: fmi3GetUInt32TYPE = fmi3GetUInt32;
+const _: fmi3SetUInt32TYPE = fmi3SetUInt32;
+const _: fmi3GetInt64TYPE = fmi3GetInt64;
+const _: fmi3SetInt64TYPE = fmi3SetInt64;
+const _: fmi3GetUInt64TYPE = fmi3GetUInt64;
+const _: fmi3SetUInt64TYPE = fmi3SetUInt64;
+const _: fmi3GetBooleanTYPE = fmi3GetBoolean;
+const _: fmi3SetBooleanTYPE = fmi3SetBoolean;
+const _: fmi3GetStringTYPE = fmi3GetString;
+const _: fmi3SetStringTYPE = fmi3SetString;
+const _: fmi3GetBinaryTYPE = fmi3GetBinary;
+const _: fmi3SetBinaryTYPE = fmi3SetBinary;
+const _: fmi3GetClockTYPE = fmi3GetClock;
+const _: fmi3SetClockTYPE = fmi3SetClock;
+const _: fmi3GetNumberOfVariableDependenciesTYPE = fmi3GetNumberOfVariableDependencies;
+const _: fmi3GetVariableDependenciesTYPE = fmi3GetVariableDependencies;
+const _: fmi3GetFMUStateTYPE = fmi3GetFMUState;
+const _: fmi3SetFMUStateTYPE = fmi3SetFMUState;
+const _: fmi3FreeFMUStateTYPE = fmi3FreeFMUState;
+const _: fmi3SerializedFMUStateSizeTYPE = fmi3SerializedFMUStateSize;
+const _: fmi3SerializeFMUStateTYPE = fmi3SerializeFMUState;
+const _: fmi3DeserializeFMUStateTYPE = fmi3DeserializeFMUState;
+const _: fmi3GetDerivativeTYPE = fmi3GetDirectionalDerivative;
+const _: fmi3GetDerivativeTYPE = fmi3GetAdjointDerivative;
+const _: fmi3InstanceOnlyTYPE = fmi3EnterConfigurationMode;
+const _: fmi3InstanceOnlyTYPE = fmi3ExitConfigurationMode;
+const _: fmi3GetIntervalDecimalTYPE = fmi3GetIntervalDecimal;
+const _: fmi3GetIntervalFractionTYPE = fmi3GetIntervalFraction;
+const _: fmi3GetShiftDecimalTYPE = fmi3GetShiftDecimal;
+const _: fmi3GetShiftFractionTYPE = fmi3GetShiftFraction;
+const _: fmi3SetIntervalDecimalTYPE = fmi3SetIntervalDecimal;
+const _: fmi3SetIntervalFractionTYPE = fmi3SetIntervalFraction;
+const _: fmi3SetShiftDecimalTYPE = fmi3SetShiftDecimal;
+const _: fmi3SetShiftFractionTYPE = fmi3SetShiftFraction;
+const _: fmi3InstanceOnlyTYPE = fmi3EvaluateDiscreteStates;
+const _: fmi3UpdateDiscreteStatesTYPE = fmi3UpdateDiscreteStates;
+const _: fmi3InstanceOnlyTYPE = fmi3EnterContinuousTimeMode;
+const _: fmi3CompletedIntegratorStepTYPE = fmi3CompletedIntegratorStep;
+const _: fmi3SetTimeTYPE = fmi3SetTime;
+const _: fmi3SetContinuousStatesTYPE = fmi3SetContinuousStates;
+const _: fmi3GetArrayTYPE = fmi3GetContinuousStateDerivatives;
+const _: fmi3GetArrayTYPE = fmi3GetEventIndicators;
+const _: fmi3GetArrayTYPE = fmi3GetContinuousStates;
+const _: fmi3GetArrayTYPE = fmi3GetNominalsOfContinuousStates;
+const _: fmi3GetCountTYPE = fmi3GetNumberOfEventIndicators;
+const _: fmi3GetCountTYPE = fmi3GetNumberOfContinuousStates;
+const _: fmi3InstanceOnlyTYPE = fmi3EnterStepMode;
+const _: fmi3GetOutputDerivativesTYPE = fmi3GetOutputDerivatives;
+const _: fmi3DoStepTYPE = fmi3DoStep;
+const _: fmi3ActivateModelPartitionTYPE = fmi3ActivateModelPartition;
+
+/// Keep the symbol table honest: the names every importer resolves.
+pub const EXPORTED: usize = 75;
+
+#[allow(dead_code)]
+fn _assert_void(_: *mut c_void) {}

@@ -1,0 +1,236 @@
+//! The co-simulation component: its state machine, every refused call, early return,
+//! rollback and serialisation.
+
+use scmflow::cosim::{Component, ComponentState, FmiError, Intermediate};
+use scmflow::scenario::Scenario;
+use scmflow_interface::catalogue::by_name;
+
+fn vr(name: &str) -> u32 {
+    by_name(name).unwrap().value_reference
+}
+
+/// The small pipe of `runs.rs`.
+fn small_pipe() -> Scenario {
+    let mut s = Scenario::builtin("pipe-3").unwrap();
+    for kv in [
+        "apparatus.bottom_diameter=0.05",
+        "apparatus.top_diameter=0.05",
+        "apparatus.height=0.05",
+        "apparatus.plate_size=0.5",
+        "procedure.settle_time=0.05",
+        "procedure.lift_speed=0.5",
+        "f_s=80",
+        "procedure.max_time=3.0",
+    ] {
+        s.apply_set(kv).unwrap();
+    }
+    s
+}
+
+fn stepping() -> Component {
+    let mut c = Component::new(&small_pipe());
+    c.enter_initialization_mode(0.0, None).unwrap();
+    c.exit_initialization_mode().unwrap();
+    c
+}
+
+#[test]
+fn calls_in_the_wrong_state_are_refused() {
+    let mut c = Component::new(&small_pipe());
+    assert_eq!(c.state(), ComponentState::Instantiated);
+    assert!(matches!(
+        c.do_step(0.0, 0.1),
+        Err(FmiError::WrongState {
+            call: "do_step",
+            ..
+        })
+    ));
+    assert!(matches!(
+        c.exit_initialization_mode(),
+        Err(FmiError::WrongState { .. })
+    ));
+    assert!(matches!(c.terminate(), Err(FmiError::WrongState { .. })));
+    c.enter_initialization_mode(0.0, None).unwrap();
+    assert!(matches!(
+        c.enter_initialization_mode(0.0, None),
+        Err(FmiError::WrongState { .. })
+    ));
+    c.exit_initialization_mode().unwrap();
+    assert_eq!(c.state(), ComponentState::StepMode);
+    c.terminate().unwrap();
+    let e = c.do_step(0.0, 0.1).unwrap_err();
+    assert!(e.to_string().contains("terminated"), "{e}");
+    let e = c.set("lift_speed", 0.1).unwrap_err();
+    assert!(matches!(e, FmiError::NotSettable { .. }), "{e}");
+    // Outputs stay readable after terminate.
+    assert!(c.get("elements").unwrap() > 100.0);
+    c.reset();
+    assert_eq!(c.state(), ComponentState::Instantiated);
+}
+
+#[test]
+fn bad_values_and_references_are_refused_with_a_message() {
+    let mut c = Component::new(&small_pipe());
+    let mut out = [0.0; 1];
+    let e = c.get_float64(&[9999], &mut out).unwrap_err();
+    assert_eq!(e, FmiError::UnknownValueReference(9999));
+    let e = c.set_float64(&[vr("h")], &[1.5]).unwrap_err();
+    assert!(matches!(e, FmiError::OutOfRange { name: "h", .. }), "{e}");
+    assert!(e.to_string().contains("1.5"), "{e}");
+    let e = c.set_float64(&[vr("f_s")], &[f64::NAN]).unwrap_err();
+    assert!(matches!(e, FmiError::NotFinite { name: "f_s", .. }), "{e}");
+    let e = c
+        .set_float64(&[vr("lift_speed")], &[f64::INFINITY])
+        .unwrap_err();
+    assert!(matches!(e, FmiError::NotFinite { .. }), "{e}");
+    let e = c.set_float64(&[vr("d1")], &[0.1]).unwrap_err();
+    assert!(e.to_string().contains("output"), "{e}");
+    let e = c.get_float64(&[vr("phase")], &mut out).unwrap_err();
+    assert!(matches!(e, FmiError::WrongType { .. }), "{e}");
+    let e = c.get_float64(&[vr("d1"), vr("d2")], &mut out).unwrap_err();
+    assert!(matches!(e, FmiError::BufferSize { .. }), "{e}");
+    let e = c.set_int64(&[vr("seed")], &[-3]).unwrap_err();
+    assert!(
+        matches!(e, FmiError::OutOfRange { name: "seed", .. }),
+        "{e}"
+    );
+    // All or nothing: a good f_s with a bad h leaves f_s as it was.
+    let before = c.get("f_s").unwrap();
+    assert!(c.set_float64(&[vr("f_s"), vr("h")], &[50.0, 2.0]).is_err());
+    assert_eq!(c.get("f_s").unwrap(), before);
+    // Arrays occupy their length in the buffer.
+    let mut radii = vec![0.0; 36];
+    c.get_float64(&[vr("front_radii")], &mut radii).unwrap();
+    // Fixed parameters are settable before initialisation, not after.
+    c.set_int64(&[vr("seed")], &[7]).unwrap();
+    c.enter_initialization_mode(0.0, None).unwrap();
+    c.set_float64(&[vr("rest_time")], &[0.01]).unwrap();
+    c.exit_initialization_mode().unwrap();
+    let e = c.set_int64(&[vr("seed")], &[8]).unwrap_err();
+    assert!(e.to_string().contains("fixed parameter"), "{e}");
+    let mut seed = [0i64];
+    c.get_int64(&[vr("seed")], &mut seed).unwrap();
+    assert_eq!(seed, [7]);
+    // Tunable parameters and inputs are settable while stepping.
+    c.set_float64(&[vr("f_s"), vr("lift_speed")], &[60.0, 0.3])
+        .unwrap();
+    assert_eq!(c.get("f_s"), Some(60.0));
+    assert_eq!(c.get("lift_speed"), Some(0.3));
+    // do_step arguments.
+    let e = c.do_step(0.5, 0.1).unwrap_err();
+    assert!(e.to_string().contains("does not match"), "{e}");
+    assert!(c.do_step(0.0, -0.1).is_err());
+    assert!(c.do_step(0.0, f64::NAN).is_err());
+    assert!(c.enter_initialization_mode(0.0, None).is_err());
+    let e = Component::new(&small_pipe())
+        .enter_initialization_mode(1.0, None)
+        .unwrap_err();
+    assert!(e.to_string().contains("start time"), "{e}");
+}
+
+#[test]
+fn do_step_returns_early_when_the_test_ends_or_the_master_asks() {
+    let mut c = stepping();
+    let r = c.do_step(0.0, 0.2).unwrap();
+    assert!(!r.early_return && !r.terminate_simulation);
+    assert_eq!(r.last_successful_time, 0.2);
+    // The master asks to stop at the first intermediate update.
+    let mut calls = 0;
+    let r = c
+        .do_step_with(0.2, 0.5, |_| {
+            calls += 1;
+            Intermediate::ReturnEarly
+        })
+        .unwrap();
+    assert_eq!(calls, 1);
+    assert!(r.early_return && !r.terminate_simulation);
+    assert!(r.last_successful_time > 0.2 && r.last_successful_time < 0.7);
+    // One long step: the test ends (arrest or max_time) inside it.
+    let t = c.time();
+    let r = c.do_step(t, 100.0).unwrap();
+    assert!(r.terminate_simulation && r.early_return, "{r:?}");
+    assert!(r.last_successful_time <= 3.0 + 1e-9);
+    assert_eq!(c.get("test_ended"), Some(1.0));
+    let mut b = [false];
+    c.get_boolean(&[vr("test_ended")], &mut b).unwrap();
+    assert!(b[0]);
+    // Further steps make no progress and say so.
+    let r2 = c.do_step(c.time(), 0.1).unwrap();
+    assert!(r2.terminate_simulation && r2.early_return);
+    assert_eq!(r2.last_successful_time, r.last_successful_time);
+}
+
+fn outputs(c: &Component) -> Vec<u64> {
+    let mut v = vec![0.0; 4 + 36];
+    c.get_float64(
+        &[
+            vr("d1"),
+            vr("d2"),
+            vr("kinetic_energy"),
+            vr("plate_load"),
+            vr("front_radii"),
+        ],
+        &mut v,
+    )
+    .unwrap();
+    v.iter().map(|x| x.to_bits()).collect()
+}
+
+#[test]
+fn rollback_continues_bit_identically_in_memory_and_through_bytes() {
+    let mut c = stepping();
+    c.do_step(0.0, 0.3).unwrap();
+    let snap = c.get_state().unwrap();
+    let bytes = Component::serialize_state(&snap).unwrap();
+    let run = |c: &mut Component| {
+        let mut seq = Vec::new();
+        for k in 0..4 {
+            c.do_step(0.3 + 0.1 * k as f64, 0.1).unwrap();
+            seq.push(outputs(c));
+        }
+        seq
+    };
+    let first = run(&mut c);
+    c.set_state(&snap).unwrap();
+    assert_eq!(c.time(), 0.3);
+    assert_eq!(run(&mut c), first);
+    // Through bytes, into a fresh component of the same scenario.
+    let mut other = Component::new(&small_pipe());
+    other
+        .set_state(&Component::deserialize_state(&bytes).unwrap())
+        .unwrap();
+    assert_eq!(run(&mut other), first);
+    // A changed parameter after the rollback point changes the future (the mould is gone by
+    // 0.3 s, so the lift speed no longer matters: f_s does).
+    c.set_state(&snap).unwrap();
+    c.set("f_s", 5.0).unwrap();
+    assert_ne!(run(&mut c), first);
+    // Damaged blobs are refused with a reason.
+    let e = Component::deserialize_state(&bytes[..bytes.len() - 10]).unwrap_err();
+    assert!(e.to_string().contains("truncated"), "{e}");
+    let e = Component::deserialize_state(b"not a state at all").unwrap_err();
+    assert!(e.to_string().contains("magic"), "{e}");
+    let mut bad = bytes.clone();
+    let n = bad.len();
+    bad[n / 2..].iter_mut().for_each(|b| *b = 0xff);
+    assert!(Component::deserialize_state(&bad).is_err());
+    // A snapshot of another scenario is refused.
+    let mut cone = Component::new(&Scenario::builtin("mortar-cone").unwrap());
+    let e = cone.set_state(&snap).unwrap_err();
+    assert!(e.to_string().contains("pipe-3"), "{e}");
+}
+
+/// `scmflow run` steps through the component: its outcome equals a component driven by hand.
+#[test]
+fn parameters_set_before_initialisation_reach_the_run() {
+    let mut c = Component::new(&small_pipe());
+    c.set("f_s", 40.0).unwrap();
+    c.set("h", 0.3).unwrap();
+    c.enter_initialization_mode(0.0, Some(0.2)).unwrap();
+    c.exit_initialization_mode().unwrap();
+    let r = c.do_step(0.0, 1.0).unwrap();
+    assert!(r.terminate_simulation);
+    let o = c.outcome().unwrap();
+    assert_eq!((o.f_s, o.h), (40.0, 0.3));
+    assert!((o.sim_time_s - 0.2).abs() < 1e-3, "{}", o.sim_time_s);
+}
