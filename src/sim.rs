@@ -76,6 +76,15 @@ pub struct Sample {
     pub main_body_fraction: Real,
     /// Force of the material on each wall \[N\] (model as run: a quarter model's loads are a quarter).
     pub wall_loads: Vec<[Real; 3]>,
+    /// DEM step of the sample.
+    #[serde(default)]
+    pub step: u64,
+    /// Inputs in force: lift speed \[m/s\], gate opening \[-\], f_s \[Pa\], h \[-\].
+    #[serde(default)]
+    pub inputs: [Real; 4],
+    /// Funnel time once known \[s\].
+    #[serde(default)]
+    pub funnel_time: Option<Real>,
 }
 
 /// Why a run ended.
@@ -476,6 +485,14 @@ impl Simulation {
                 .iter()
                 .map(|v| [v.x, v.y, v.z])
                 .collect(),
+            step: self.world.steps,
+            inputs: [
+                self.lift_speed,
+                self.gate_opening,
+                self.world.params().material.f_s,
+                self.world.params().material.h,
+            ],
+            funnel_time: self.discharge.funnel_time,
         }
     }
 
@@ -500,6 +517,7 @@ impl Simulation {
         }
         let mut s = s;
         s.phase = self.phase;
+        s.funnel_time = self.discharge.funnel_time;
         self.samples.push(s);
     }
 

@@ -6,5 +6,6 @@
 //! code, so a client can build against it alone.
 
 pub mod catalogue;
+pub mod ipc;
 
 pub use catalogue::{Causality, Variability, Variable, VariableType, CATALOGUE, FRONT_BINS};

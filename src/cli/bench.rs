@@ -29,6 +29,99 @@ pub struct BenchArgs {
     /// Repetitions per configuration; the median is reported.
     #[arg(long, default_value_t = 1)]
     pub repeat: usize,
+    /// Instead of throughput: the cost of a co-simulation rollback (get/set state, serialise,
+    /// deserialise) for these scenarios, taken 0.1 s after release. Comma separated.
+    #[arg(long, value_delimiter = ',', value_name = "SCENARIOS")]
+    pub rollback: Vec<String>,
+}
+
+#[derive(Serialize, Debug)]
+struct Rollback {
+    scenario: String,
+    elements: usize,
+    step_ms: f64,
+    get_state_ms: f64,
+    set_state_ms: f64,
+    serialize_ms: f64,
+    deserialize_ms: f64,
+    state_bytes: usize,
+    get_set_per_step: f64,
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+fn rollback(a: &BenchArgs) -> anyhow::Result<ExitCode> {
+    use scmflow::cosim::Component;
+    let mut rows = Vec::new();
+    for name in &a.rollback {
+        let sc = Scenario::load(name)?;
+        let mut c = Component::new(&sc);
+        c.enter_initialization_mode(0.0, None)?;
+        c.exit_initialization_mode()?;
+        let p = &sc.config().procedure;
+        let t_release = p.settle_time + p.rest_time + 0.1;
+        c.do_step(0.0, t_release)?;
+        let n = a.repeat.max(5);
+        let time = |f: &mut dyn FnMut()| {
+            median(
+                (0..n)
+                    .map(|_| {
+                        let t = Instant::now();
+                        f();
+                        t.elapsed().as_secs_f64() * 1e3
+                    })
+                    .collect(),
+            )
+        };
+        let snap = c.get_state()?;
+        let get = time(&mut || drop(c.get_state().unwrap()));
+        let set = time(&mut || c.set_state(&snap).unwrap());
+        let mut bytes = Vec::new();
+        let ser = time(&mut || bytes = Component::serialize_state(&snap).unwrap());
+        let de = time(&mut || drop(Component::deserialize_state(&bytes).unwrap()));
+        let steps = 200;
+        let sim = c.simulation().unwrap();
+        let dt = sim.world().dt();
+        let elements = sim.world().len();
+        let t0 = c.time();
+        let start = Instant::now();
+        c.do_step(t0, steps as f64 * dt)?;
+        let step_ms = start.elapsed().as_secs_f64() * 1e3 / steps as f64;
+        rows.push(Rollback {
+            scenario: name.clone(),
+            elements,
+            step_ms,
+            get_state_ms: get,
+            set_state_ms: set,
+            serialize_ms: ser,
+            deserialize_ms: de,
+            state_bytes: bytes.len(),
+            get_set_per_step: (get + set) / step_ms,
+        });
+    }
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&rows)?);
+    } else {
+        println!("scenario        elements  DEM step [ms]  get [ms]  set [ms]  serialise [ms]  deserialise [ms]  state [MB]  (get+set)/step");
+        for r in &rows {
+            println!(
+                "{:<15} {:>8} {:>14.3} {:>9.3} {:>9.3} {:>15.3} {:>17.3} {:>11.2} {:>15.1}",
+                r.scenario,
+                r.elements,
+                r.step_ms,
+                r.get_state_ms,
+                r.set_state_ms,
+                r.serialize_ms,
+                r.deserialize_ms,
+                r.state_bytes as f64 / 1e6,
+                r.get_set_per_step
+            );
+        }
+    }
+    Ok(ExitCode::SUCCESS)
 }
 
 #[derive(Serialize, Debug)]
@@ -119,6 +212,9 @@ fn one(name: &str, counts: [u32; 3], steps: u64, threads: usize) -> anyhow::Resu
 pub fn bench(a: BenchArgs) -> anyhow::Result<ExitCode> {
     anyhow::ensure!(a.divide >= 1, "--divide must be >= 1");
     anyhow::ensure!(a.repeat >= 1, "--repeat must be >= 1");
+    if !a.rollback.is_empty() {
+        return rollback(&a);
+    }
     let mut cases = Vec::new();
     for c in &a.cases {
         let (counts, steps) = match c.as_str() {

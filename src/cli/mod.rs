@@ -8,6 +8,7 @@ mod progress;
 mod reproduce;
 mod run;
 mod scenarios;
+mod serve;
 mod sweep;
 
 use clap::{Parser, Subcommand};
@@ -40,6 +41,12 @@ enum Command {
     Sweep(sweep::SweepArgs),
     /// Build a Co-Simulation FMU (FMI 3.0 or 2.0) of a scenario.
     Fmu(fmu::FmuArgs),
+    /// Run a long-lived engine instance over iceoryx2 shared memory.
+    Serve(serve::ServeArgs),
+    /// Watch an instance's metrics live.
+    Watch(serve::WatchArgs),
+    /// Send a control command to an instance and print the answer.
+    Ctl(serve::CtlArgs),
     /// Reproduce the paper's Table 2 (and, with --studies, the readings and trends).
     Reproduce(reproduce::ReproduceArgs),
 }
@@ -56,6 +63,9 @@ pub fn main() -> anyhow::Result<ExitCode> {
         Command::Calibrate(a) => calibrate::run(a),
         Command::Sweep(a) => sweep::run(a),
         Command::Fmu(a) => fmu::run(a),
+        Command::Serve(a) => serve::run_serve(a),
+        Command::Watch(a) => serve::run_watch(a),
+        Command::Ctl(a) => serve::run_ctl(a),
     }
 }
 

@@ -757,7 +757,7 @@ impl ComponentSnapshot {
 }
 
 /// Bin `k` of [`FRONT_BINS`] from a front with any number of bins (nearest bin).
-fn resample(radii: &[Real], k: usize) -> f64 {
+pub fn resample(radii: &[Real], k: usize) -> f64 {
     if radii.is_empty() {
         return 0.0;
     }

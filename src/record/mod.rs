@@ -1,0 +1,795 @@
+//! MCAP recordings: writing ([`Recorder`]) and reading ([`Recording`]).
+//!
+//! Channels (log time = simulated time in ns):
+//! - `/metrics` — JSON with a jsonschema schema (`scmflow.Metrics`): every field plottable in
+//!   Foxglove's Plot panel. f64 values are written in shortest round-trip form and read back
+//!   exactly, so a re-simulation can be compared bit for bit.
+//! - `/frames` — `foxglove.PointCloud` (protobuf), fields x, y, z, vx, vy, vz (f32, stride 24),
+//!   decimated to the recording's frame interval: Foxglove's 3D panel shows the elements.
+//! - `/controls` — JSON: the command, its answer, the step it took effect.
+//! - `/events` — JSON status and event lines.
+//!
+//! A metadata record `scmflow` holds the version, the full scenario (TOML), the model options,
+//! the seed, the stop time and the frame interval. Chunks are zstd-compressed and closed at
+//! least every [`FLUSH_EVERY_S`] of simulated time, so a killed writer loses at most that.
+
+use crate::scenario::Scenario;
+use crate::service::Observer;
+use foxglove::Encode;
+use scmflow_interface::catalogue;
+use scmflow_interface::ipc::{command, Answer, Command, Element, FrameHeader, Metrics, FRONT_BINS};
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::io::{BufWriter, Seek, Write};
+use std::path::{Path, PathBuf};
+
+/// Simulated seconds between chunk flushes.
+pub const FLUSH_EVERY_S: f64 = 0.25;
+/// Metadata record name.
+pub const METADATA: &str = "scmflow";
+
+/// Topics.
+pub mod topic {
+    /// Metrics.
+    pub const METRICS: &str = "/metrics";
+    /// Particle frames.
+    pub const FRAMES: &str = "/frames";
+    /// Controls.
+    pub const CONTROLS: &str = "/controls";
+    /// Events.
+    pub const EVENTS: &str = "/events";
+}
+
+/// Errors reading or writing a recording.
+#[derive(Debug, thiserror::Error)]
+pub enum RecordError {
+    /// I/O.
+    #[error("{path}: {err}")]
+    Io {
+        /// File.
+        path: String,
+        /// Error.
+        err: std::io::Error,
+    },
+    /// MCAP writer.
+    #[error("{path}: MCAP: {err}")]
+    Mcap {
+        /// File.
+        path: String,
+        /// Error.
+        err: String,
+    },
+    /// The file is not a readable scmflow recording.
+    #[error("{path}: {why}")]
+    Bad {
+        /// File.
+        path: String,
+        /// Why.
+        why: String,
+    },
+}
+
+/// Metrics as recorded (JSON), field names as in the catalogue.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MetricsRecord {
+    /// Run id (hex).
+    pub run_id: String,
+    /// DEM step.
+    pub step: u64,
+    /// Simulated time \[s\].
+    pub time: f64,
+    /// Phase number.
+    pub phase: i32,
+    /// Test ended.
+    pub test_ended: bool,
+    /// Elements.
+    pub elements: u64,
+    /// d1 \[m\].
+    pub d1: f64,
+    /// d2 \[m\].
+    pub d2: f64,
+    /// Γm.
+    pub gamma_m: f64,
+    /// Mean front radius \[m\].
+    pub front_radius: f64,
+    /// Front speed \[m/s\].
+    pub front_speed: f64,
+    /// Discharged mass \[kg\].
+    pub discharged_mass: f64,
+    /// Funnel time \[s\].
+    pub funnel_time: f64,
+    /// Rm.
+    pub r_m: f64,
+    /// Kinetic energy \[J\].
+    pub kinetic_energy: f64,
+    /// Mould load \[N\].
+    pub mould_load: f64,
+    /// Plate load \[N\].
+    pub plate_load: f64,
+    /// Largest overlap / r.
+    pub max_overlap_ratio: f64,
+    /// Lift speed \[m/s\].
+    pub lift_speed: f64,
+    /// Gate opening.
+    pub gate_opening: f64,
+    /// f_s \[Pa\].
+    pub f_s: f64,
+    /// h.
+    pub h: f64,
+    /// Front radius per bin \[m\].
+    pub front_radii: Vec<f64>,
+}
+
+impl MetricsRecord {
+    /// From the wire payload.
+    pub fn from_metrics(m: &Metrics) -> Self {
+        Self {
+            run_id: format!("{:016x}", m.run_id),
+            step: m.step,
+            time: m.time,
+            phase: m.phase,
+            test_ended: m.test_ended != 0,
+            elements: m.elements,
+            d1: m.d1,
+            d2: m.d2,
+            gamma_m: m.gamma_m,
+            front_radius: m.front_radius,
+            front_speed: m.front_speed,
+            discharged_mass: m.discharged_mass,
+            funnel_time: m.funnel_time,
+            r_m: m.r_m,
+            kinetic_energy: m.kinetic_energy,
+            mould_load: m.mould_load,
+            plate_load: m.plate_load,
+            max_overlap_ratio: m.max_overlap_ratio,
+            lift_speed: m.lift_speed,
+            gate_opening: m.gate_opening,
+            f_s: m.f_s,
+            h: m.h,
+            front_radii: m.front_radii.to_vec(),
+        }
+    }
+
+    /// To the wire payload (for replay).
+    pub fn to_metrics(&self) -> Metrics {
+        let mut radii = [0.0; FRONT_BINS];
+        for (o, r) in radii.iter_mut().zip(&self.front_radii) {
+            *o = *r;
+        }
+        Metrics {
+            run_id: u64::from_str_radix(&self.run_id, 16).unwrap_or(0),
+            step: self.step,
+            time: self.time,
+            phase: self.phase,
+            test_ended: self.test_ended as u32,
+            elements: self.elements,
+            d1: self.d1,
+            d2: self.d2,
+            gamma_m: self.gamma_m,
+            front_radius: self.front_radius,
+            front_speed: self.front_speed,
+            discharged_mass: self.discharged_mass,
+            funnel_time: self.funnel_time,
+            r_m: self.r_m,
+            kinetic_energy: self.kinetic_energy,
+            mould_load: self.mould_load,
+            plate_load: self.plate_load,
+            max_overlap_ratio: self.max_overlap_ratio,
+            lift_speed: self.lift_speed,
+            gate_opening: self.gate_opening,
+            f_s: self.f_s,
+            h: self.h,
+            front_radii: radii,
+        }
+    }
+
+    /// The physical fields (everything but the run id) as (name, bits), for bit comparison.
+    pub fn fields(&self) -> Vec<(&'static str, u64)> {
+        let mut v = vec![
+            ("step", self.step),
+            ("time", self.time.to_bits()),
+            ("phase", self.phase as u64),
+            ("test_ended", self.test_ended as u64),
+            ("elements", self.elements),
+            ("d1", self.d1.to_bits()),
+            ("d2", self.d2.to_bits()),
+            ("gamma_m", self.gamma_m.to_bits()),
+            ("front_radius", self.front_radius.to_bits()),
+            ("front_speed", self.front_speed.to_bits()),
+            ("discharged_mass", self.discharged_mass.to_bits()),
+            ("funnel_time", self.funnel_time.to_bits()),
+            ("kinetic_energy", self.kinetic_energy.to_bits()),
+            ("mould_load", self.mould_load.to_bits()),
+            ("plate_load", self.plate_load.to_bits()),
+            ("max_overlap_ratio", self.max_overlap_ratio.to_bits()),
+            ("lift_speed", self.lift_speed.to_bits()),
+            ("gate_opening", self.gate_opening.to_bits()),
+            ("f_s", self.f_s.to_bits()),
+            ("h", self.h.to_bits()),
+        ];
+        v.extend(
+            self.front_radii
+                .iter()
+                .map(|r| ("front_radii", r.to_bits())),
+        );
+        v
+    }
+}
+
+/// A control as recorded.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ControlRecord {
+    /// Client sequence number.
+    pub seq: u64,
+    /// Command kind name.
+    pub command: String,
+    /// Command kind number.
+    pub kind: u32,
+    /// Value reference (SET).
+    pub vr: u32,
+    /// Variable name (SET), if known.
+    pub name: String,
+    /// Value.
+    pub value: f64,
+    /// Count (STEP).
+    pub count: u64,
+    /// Accepted.
+    pub accepted: bool,
+    /// Answer code.
+    pub code: u32,
+    /// The step it took effect (accepted) or the step it was refused at.
+    pub step: u64,
+    /// Simulated time of the answer \[s\].
+    pub time: f64,
+    /// The answer's reason.
+    pub reason: String,
+}
+
+fn command_name(k: u32) -> &'static str {
+    match k {
+        command::SET => "set",
+        command::PAUSE => "pause",
+        command::RESUME => "resume",
+        command::STEP => "step",
+        command::STEP_TO => "step_to",
+        command::STOP => "stop",
+        command::STATUS => "status",
+        command::SHUTDOWN => "shutdown",
+        _ => "unknown",
+    }
+}
+
+fn metrics_schema() -> String {
+    let mut props = serde_json::Map::new();
+    props.insert("run_id".into(), serde_json::json!({"type": "string"}));
+    for k in ["step", "phase", "elements"] {
+        props.insert(k.into(), serde_json::json!({"type": "integer"}));
+    }
+    props.insert("test_ended".into(), serde_json::json!({"type": "boolean"}));
+    props.insert(
+        "time".into(),
+        serde_json::json!({"type": "number", "description": "Simulated time [s]"}),
+    );
+    for v in catalogue::CATALOGUE.iter() {
+        if v.kind == catalogue::VariableType::Float64 && !props.contains_key(v.name) {
+            let d = format!("{} [{}]", v.description, v.unit);
+            if v.len > 1 {
+                props.insert(
+                    v.name.into(),
+                    serde_json::json!({"type": "array", "items": {"type": "number"}, "description": d}),
+                );
+            } else {
+                props.insert(
+                    v.name.into(),
+                    serde_json::json!({"type": "number", "description": d}),
+                );
+            }
+        }
+    }
+    serde_json::json!({"title": "scmflow.Metrics", "type": "object", "properties": props})
+        .to_string()
+}
+
+fn ns(t: f64) -> u64 {
+    (t.max(0.0) * 1e9).round() as u64
+}
+
+/// Writes a recording as a run goes.
+pub struct Recorder {
+    w: mcap::Writer<BufWriter<std::fs::File>>,
+    path: PathBuf,
+    metrics: u16,
+    frames: u16,
+    controls: u16,
+    events: u16,
+    seq: u32,
+    frame_interval: f64,
+    next_frame: f64,
+    next_flush: f64,
+    last_time: f64,
+    /// Bytes of encoded frames and elements recorded (for the overhead figure).
+    pub frame_bytes: u64,
+    /// Elements recorded over all frames.
+    pub frame_elements: u64,
+    /// Wall seconds spent in the recorder.
+    pub wall_s: f64,
+    error: Option<String>,
+}
+
+impl Recorder {
+    /// Create `path`, write the metadata and declare the channels. Frames are recorded no
+    /// more often than every `frame_interval` simulated seconds (0: none).
+    pub fn create(path: &Path, sc: &Scenario, frame_interval: f64) -> Result<Self, RecordError> {
+        Self::create_with(path, sc, frame_interval, None)
+    }
+
+    /// As [`Recorder::create`], with the run's stop time (`--until`) for re-simulation.
+    pub fn create_with(
+        path: &Path,
+        sc: &Scenario,
+        frame_interval: f64,
+        until: Option<f64>,
+    ) -> Result<Self, RecordError> {
+        let p = path.display().to_string();
+        let io = |err| RecordError::Io {
+            path: p.clone(),
+            err,
+        };
+        let me = |e: mcap::McapError| RecordError::Mcap {
+            path: p.clone(),
+            err: e.to_string(),
+        };
+        let f = std::fs::File::create(path).map_err(io)?;
+        let opts = mcap::WriteOptions::new()
+            .compression(Some(mcap::Compression::Zstd))
+            .chunk_size(Some(4 << 20))
+            .profile("")
+            .library(format!("scmflow {}", env!("CARGO_PKG_VERSION")));
+        let mut w = opts.create(BufWriter::new(f)).map_err(me)?;
+        let cfg = sc.config();
+        let mut md = BTreeMap::new();
+        md.insert(
+            "scmflow_version".into(),
+            env!("CARGO_PKG_VERSION").to_string(),
+        );
+        md.insert(
+            "scenario".into(),
+            toml::to_string(cfg).map_err(|e| RecordError::Bad {
+                path: p.clone(),
+                why: e.to_string(),
+            })?,
+        );
+        md.insert("scenario_name".into(), cfg.name.clone());
+        md.insert("seed".into(), cfg.procedure.seed.to_string());
+        md.insert(
+            "model".into(),
+            serde_json::to_string(&cfg.model).unwrap_or_default(),
+        );
+        md.insert("frame_interval".into(), format!("{frame_interval:?}"));
+        md.insert(
+            "until".into(),
+            until.map(|u| format!("{u:?}")).unwrap_or_default(),
+        );
+        w.write_metadata(&mcap::records::Metadata {
+            name: METADATA.into(),
+            metadata: md,
+        })
+        .map_err(me)?;
+        let ms = w
+            .add_schema("scmflow.Metrics", "jsonschema", metrics_schema().as_bytes())
+            .map_err(me)?;
+        let pc = foxglove::schemas::PointCloud::get_schema().expect("PointCloud has a schema");
+        let ps = w.add_schema(&pc.name, &pc.encoding, &pc.data).map_err(me)?;
+        let none = BTreeMap::new();
+        let metrics = w
+            .add_channel(ms, topic::METRICS, "json", &none)
+            .map_err(me)?;
+        let frames = w
+            .add_channel(ps, topic::FRAMES, "protobuf", &none)
+            .map_err(me)?;
+        let controls = w
+            .add_channel(0, topic::CONTROLS, "json", &none)
+            .map_err(me)?;
+        let events = w.add_channel(0, topic::EVENTS, "json", &none).map_err(me)?;
+        w.flush().map_err(me)?;
+        Ok(Self {
+            w,
+            path: path.to_path_buf(),
+            metrics,
+            frames,
+            controls,
+            events,
+            seq: 0,
+            frame_interval,
+            next_frame: 0.0,
+            next_flush: FLUSH_EVERY_S,
+            last_time: 0.0,
+            frame_bytes: 0,
+            frame_elements: 0,
+            wall_s: 0.0,
+            error: None,
+        })
+    }
+
+    fn write(&mut self, channel: u16, t: f64, data: &[u8]) {
+        self.seq += 1;
+        self.last_time = self.last_time.max(t);
+        let h = mcap::records::MessageHeader {
+            channel_id: channel,
+            sequence: self.seq,
+            log_time: ns(t),
+            publish_time: ns(t),
+        };
+        if let Err(e) = self.w.write_to_known_channel(&h, data) {
+            self.error.get_or_insert(e.to_string());
+        }
+        if self.last_time >= self.next_flush {
+            self.next_flush =
+                (self.last_time / FLUSH_EVERY_S).floor() * FLUSH_EVERY_S + FLUSH_EVERY_S;
+            if let Err(e) = self.w.flush() {
+                self.error.get_or_insert(e.to_string());
+            }
+        }
+    }
+
+    /// Finish the file (summary and index); returns its path.
+    pub fn finish(mut self) -> Result<PathBuf, RecordError> {
+        let p = self.path.display().to_string();
+        if let Some(e) = self.error.take() {
+            return Err(RecordError::Mcap { path: p, err: e });
+        }
+        self.w.finish().map_err(|e| RecordError::Mcap {
+            path: p.clone(),
+            err: e.to_string(),
+        })?;
+        let mut inner = self.w.into_inner();
+        inner
+            .flush()
+            .map_err(|err| RecordError::Io { path: p, err })?;
+        Ok(self.path)
+    }
+}
+
+/// Encode a frame as a `foxglove.PointCloud`.
+pub fn encode_frame(h: &FrameHeader, elements: &[Element]) -> Vec<u8> {
+    use foxglove::schemas::{
+        packed_element_field::NumericType, PackedElementField, PointCloud, Pose, Quaternion,
+        Timestamp, Vector3,
+    };
+    let mut data = Vec::with_capacity(elements.len() * 24);
+    for e in elements {
+        for x in e.pos.iter().chain(&e.vel) {
+            data.extend_from_slice(&x.to_le_bytes());
+        }
+    }
+    let fields = ["x", "y", "z", "vx", "vy", "vz"]
+        .iter()
+        .enumerate()
+        .map(|(k, n)| PackedElementField {
+            name: n.to_string(),
+            offset: 4 * k as u32,
+            r#type: NumericType::Float32 as i32,
+        })
+        .collect();
+    let secs = h.time.max(0.0);
+    let pc = PointCloud {
+        timestamp: Some(Timestamp::new(
+            secs.floor() as u32,
+            ((secs.fract()) * 1e9) as u32,
+        )),
+        frame_id: "plate".into(),
+        pose: Some(Pose {
+            position: Some(Vector3 {
+                x: 0.0,
+                y: 0.0,
+                z: 0.0,
+            }),
+            orientation: Some(Quaternion {
+                x: 0.0,
+                y: 0.0,
+                z: 0.0,
+                w: 1.0,
+            }),
+        }),
+        point_stride: 24,
+        fields,
+        data: data.into(),
+    };
+    let mut out = Vec::with_capacity(elements.len() * 24 + 128);
+    pc.encode(&mut out).expect("a Vec grows");
+    out
+}
+
+/// Decode a `foxglove.PointCloud` frame into (time, elements) with x..vz; ids are the order.
+pub fn decode_frame(data: &[u8]) -> Result<(f64, Vec<Element>), String> {
+    use foxglove::Decode;
+    let pc = foxglove::schemas::PointCloud::decode(data).map_err(|e| e.to_string())?;
+    let stride = pc.point_stride as usize;
+    let names: Vec<&str> = pc.fields.iter().map(|f| f.name.as_str()).collect();
+    let want = ["x", "y", "z", "vx", "vy", "vz"];
+    if names != want || stride != 24 {
+        return Err(format!(
+            "unexpected point layout: fields {names:?}, stride {stride} (scmflow writes {want:?}, 24)"
+        ));
+    }
+    if pc.data.len() % stride != 0 {
+        return Err(format!(
+            "point data of {} bytes is not a multiple of the stride {stride}",
+            pc.data.len()
+        ));
+    }
+    let t = pc.timestamp.map_or(0.0, |t| t.total_nanos() as f64 / 1e9);
+    let f = |b: &[u8], k: usize| f32::from_le_bytes(b[4 * k..4 * k + 4].try_into().expect("4"));
+    let els = pc
+        .data
+        .chunks_exact(stride)
+        .enumerate()
+        .map(|(i, b)| {
+            let vel = [f(b, 3), f(b, 4), f(b, 5)];
+            Element {
+                pos: [f(b, 0), f(b, 1), f(b, 2)],
+                vel,
+                id: i as u32,
+                speed: (vel[0] * vel[0] + vel[1] * vel[1] + vel[2] * vel[2]).sqrt(),
+            }
+        })
+        .collect();
+    Ok((t, els))
+}
+
+impl Observer for Recorder {
+    fn metrics(&mut self, m: &Metrics) {
+        let t0 = std::time::Instant::now();
+        let text = serde_json::to_vec(&MetricsRecord::from_metrics(m)).expect("serialisable");
+        self.write(self.metrics, m.time, &text);
+        self.wall_s += t0.elapsed().as_secs_f64();
+    }
+
+    fn frame(&mut self, h: &FrameHeader, elements: &[Element]) {
+        if self.frame_interval <= 0.0 || h.time + 1e-12 < self.next_frame {
+            return;
+        }
+        let t0 = std::time::Instant::now();
+        self.next_frame =
+            (h.time / self.frame_interval).floor() * self.frame_interval + self.frame_interval;
+        let data = encode_frame(h, elements);
+        self.frame_bytes += data.len() as u64;
+        self.frame_elements += elements.len() as u64;
+        self.write(self.frames, h.time, &data);
+        self.wall_s += t0.elapsed().as_secs_f64();
+    }
+
+    fn control(&mut self, c: &Command, a: &Answer) {
+        let r = ControlRecord {
+            seq: c.seq,
+            command: command_name(c.kind).into(),
+            kind: c.kind,
+            vr: c.vr,
+            name: catalogue::by_value_reference(c.vr)
+                .filter(|_| c.kind == command::SET)
+                .map(|v| v.name.to_string())
+                .unwrap_or_default(),
+            value: c.value,
+            count: c.count,
+            accepted: a.accepted(),
+            code: a.code,
+            step: a.step,
+            time: a.time,
+            reason: a.reason(),
+        };
+        let text = serde_json::to_vec(&r).expect("serialisable");
+        self.write(self.controls, a.time, &text);
+    }
+
+    fn event(&mut self, time: f64, step: u64, what: &str) {
+        let text =
+            serde_json::to_vec(&serde_json::json!({"time": time, "step": step, "event": what}))
+                .expect("serialisable");
+        self.write(self.events, time, &text);
+    }
+}
+
+/// A recording read back.
+#[derive(Debug, Default)]
+pub struct Recording {
+    /// The `scmflow` metadata.
+    pub metadata: BTreeMap<String, String>,
+    /// Channels: (topic, message encoding, schema name).
+    pub channels: Vec<(String, String, String)>,
+    /// Messages per topic.
+    pub counts: BTreeMap<String, u64>,
+    /// Metrics in order.
+    pub metrics: Vec<MetricsRecord>,
+    /// Frame messages (log time ns, encoded point cloud).
+    pub frames: Vec<(u64, Vec<u8>)>,
+    /// Controls.
+    pub controls: Vec<ControlRecord>,
+    /// Events (JSON).
+    pub events: Vec<serde_json::Value>,
+    /// First and last log time \[ns\].
+    pub time_range: Option<(u64, u64)>,
+    /// The file ends with a summary (a finished recording).
+    pub indexed: bool,
+    /// Why reading stopped early (a truncated or damaged file), if it did.
+    pub truncated: Option<String>,
+}
+
+impl Recording {
+    /// Read `path`. A truncated file is read up to its last complete chunk (`truncated` says
+    /// where it stopped); a file that is not an scmflow recording is an error.
+    pub fn read(path: &Path) -> Result<Self, RecordError> {
+        let p = path.display().to_string();
+        let buf = std::fs::read(path).map_err(|err| RecordError::Io {
+            path: p.clone(),
+            err,
+        })?;
+        Self::parse(&p, &buf)
+    }
+
+    /// Parse bytes (`name` for messages).
+    pub fn parse(name: &str, buf: &[u8]) -> Result<Self, RecordError> {
+        let bad = |why: String| RecordError::Bad {
+            path: name.to_string(),
+            why,
+        };
+        if buf.len() < 8 || &buf[..8] != mcap::MAGIC {
+            return Err(bad("not an MCAP file (no MCAP magic at the start)".into()));
+        }
+        let mut r = Recording {
+            indexed: buf.len() >= 8
+                && &buf[buf.len() - 8..] == mcap::MAGIC
+                && matches!(mcap::Summary::read(buf), Ok(Some(_))),
+            ..Default::default()
+        };
+        let mut topics: BTreeMap<u16, String> = BTreeMap::new();
+        let mut schemas: BTreeMap<u16, String> = BTreeMap::new();
+        let reader = std::panic::catch_unwind(|| mcap::read::ChunkFlattener::new(buf))
+            .map_err(|_| bad("the MCAP reader failed on this file".into()))?
+            .map_err(|e| bad(e.to_string()))?;
+        for rec in reader {
+            let rec = match rec {
+                Ok(x) => x,
+                Err(e) => {
+                    r.truncated = Some(e.to_string());
+                    break;
+                }
+            };
+            use mcap::records::Record;
+            match rec {
+                Record::Metadata(m) if m.name == METADATA => r.metadata = m.metadata,
+                Record::Schema { header, .. } => {
+                    schemas.insert(header.id, header.name);
+                }
+                Record::Channel(c) => {
+                    r.channels.push((
+                        c.topic.clone(),
+                        c.message_encoding.clone(),
+                        schemas.get(&c.schema_id).cloned().unwrap_or_default(),
+                    ));
+                    topics.insert(c.id, c.topic);
+                }
+                Record::Message { header, data } => {
+                    let Some(t) = topics.get(&header.channel_id) else {
+                        return Err(bad(format!(
+                            "message on undeclared channel {}",
+                            header.channel_id
+                        )));
+                    };
+                    *r.counts.entry(t.clone()).or_default() += 1;
+                    let lt = header.log_time;
+                    r.time_range = Some(match r.time_range {
+                        None => (lt, lt),
+                        Some((a, b)) => (a.min(lt), b.max(lt)),
+                    });
+                    let json = |what: &str| -> Result<serde_json::Value, RecordError> {
+                        serde_json::from_slice(&data).map_err(|e| {
+                            bad(format!(
+                                "{what} message {} is not valid JSON: {e}",
+                                header.sequence
+                            ))
+                        })
+                    };
+                    match t.as_str() {
+                        topic::METRICS => r
+                            .metrics
+                            .push(serde_json::from_slice(&data).map_err(|e| {
+                            bad(format!(
+                                "metrics message {} does not match the scmflow.Metrics schema: {e}",
+                                header.sequence
+                            ))
+                        })?),
+                        topic::FRAMES => r.frames.push((lt, data.into_owned())),
+                        topic::CONTROLS => {
+                            r.controls
+                                .push(serde_json::from_value(json("control")?).map_err(|e| {
+                                    bad(format!("control message {}: {e}", header.sequence))
+                                })?)
+                        }
+                        topic::EVENTS => r.events.push(json("event")?),
+                        _ => {}
+                    }
+                }
+                _ => {}
+            }
+        }
+        if r.metadata.is_empty() {
+            return Err(bad(if r.truncated.is_some() {
+                format!(
+                    "no scmflow metadata before the damage ({})",
+                    r.truncated.clone().unwrap_or_default()
+                )
+            } else {
+                "no `scmflow` metadata record: not an scmflow recording".into()
+            }));
+        }
+        for (t, enc, schema) in &r.channels {
+            let ok = match t.as_str() {
+                topic::METRICS => enc == "json" && schema == "scmflow.Metrics",
+                topic::FRAMES => enc == "protobuf" && schema == "foxglove.PointCloud",
+                topic::CONTROLS | topic::EVENTS => enc == "json",
+                _ => true,
+            };
+            if !ok {
+                return Err(bad(format!(
+                    "channel {t} has encoding `{enc}` and schema `{schema}`, not what scmflow writes"
+                )));
+            }
+        }
+        Ok(r)
+    }
+
+    /// The recorded scenario.
+    pub fn scenario(&self) -> Result<Scenario, String> {
+        let text = self
+            .metadata
+            .get("scenario")
+            .ok_or("the recording has no scenario")?;
+        Scenario::from_toml("recording", text).map_err(|e| e.to_string())
+    }
+
+    /// The recorded stop time.
+    pub fn until(&self) -> Option<f64> {
+        self.metadata.get("until").and_then(|s| s.parse().ok())
+    }
+}
+
+/// Rewrite a (truncated) recording into a valid, indexed file with everything readable.
+pub fn recover(input: &Path, output: &Path) -> Result<Recording, RecordError> {
+    let r = Recording::read(input)?;
+    let sc = r.scenario().map_err(|why| RecordError::Bad {
+        path: input.display().to_string(),
+        why,
+    })?;
+    let fi = r
+        .metadata
+        .get("frame_interval")
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(0.0);
+    let mut w = Recorder::create_with(output, &sc, fi, r.until())?;
+    // Keep the original metadata (version, run details).
+    let mut msgs: Vec<(u64, u16, Vec<u8>)> = Vec::new();
+    for m in &r.metrics {
+        msgs.push((ns(m.time), w.metrics, serde_json::to_vec(m).expect("json")));
+    }
+    for (t, f) in &r.frames {
+        msgs.push((*t, w.frames, f.clone()));
+    }
+    for c in &r.controls {
+        msgs.push((ns(c.time), w.controls, serde_json::to_vec(c).expect("json")));
+    }
+    for e in &r.events {
+        let t = e.get("time").and_then(|x| x.as_f64()).unwrap_or(0.0);
+        msgs.push((ns(t), w.events, serde_json::to_vec(e).expect("json")));
+    }
+    msgs.sort_by_key(|m| m.0);
+    for (t, ch, data) in msgs {
+        w.write(ch, t as f64 / 1e9, &data);
+    }
+    w.finish()?;
+    Recording::read(output)
+}
+
+/// Make the writer's `W: Seek` bound visible in docs (a recording needs a seekable file).
+#[allow(dead_code)]
+fn _seekable<W: Write + Seek>(_: W) {}
