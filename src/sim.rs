@@ -328,6 +328,11 @@ impl Simulation {
         }
         if !self.phase.is_final() && self.world.time >= self.until - 0.5 * self.world.dt() {
             self.finish(Phase::Stopped, EndReason::TimeLimit);
+            // A sample taken at this very step reports the end.
+            let steps = self.world.steps;
+            if let Some(s) = self.samples.last_mut().filter(|s| s.step == steps) {
+                s.phase = Phase::Stopped;
+            }
         }
         Ok(())
     }

@@ -4,6 +4,7 @@
 mod cli;
 mod cosim;
 mod fmu;
+mod live;
 mod physics;
 mod python;
 mod runs;

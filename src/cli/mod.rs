@@ -5,6 +5,7 @@ mod bench;
 mod calibrate;
 mod fmu;
 mod progress;
+mod recording;
 mod reproduce;
 mod run;
 mod scenarios;
@@ -47,6 +48,14 @@ enum Command {
     Watch(serve::WatchArgs),
     /// Send a control command to an instance and print the answer.
     Ctl(serve::CtlArgs),
+    /// Describe an MCAP recording (channels, counts, time range, scenario); --recover repairs one.
+    Inspect(recording::InspectArgs),
+    /// Republish a recording over the live services, as `serve` would.
+    Replay(recording::ReplayArgs),
+    /// Re-run a recording's scenario with its controls and check the metrics bit for bit.
+    Resim(recording::ResimArgs),
+    /// Export a recording's particle frames (VTK PolyData series for ParaView).
+    Export(recording::ExportArgs),
     /// Reproduce the paper's Table 2 (and, with --studies, the readings and trends).
     Reproduce(reproduce::ReproduceArgs),
 }
@@ -66,6 +75,10 @@ pub fn main() -> anyhow::Result<ExitCode> {
         Command::Serve(a) => serve::run_serve(a),
         Command::Watch(a) => serve::run_watch(a),
         Command::Ctl(a) => serve::run_ctl(a),
+        Command::Inspect(a) => recording::inspect(a),
+        Command::Replay(a) => recording::replay(a),
+        Command::Resim(a) => recording::resim(a),
+        Command::Export(a) => recording::export(a),
     }
 }
 

@@ -4,9 +4,12 @@ use super::progress::Progress;
 use anyhow::Context;
 use clap::Args;
 use scmflow::cosim::Component;
+use scmflow::record::Recorder;
 use scmflow::report::timeseries;
 use scmflow::scenario::Scenario;
+use scmflow::service::{frame_of, new_metrics, Observer};
 use scmflow::sim::{RunOutcome, Simulation};
+use scmflow_interface::ipc::FrameHeader;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -30,6 +33,12 @@ pub struct RunArgs {
     /// Write the metric time series (CSV), plots (SVG) and the outcome (JSON) here.
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
+    /// Record the run to this MCAP file (metrics, particle frames, events).
+    #[arg(long, value_name = "FILE.mcap")]
+    pub record: Option<PathBuf>,
+    /// Simulated seconds between recorded particle frames (0: none).
+    #[arg(long, default_value_t = 0.02, value_name = "SECONDS")]
+    pub frame_interval: f64,
     /// No progress bar.
     #[arg(long, short)]
     pub quiet: bool,
@@ -59,9 +68,47 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
     comp.exit_initialization_mode()?;
     let mut bar = Progress::new(a.quiet || a.json);
     let step = sc.config().procedure.output_interval;
+    anyhow::ensure!(
+        a.frame_interval.is_finite() && a.frame_interval >= 0.0,
+        "--frame-interval must be a non-negative number of seconds, got {}",
+        a.frame_interval
+    );
+    let mut rec = match &a.record {
+        Some(p) => Some(Recorder::create_with(p, &sc, a.frame_interval, a.until)?),
+        None => None,
+    };
+    let mut recorded = 0;
+    let mut frame = Vec::new();
+    let mut record = |comp: &Component, rec: &mut Option<Recorder>| {
+        if let Some(r) = rec.as_mut() {
+            for m in new_metrics(comp, recorded, 0) {
+                r.metrics(&m);
+                recorded += 1;
+            }
+            frame_of(comp, &mut frame);
+            let sim = comp.simulation().expect("stepping");
+            let h = FrameHeader {
+                run_id: 0,
+                step: sim.world().steps,
+                time: sim.time(),
+                count: frame.len() as u64,
+                radius: sim.world().radius(),
+                quarter: sim.is_quarter() as u32,
+                phase: sim.phase() as i32,
+            };
+            r.frame(&h, &frame);
+        }
+    };
+    record(&comp, &mut rec);
+    let step = if a.record.is_some() && a.frame_interval > 0.0 {
+        step.min(a.frame_interval)
+    } else {
+        step
+    };
     let result = (|| -> anyhow::Result<RunOutcome> {
         loop {
             let r = comp.do_step(comp.time(), step)?;
+            record(&comp, &mut rec);
             let sim = comp.simulation().expect("stepping");
             let phase = format!("{:?}", sim.phase()).to_lowercase();
             bar.update(sim.time(), sim.end_time(), sim.world().steps, &phase);
@@ -72,6 +119,9 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
         Ok(comp.outcome().expect("stepping"))
     })();
     bar.finish();
+    if let Some(r) = rec {
+        r.finish()?;
+    }
     let sim = comp.simulation().expect("stepping");
     if let Some(dir) = &a.out {
         write_outputs(dir, sim, result.as_ref().ok())?;

@@ -60,7 +60,12 @@ pub fn run_serve(a: ServeArgs) -> anyhow::Result<ExitCode> {
         linger: a.linger,
     };
     let mut recorder = match &a.record {
-        Some(p) => Some(scmflow::record::Recorder::create(p, &sc, a.frame_interval)?),
+        Some(p) => Some(scmflow::record::Recorder::create_with(
+            p,
+            &sc,
+            a.frame_interval,
+            a.until,
+        )?),
         None => None,
     };
     eprintln!(

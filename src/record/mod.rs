@@ -642,75 +642,135 @@ impl Recording {
                 && matches!(mcap::Summary::read(buf), Ok(Some(_))),
             ..Default::default()
         };
+        // A damaged chunk header can claim any uncompressed size, and the MCAP reader would
+        // try to allocate it (an abort, not a panic): check every chunk first.
+        if let Ok(lr) = mcap::read::LinearReader::new(buf) {
+            for rec in lr {
+                let Ok(rec) = rec else { break };
+                if let mcap::records::Record::Chunk { header, data } = rec {
+                    let sane = header.uncompressed_size <= (1 << 32)
+                        && header.uncompressed_size <= 256 * data.len() as u64 + (1 << 20)
+                        && matches!(header.compression.as_str(), "" | "zstd" | "lz4");
+                    if !sane {
+                        return Err(bad(format!(
+                            "damaged chunk: it claims {} bytes uncompressed from {} bytes ({:?})",
+                            header.uncompressed_size,
+                            data.len(),
+                            header.compression
+                        )));
+                    }
+                }
+            }
+        }
         let mut topics: BTreeMap<u16, String> = BTreeMap::new();
         let mut schemas: BTreeMap<u16, String> = BTreeMap::new();
-        let reader = std::panic::catch_unwind(|| mcap::read::ChunkFlattener::new(buf))
-            .map_err(|_| bad("the MCAP reader failed on this file".into()))?
-            .map_err(|e| bad(e.to_string()))?;
-        for rec in reader {
-            let rec = match rec {
-                Ok(x) => x,
-                Err(e) => {
-                    r.truncated = Some(e.to_string());
-                    break;
+        // The sans-io reader with a record-length limit: a damaged length field cannot make it
+        // allocate more than 256 MiB (the plain readers would try, and abort the process).
+        let opts = mcap::sans_io::LinearReaderOptions::default().with_record_length_limit(1 << 28);
+        let mut rd = mcap::sans_io::LinearReader::new_with_options(opts);
+        let mut pos = 0usize;
+        let mut records: Vec<(u8, Vec<u8>)> = Vec::new();
+        let mut next_batch = |rd: &mut mcap::sans_io::LinearReader,
+                              records: &mut Vec<(u8, Vec<u8>)>,
+                              truncated: &mut Option<String>|
+         -> bool {
+            records.clear();
+            while records.len() < 256 {
+                match rd.next_event() {
+                    None => return false,
+                    Some(Ok(mcap::sans_io::LinearReadEvent::ReadRequest(need))) => {
+                        let n = need.min(buf.len() - pos);
+                        rd.insert(n).copy_from_slice(&buf[pos..pos + n]);
+                        rd.notify_read(n);
+                        pos += n;
+                    }
+                    Some(Ok(mcap::sans_io::LinearReadEvent::Record { data, opcode })) => {
+                        records.push((opcode, data.to_vec()));
+                    }
+                    Some(Err(e)) => {
+                        *truncated = Some(e.to_string());
+                        return false;
+                    }
                 }
-            };
-            use mcap::records::Record;
-            match rec {
-                Record::Metadata(m) if m.name == METADATA => r.metadata = m.metadata,
-                Record::Schema { header, .. } => {
-                    schemas.insert(header.id, header.name);
-                }
-                Record::Channel(c) => {
-                    r.channels.push((
-                        c.topic.clone(),
-                        c.message_encoding.clone(),
-                        schemas.get(&c.schema_id).cloned().unwrap_or_default(),
-                    ));
-                    topics.insert(c.id, c.topic);
-                }
-                Record::Message { header, data } => {
-                    let Some(t) = topics.get(&header.channel_id) else {
-                        return Err(bad(format!(
-                            "message on undeclared channel {}",
-                            header.channel_id
-                        )));
-                    };
-                    *r.counts.entry(t.clone()).or_default() += 1;
-                    let lt = header.log_time;
-                    r.time_range = Some(match r.time_range {
-                        None => (lt, lt),
-                        Some((a, b)) => (a.min(lt), b.max(lt)),
-                    });
-                    let json = |what: &str| -> Result<serde_json::Value, RecordError> {
-                        serde_json::from_slice(&data).map_err(|e| {
-                            bad(format!(
-                                "{what} message {} is not valid JSON: {e}",
-                                header.sequence
-                            ))
-                        })
-                    };
-                    match t.as_str() {
-                        topic::METRICS => r
-                            .metrics
-                            .push(serde_json::from_slice(&data).map_err(|e| {
-                            bad(format!(
+            }
+            true
+        };
+        let mut more = true;
+        while more {
+            let mut trunc = None;
+            more = next_batch(&mut rd, &mut records, &mut trunc);
+            if trunc.is_some() {
+                r.truncated = trunc;
+            }
+            for (opcode, raw) in &records {
+                let rec = match mcap::parse_record(*opcode, raw) {
+                    Ok(x) => x,
+                    Err(e) => {
+                        r.truncated = Some(e.to_string());
+                        more = false;
+                        break;
+                    }
+                };
+                use mcap::records::Record;
+                match rec {
+                    Record::Metadata(m) if m.name == METADATA => r.metadata = m.metadata,
+                    Record::Schema { header, .. } => {
+                        schemas.insert(header.id, header.name);
+                    }
+                    Record::Channel(c) if topics.contains_key(&c.id) => {}
+                    Record::Channel(c) => {
+                        r.channels.push((
+                            c.topic.clone(),
+                            c.message_encoding.clone(),
+                            schemas.get(&c.schema_id).cloned().unwrap_or_default(),
+                        ));
+                        topics.insert(c.id, c.topic);
+                    }
+                    Record::Message { header, data } => {
+                        let Some(t) = topics.get(&header.channel_id) else {
+                            return Err(bad(format!(
+                                "message on undeclared channel {}",
+                                header.channel_id
+                            )));
+                        };
+                        *r.counts.entry(t.clone()).or_default() += 1;
+                        let lt = header.log_time;
+                        r.time_range = Some(match r.time_range {
+                            None => (lt, lt),
+                            Some((a, b)) => (a.min(lt), b.max(lt)),
+                        });
+                        let json = |what: &str| -> Result<serde_json::Value, RecordError> {
+                            serde_json::from_slice(&data).map_err(|e| {
+                                bad(format!(
+                                    "{what} message {} is not valid JSON: {e}",
+                                    header.sequence
+                                ))
+                            })
+                        };
+                        match t.as_str() {
+                            topic::METRICS => {
+                                r.metrics.push(serde_json::from_slice(&data).map_err(|e| {
+                                    bad(format!(
                                 "metrics message {} does not match the scmflow.Metrics schema: {e}",
                                 header.sequence
                             ))
-                        })?),
-                        topic::FRAMES => r.frames.push((lt, data.into_owned())),
-                        topic::CONTROLS => {
-                            r.controls
-                                .push(serde_json::from_value(json("control")?).map_err(|e| {
-                                    bad(format!("control message {}: {e}", header.sequence))
                                 })?)
+                            }
+                            topic::FRAMES => r.frames.push((lt, data.into_owned())),
+                            topic::CONTROLS => {
+                                r.controls
+                                    .push(serde_json::from_value(json("control")?).map_err(
+                                        |e| {
+                                            bad(format!("control message {}: {e}", header.sequence))
+                                        },
+                                    )?)
+                            }
+                            topic::EVENTS => r.events.push(json("event")?),
+                            _ => {}
                         }
-                        topic::EVENTS => r.events.push(json("event")?),
-                        _ => {}
                     }
+                    _ => {}
                 }
-                _ => {}
             }
         }
         if r.metadata.is_empty() {

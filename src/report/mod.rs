@@ -3,3 +3,4 @@
 
 pub mod svg;
 pub mod timeseries;
+pub mod vtk;
