@@ -75,7 +75,7 @@ while time.time() - start < secs:
             break
         h = f.user_header().contents
         n = int(h.count)  # not the slice length (bytes in this binding)
-        buf = (Element * n).from_address(ctypes.addressof(f.payload().contents))
+        buf = (Element * n).from_address(f.payload().as_ptr())
         pos = np.ctypeslib.as_array(buf).view(np.float32).reshape(n, 8)[:, :3]
         frame_ok = n > 0 and pos.shape == (n, 3) and np.isfinite(pos).all()
     if last and last[2]:
