@@ -33,6 +33,10 @@ pub struct BenchArgs {
     /// deserialise) for these scenarios, taken 0.1 s after release. Comma separated.
     #[arg(long, value_delimiter = ',', value_name = "SCENARIOS")]
     pub rollback: Vec<String>,
+    /// Instead of throughput: the cost of the live service and of recording for frames of
+    /// 50,000 elements (frame publishing, control round trip, MCAP recording).
+    #[arg(long)]
+    pub live: bool,
 }
 
 #[derive(Serialize, Debug)]
@@ -214,6 +218,15 @@ pub fn bench(a: BenchArgs) -> anyhow::Result<ExitCode> {
     anyhow::ensure!(a.repeat >= 1, "--repeat must be >= 1");
     if !a.rollback.is_empty() {
         return rollback(&a);
+    }
+    if a.live {
+        let r = super::bench_live::live(60.max(a.repeat))?;
+        if a.json {
+            println!("{}", serde_json::to_string_pretty(&r)?);
+        } else {
+            println!("{r:#?}");
+        }
+        return Ok(ExitCode::SUCCESS);
     }
     let mut cases = Vec::new();
     for c in &a.cases {

@@ -2,6 +2,7 @@
 
 mod batch;
 mod bench;
+mod bench_live;
 mod calibrate;
 mod fmu;
 mod progress;

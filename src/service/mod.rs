@@ -30,7 +30,8 @@ pub const MAX_SUBSCRIBERS: usize = 16;
 pub const FRAME_BUFFER: usize = 2;
 /// Clients of the control service.
 pub const MAX_CLIENTS: usize = 16;
-/// DEM steps between two looks at the control service.
+/// Most DEM steps between two looks at the control service (fewer on big models: a chunk
+/// is kept near 2 ms of wall time).
 pub const CHUNK_STEPS: u64 = 25;
 
 /// Errors of the service layer, with what to do.
@@ -613,6 +614,7 @@ pub fn serve(
     let wall0 = Instant::now();
     let mut paused_wall = Duration::ZERO;
     let dt = c.simulation().map_or(1e-5, |s| s.world().dt());
+    let mut step_wall = 0.0f64;
 
     // Publish metrics for every new sample, and a frame when one is due.
     let mut publish = |c: &Component,
@@ -765,7 +767,9 @@ pub fn serve(
         } else if !ctl.paused && !ended {
             let t0 = Instant::now();
             let steps_now = c.simulation().map_or(0, |s| s.world().steps);
-            let mut k = CHUNK_STEPS;
+            // Keep a chunk near 2 ms of wall time so commands are seen quickly on big models
+            // (chunking does not change the run: commands apply at step boundaries).
+            let mut k = ((0.002 / step_wall.max(1e-9)) as u64).clamp(1, CHUNK_STEPS);
             if let Some(u) = ctl.until_step {
                 k = k.min(u.saturating_sub(steps_now));
             }
@@ -774,8 +778,13 @@ pub fn serve(
                 size = size.min(u - c.time());
             }
             if size > 0.25 * dt {
+                let before = c.simulation().map_or(0, |s| s.world().steps);
                 c.do_step(c.time(), size)?;
                 stepped = true;
+                let done = c.simulation().map_or(0, |s| s.world().steps) - before;
+                if done > 0 {
+                    step_wall = t0.elapsed().as_secs_f64() / done as f64;
+                }
             }
             sum.step_s += t0.elapsed().as_secs_f64();
             let steps_now = c.simulation().map_or(0, |s| s.world().steps);
