@@ -630,3 +630,25 @@ fn replay_delivers_the_live_metric_sequence_and_resim_reproduces_a_run_with_cont
     assert_eq!(got.len(), live.len());
     assert!(got == live, "replayed metrics differ from the live run's");
 }
+
+#[test]
+fn sigterm_shuts_the_engine_down_cleanly_with_a_finalised_recording() {
+    let inst = instance("sigterm");
+    let f = tmp("sigterm.mcap");
+    let mut e = serve(
+        &inst,
+        &["--pace", "realtime", "--record", f.to_str().unwrap()],
+    );
+    let c = connect(&inst);
+    wait_metrics(&c, |m| m.time > 0.2);
+    let ok = Proc::new("kill")
+        .args(["-TERM", &e.0.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(ok.success());
+    let status = e.0.wait().unwrap();
+    assert!(status.success(), "{status:?}");
+    let r = Recording::read(&f).unwrap();
+    assert!(r.indexed && r.truncated.is_none());
+    assert!(r.events.iter().any(|v| v["event"] == "termination signal"));
+}
