@@ -9,21 +9,10 @@ fn vr(name: &str) -> u32 {
     by_name(name).unwrap().value_reference
 }
 
-/// The small pipe of `runs.rs`.
+/// The small pipe of `runs.rs`, 3 s at most.
 fn small_pipe() -> Scenario {
-    let mut s = Scenario::builtin("pipe-3").unwrap();
-    for kv in [
-        "apparatus.bottom_diameter=0.05",
-        "apparatus.top_diameter=0.05",
-        "apparatus.height=0.05",
-        "apparatus.plate_size=0.5",
-        "procedure.settle_time=0.05",
-        "procedure.lift_speed=0.5",
-        "f_s=80",
-        "procedure.max_time=3.0",
-    ] {
-        s.apply_set(kv).unwrap();
-    }
+    let mut s = crate::runs::small_pipe();
+    s.apply_set("procedure.max_time=3.0").unwrap();
     s
 }
 

@@ -4,25 +4,12 @@
 use crate::python::run_script;
 use std::process::Command;
 
-/// The small pipe of `runs.rs` (Ø50 × 50 mm, quarter, ≈ 170 elements), 1 s simulated.
-const SMALL_PIPE: &[&str] = &[
-    "--set",
-    "apparatus.bottom_diameter=0.05",
-    "--set",
-    "apparatus.top_diameter=0.05",
-    "--set",
-    "apparatus.height=0.05",
-    "--set",
-    "apparatus.plate_size=0.5",
-    "--set",
-    "procedure.settle_time=0.05",
-    "--set",
-    "procedure.lift_speed=0.5",
-    "--set",
-    "f_s=80",
-    "--set",
-    "procedure.max_time=1.0",
-];
+/// The small pipe of `runs.rs` (Ø50 × 50 mm, quarter, ≈ 200 elements), 1 s simulated.
+fn small_pipe() -> Vec<&'static str> {
+    let mut v = crate::live::SMALL.to_vec();
+    v.extend_from_slice(&["--set", "procedure.max_time=1.0"]);
+    v
+}
 
 fn scmflow(args: &[&str]) -> String {
     let out = Command::new(env!("CARGO_BIN_EXE_scmflow"))
@@ -43,10 +30,10 @@ fn check(version: &str) {
     let fmu = dir.join("pipe.fmu");
     let fmu_s = fmu.to_str().unwrap();
     let mut a = vec!["fmu", "pipe-3", "-o", fmu_s, "--fmi-version", version];
-    a.extend_from_slice(SMALL_PIPE);
+    a.extend_from_slice(&small_pipe());
     scmflow(&a);
     let mut r = vec!["run", "pipe-3", "--json", "-q"];
-    r.extend_from_slice(SMALL_PIPE);
+    r.extend_from_slice(&small_pipe());
     let json = dir.join("run.json");
     std::fs::write(&json, scmflow(&r)).unwrap();
     if let Some(out) = run_script("check_fmu.py", &[fmu_s, json.to_str().unwrap(), "0.5"]) {

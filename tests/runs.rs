@@ -4,7 +4,7 @@ use scmflow::scenario::Scenario;
 use scmflow::sim::Simulation;
 
 /// A small pipe cone (Ø50 × 50 mm): about 170 elements as a quarter, 700 full; seconds to run.
-fn small_pipe() -> Scenario {
+pub fn small_pipe() -> Scenario {
     let mut s = Scenario::builtin("pipe-3").unwrap();
     for kv in [
         "apparatus.bottom_diameter=0.05",

@@ -9,6 +9,7 @@
 //! - recording: protobuf encoding + zstd MCAP writing of each frame, and the file's bytes per
 //!   element per frame.
 
+use super::bench::median;
 use scmflow::record::Recorder;
 use scmflow::scenario::Scenario;
 use scmflow::service::{Client, Observer, Replayer};
@@ -32,11 +33,6 @@ pub struct Live {
     record_share_at_30hz: f64,
     record_bytes_per_element_per_frame: f64,
     raw_bytes_per_element_per_frame: f64,
-}
-
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(f64::total_cmp);
-    v[v.len() / 2]
 }
 
 fn pct(mut v: Vec<f64>, p: f64) -> f64 {

@@ -69,6 +69,29 @@ fn variability(v: &Variable) -> &'static str {
     }
 }
 
+/// Unit definitions, log categories, the default experiment and the opening of the variables:
+/// the same in FMI 2.0 and 3.0.
+fn common_sections(x: &mut String, stop: f64, step: f64) {
+    x.push_str("  <UnitDefinitions>\n");
+    for (u, base) in units() {
+        let _ = writeln!(
+            x,
+            r#"    <Unit name="{}"><BaseUnit {base}/></Unit>"#,
+            esc(u)
+        );
+    }
+    x.push_str("  </UnitDefinitions>\n  <LogCategories>\n");
+    for (c, d) in super::LOG_CATEGORIES {
+        let _ = writeln!(x, r#"    <Category name="{c}" description="{}"/>"#, esc(d));
+    }
+    let _ = writeln!(
+            x,
+            "  </LogCategories>\n  <DefaultExperiment startTime=\"0.0\" stopTime=\"{}\" stepSize=\"{}\"/>\n  <ModelVariables>",
+            num(stop),
+            num(step)
+        );
+}
+
 /// The model description for `sc`.
 pub fn model_description(sc: &Scenario, version: FmiVersion, scenario_text: &str) -> String {
     let comp = Component::new(sc);
@@ -97,24 +120,7 @@ pub fn model_description(sc: &Scenario, version: FmiVersion, scenario_text: &str
                 r#"  <CoSimulation modelIdentifier="{}" canHandleVariableCommunicationStepSize="true" canGetAndSetFMUState="true" canSerializeFMUState="true" canReturnEarlyAfterIntermediateUpdate="true" providesIntermediateUpdate="true" hasEventMode="false" canBeInstantiatedOnlyOncePerProcess="false"/>"#,
                 super::MODEL_IDENTIFIER
             );
-            x.push_str("  <UnitDefinitions>\n");
-            for (u, base) in units() {
-                let _ = writeln!(
-                    x,
-                    r#"    <Unit name="{}"><BaseUnit {base}/></Unit>"#,
-                    esc(u)
-                );
-            }
-            x.push_str("  </UnitDefinitions>\n  <LogCategories>\n");
-            for (c, d) in super::LOG_CATEGORIES {
-                let _ = writeln!(x, r#"    <Category name="{c}" description="{}"/>"#, esc(d));
-            }
-            let _ = writeln!(
-                x,
-                "  </LogCategories>\n  <DefaultExperiment startTime=\"0.0\" stopTime=\"{}\" stepSize=\"{}\"/>\n  <ModelVariables>",
-                num(stop),
-                num(step)
-            );
+            common_sections(&mut x, stop, step);
             for v in CATALOGUE {
                 let tag = match v.kind {
                     VariableType::Float64 => "Float64",
@@ -189,24 +195,7 @@ pub fn model_description(sc: &Scenario, version: FmiVersion, scenario_text: &str
                 r#"  <CoSimulation modelIdentifier="{}" canHandleVariableCommunicationStepSize="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" canNotUseMemoryManagementFunctions="true"/>"#,
                 super::MODEL_IDENTIFIER
             );
-            x.push_str("  <UnitDefinitions>\n");
-            for (u, base) in units() {
-                let _ = writeln!(
-                    x,
-                    r#"    <Unit name="{}"><BaseUnit {base}/></Unit>"#,
-                    esc(u)
-                );
-            }
-            x.push_str("  </UnitDefinitions>\n  <LogCategories>\n");
-            for (c, d) in super::LOG_CATEGORIES {
-                let _ = writeln!(x, r#"    <Category name="{c}" description="{}"/>"#, esc(d));
-            }
-            let _ = writeln!(
-                x,
-                "  </LogCategories>\n  <DefaultExperiment startTime=\"0.0\" stopTime=\"{}\" stepSize=\"{}\"/>\n  <ModelVariables>",
-                num(stop),
-                num(step)
-            );
+            common_sections(&mut x, stop, step);
             let mut outputs = Vec::new();
             let mut index = 0usize;
             for v in CATALOGUE {

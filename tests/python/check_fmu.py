@@ -77,31 +77,25 @@ t_get = time.time() - t_get
 t_ser = time.time()
 blob = slave.serializeFMUState(state)
 t_ser = time.time() - t_ser
-first = []
-tt = t
-for _ in range(3):
-    slave.doStep(tt, step)
-    tt += step
-    first.append(list(get()))
+def continue_from(t0):
+    out, tt = [], t0
+    for _ in range(3):
+        slave.doStep(tt, step)
+        tt += step
+        out.append(list(get()))
+    return out
+
+
+first = continue_from(t)
 t_set = time.time()
 slave.setFMUState(state)
 t_set = time.time() - t_set
-second = []
-tt = t
-for _ in range(3):
-    slave.doStep(tt, step)
-    tt += step
-    second.append(list(get()))
+second = continue_from(t)
 assert first == second, f"rollback diverged: {first} vs {second}"
 deser = getattr(slave, "deserializeFMUState", None) or getattr(slave, "deSerializeFMUstate")
 restored = deser(blob)
 slave.setFMUState(restored)
-third = []
-tt = t
-for _ in range(3):
-    slave.doStep(tt, step)
-    tt += step
-    third.append(list(get()))
+third = continue_from(t)
 assert first == third, f"deserialized rollback diverged: {first} vs {third}"
 slave.freeFMUState(state)
 slave.terminate()
