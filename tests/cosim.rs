@@ -223,3 +223,20 @@ fn parameters_set_before_initialisation_reach_the_run() {
     assert_eq!((o.f_s, o.h), (40.0, 0.3));
     assert!((o.sim_time_s - 0.2).abs() < 1e-3, "{}", o.sim_time_s);
 }
+
+/// The batch runs (`reproduce`, `calibrate`, `sweep`) step through the component; their
+/// outcome is the plain simulation's, bit for bit (so cached results stay valid).
+#[test]
+fn batch_runs_through_the_component_equal_the_simulation() {
+    let mut s = small_pipe();
+    s.apply_set("procedure.max_time=0.4").unwrap();
+    let a = scmflow::cosim::run_scenario(&s).unwrap();
+    let b = scmflow::sim::Simulation::new(&s)
+        .unwrap()
+        .run_to_end(|_| {})
+        .unwrap();
+    assert_eq!(a.steps, b.steps);
+    let bits = |o: &scmflow::sim::RunOutcome| o.spread_mm.map(|d| [d[0].to_bits(), d[1].to_bits()]);
+    assert_eq!(bits(&a), bits(&b));
+    assert_eq!(a.max_overlap_ratio.to_bits(), b.max_overlap_ratio.to_bits());
+}

@@ -562,39 +562,48 @@ fn replay_delivers_the_live_metric_sequence_and_resim_reproduces_a_run_with_cont
     let inst = instance("live");
     let f = tmp("live.mcap");
     let fs = f.to_str().unwrap().to_string();
+    // A subscriber present from the start of the live run (history covers the rest).
+    let watcher = Client::connect(&inst).unwrap();
     let live: Vec<Metrics> = {
-        let _e = serve(
+        let mut e = serve(
             &inst,
             &["--paused", "--linger", "--until", "0.5", "--record", &fs],
         );
         let mut c = connect(&inst);
-        assert!(c
-            .command(
-                Command {
-                    kind: command::STEP,
-                    count: 5000,
-                    ..Default::default()
-                },
-                T
-            )
-            .unwrap()
-            .accepted());
+        let a = Command {
+            kind: command::STEP,
+            count: 5000,
+            ..Default::default()
+        };
+        assert!(c.command(a, T).unwrap().accepted());
         wait_metrics(&c, |m| m.step >= 4000);
         assert!(c.set("f_s", 40.0, T).unwrap().accepted());
         assert!(c.set("h", 0.7, T).unwrap().accepted());
         assert!(c.command(simple(command::RESUME), T).unwrap().accepted());
-        wait_metrics(&c, |m| m.test_ended != 0);
+        let mut seen = Vec::new();
+        loop {
+            let batch = watcher.drain_metrics();
+            let done = batch.iter().any(|m| m.test_ended != 0);
+            seen.extend(batch);
+            if done {
+                break;
+            }
+            watcher.wait(Duration::from_millis(20));
+        }
         let _ = c.command(simple(command::SHUTDOWN), T);
-        drop(c);
-        let mut e = _e;
         let _ = e.0.wait();
-        Recording::read(&f)
-            .unwrap()
-            .metrics
-            .iter()
-            .map(|m| m.to_metrics())
-            .collect()
+        seen
     };
+    let recorded: Vec<Metrics> = Recording::read(&f)
+        .unwrap()
+        .metrics
+        .iter()
+        .map(|m| m.to_metrics())
+        .collect();
+    assert!(
+        recorded == live,
+        "the recording differs from what the live subscriber received"
+    );
     assert!(live.iter().any(|m| m.f_s == 40.0 && m.h == 0.7));
     // resim: the recorded metrics, bit for bit, with the controls applied at their steps.
     let out = Proc::new(BIN)
@@ -629,6 +638,26 @@ fn replay_delivers_the_live_metric_sequence_and_resim_reproduces_a_run_with_cont
     got.extend(c.drain_metrics());
     assert_eq!(got.len(), live.len());
     assert!(got == live, "replayed metrics differ from the live run's");
+}
+
+/// The Python client (PyPI iceoryx2 with ctypes mirrors of the payloads) reads a live run: the
+/// type names and layouts in `interface/src/ipc.rs` are what another language sees.
+#[test]
+fn the_python_monitor_reads_a_live_run() {
+    let inst = instance("pymon");
+    let _e = serve(&inst, &["--pace", "realtime", "--until", "1.0", "--linger"]);
+    let mut c = connect(&inst);
+    let script = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/monitor/monitor.py");
+    if let Some(py) = crate::python::python() {
+        let out = Proc::new(py).args([script, &inst, "20"]).output().unwrap();
+        let text = String::from_utf8_lossy(&out.stdout);
+        assert!(
+            out.status.success() && text.contains("check passed"),
+            "{text}\n{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+    let _ = c.command(simple(command::SHUTDOWN), T);
 }
 
 #[test]

@@ -2,7 +2,7 @@
 //! a job whose result file exists (same scenario text) is not run again.
 
 use scmflow::scenario::Scenario;
-use scmflow::sim::{RunOutcome, Simulation};
+use scmflow::sim::RunOutcome;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -120,8 +120,7 @@ pub fn run_all_threads(
                             .build()
                             .expect("a pool");
                         let r: Result<RunOutcome, String> = pool.install(|| {
-                            let sim = Simulation::new(sc).map_err(|e| e.to_string())?;
-                            sim.run_to_end(|_| {}).map_err(|e| e.to_string())
+                            scmflow::cosim::run_scenario(sc).map_err(|e| e.to_string())
                         });
                         let c = Cached {
                             key: job.key.clone(),

@@ -749,6 +749,17 @@ impl Component {
     }
 }
 
+/// Run a scenario to the end of its test through the component, one output interval per
+/// communication step (the batch runs of `reproduce`, `calibrate` and `sweep`).
+pub fn run_scenario(sc: &Scenario) -> Result<RunOutcome, FmiError> {
+    let mut c = Component::new(sc);
+    c.enter_initialization_mode(0.0, None)?;
+    c.exit_initialization_mode()?;
+    let step = sc.config().procedure.output_interval;
+    while !c.do_step(c.time(), step)?.terminate_simulation {}
+    Ok(c.outcome().expect("stepping"))
+}
+
 impl ComponentSnapshot {
     /// Approximate size in memory \[bytes\] (the world dominates).
     pub fn memory_bytes(&self) -> usize {
