@@ -21,6 +21,7 @@
 pub mod apparatus;
 pub mod calibrate;
 pub mod cosim;
+pub mod effects;
 pub mod fmi;
 pub mod math;
 pub mod metrics;

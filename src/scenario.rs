@@ -316,6 +316,71 @@ pub struct ScenarioConfig {
     /// Metric settings.
     #[serde(default)]
     pub metrics: MetricsConfig,
+    /// Unmodelled effects (all off by default; `crate::effects` documents each).
+    #[serde(default, skip_serializing_if = "EffectsConfig::is_off")]
+    pub effects: EffectsConfig,
+}
+
+/// Candidate unmodelled effects, as model options (all off by default: the paper's model).
+/// Each is documented in `src/effects/` with its physics, unit and reference.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct EffectsConfig {
+    /// Rolling-resistance coefficient μ_r \[-\] (element–element contacts).
+    #[serde(default)]
+    pub rolling_resistance: Real,
+    /// Slip at the base plate: the plate's shear strength is (1 − s) f_s \[-\], s in [0, 1).
+    #[serde(default)]
+    pub plate_slip: Real,
+    /// Adhesion of the mould while lifting: the mould's shear strength is (1 + a) f_s \[-\].
+    #[serde(default)]
+    pub mould_adhesion: Real,
+    /// Thixotropic build-up rate during rest \[1/s\]: f_s grows by the factor 1 + A t_rest.
+    #[serde(default)]
+    pub thixotropy_buildup: Real,
+    /// Flow distance of the front over which the built-up structure breaks down (e-folding)
+    /// \[m\]; 0 = the default 0.02 m.
+    #[serde(default)]
+    pub thixotropy_breakdown_length: Real,
+}
+
+impl EffectsConfig {
+    /// No effect is on.
+    pub fn is_off(&self) -> bool {
+        *self == Self::default()
+    }
+
+    /// Check the ranges; the message names the field and the value.
+    pub fn validate(&self) -> Result<(), String> {
+        let e = self;
+        let range = |f: &str, v: Real, lo: Real, hi: Real| {
+            if v.is_finite() && v >= lo && v <= hi {
+                Ok(())
+            } else {
+                Err(format!("effects.{f} must be in [{lo}, {hi}], got {v}"))
+            }
+        };
+        range("rolling_resistance", e.rolling_resistance, 0.0, 2.0)?;
+        range("plate_slip", e.plate_slip, 0.0, 0.99)?;
+        range("mould_adhesion", e.mould_adhesion, 0.0, 100.0)?;
+        range("thixotropy_buildup", e.thixotropy_buildup, 0.0, 100.0)?;
+        range(
+            "thixotropy_breakdown_length",
+            e.thixotropy_breakdown_length,
+            0.0,
+            10.0,
+        )?;
+        Ok(())
+    }
+
+    /// Breakdown length in force \[m\].
+    pub fn breakdown_length(&self) -> Real {
+        if self.thixotropy_breakdown_length > 0.0 {
+            self.thixotropy_breakdown_length
+        } else {
+            0.02
+        }
+    }
 }
 
 fn positive(field: &str, v: Real) -> Result<(), String> {
@@ -348,12 +413,14 @@ impl ScenarioConfig {
             stiffness: self.model.stiffness,
             shear_dashpot: self.model.shear_dashpot,
             tensile_dashpot: self.model.tensile_dashpot,
+            rolling_resistance: self.effects.rolling_resistance,
         }
     }
 
     /// Check every range; the message names the field and the value.
     pub fn validate(&self) -> Result<(), String> {
         self.material_params().validate()?;
+        self.effects.validate()?;
         let m = &self.material;
         if !(m.void_ratio.is_finite() && m.void_ratio > 0.0 && m.void_ratio < 0.9) {
             return Err(format!(
@@ -768,6 +835,7 @@ fn placeholder() -> ScenarioConfig {
         }),
         procedure: ProcedureConfig::default(),
         metrics: MetricsConfig::default(),
+        effects: EffectsConfig::default(),
     }
 }
 

@@ -187,6 +187,12 @@ pub struct Simulation {
     end_reason: Option<EndReason>,
     until: Real,
     wall_time: Real,
+    /// Thixotropic strength factor λ in force (1 when the effect is off or broken down).
+    thix: Real,
+    /// f_s before the thixotropic factor \[Pa\].
+    thix_base_fs: Real,
+    /// Front radius at the last breakdown update \[m\].
+    thix_front: Real,
 }
 
 impl Simulation {
@@ -218,6 +224,9 @@ impl Simulation {
             arrest: Arrest::new(cfg.metrics.arrest_speed, cfg.metrics.arrest_time),
             end_reason: None,
             wall_time: 0.0,
+            thix: 1.0,
+            thix_base_fs: cfg.material.f_s,
+            thix_front: 0.0,
             cfg,
         })
     }
@@ -296,7 +305,23 @@ impl Simulation {
     }
     /// Change f_s \[Pa\] and h \[-\] at the next step boundary.
     pub fn set_strength(&mut self, f_s: Real, h: Real) -> Result<(), ModelError> {
-        self.world.set_strength(f_s, h)
+        if self.thix != 1.0 {
+            // A new f_s is the base strength; the built-up factor stays.
+            self.world.set_strength(f_s * self.thix, h)?;
+        } else {
+            self.world.set_strength(f_s, h)?;
+        }
+        self.thix_base_fs = f_s;
+        Ok(())
+    }
+
+    /// f_s as set (before any thixotropic build-up) \[Pa\].
+    pub fn base_f_s(&self) -> Real {
+        if self.thix != 1.0 {
+            self.thix_base_fs
+        } else {
+            self.world.params().material.f_s
+        }
     }
 
     fn release_time(&self) -> Real {
@@ -318,7 +343,7 @@ impl Simulation {
             self.phase = Phase::Resting;
         }
         if self.phase == Phase::Resting && t >= self.release_time() {
-            self.release();
+            self.release()?;
         }
         self.drive_walls();
         self.world.step()?;
@@ -356,7 +381,25 @@ impl Simulation {
         );
     }
 
-    fn release(&mut self) {
+    fn release(&mut self) -> Result<(), ModelError> {
+        let e = &self.cfg.effects;
+        if e.thixotropy_buildup > 0.0 && self.cfg.procedure.rest_time > 0.0 {
+            let f_s = self.world.params().material.f_s;
+            let h = self.world.params().material.h;
+            let lambda = crate::effects::thixotropy::at_release(
+                e.thixotropy_buildup,
+                self.cfg.procedure.rest_time,
+            );
+            self.world.set_strength(f_s * lambda, h).map_err(|e| {
+                ModelError::Invalid(format!(
+                    "thixotropic build-up to {:.3} x f_s at release: {e}",
+                    lambda
+                ))
+            })?;
+            self.thix = lambda;
+            self.thix_base_fs = f_s;
+            self.thix_front = self.samples.last().map_or(0.0, |s| s.front_radius);
+        }
         self.overlap_before_release = self.world.max_overlap_ratio;
         let t = self.world.time;
         self.released_at = Some(t);
@@ -372,6 +415,7 @@ impl Simulation {
             }
             Kind::Block { .. } => self.phase = Phase::Flowing,
         }
+        Ok(())
     }
 
     /// Prescribed wall motion for this step: the gate slides towards its target opening.
@@ -503,6 +547,19 @@ impl Simulation {
 
     fn sample(&mut self) {
         let s = self.measure();
+        if self.thix != 1.0 {
+            // Breakdown of the built-up structure with the distance the front travelled.
+            let dr = s.front_radius - self.thix_front;
+            self.thix_front = s.front_radius;
+            self.thix = crate::effects::thixotropy::broken_down(
+                self.thix,
+                dr,
+                self.cfg.effects.breakdown_length(),
+            );
+            let h = self.world.params().material.h;
+            // A weaker strength always passes the skin check that the stronger one passed.
+            let _ = self.world.set_strength(self.thix_base_fs * self.thix, h);
+        }
         let t = s.t;
         match &self.kind {
             Kind::Funnel { .. } => {

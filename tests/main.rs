@@ -3,8 +3,9 @@
 
 mod cli;
 mod cosim;
+mod effects;
 mod fmu;
 mod live;
 mod physics;
 mod python;
-mod runs;
+pub mod runs;

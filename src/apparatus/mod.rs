@@ -75,6 +75,7 @@ fn wall(
         f_s,
         h,
         symmetry,
+        f_s_factor: 1.0,
     }
 }
 
@@ -393,6 +394,23 @@ pub fn build(cfg: &ScenarioConfig) -> Result<Apparatus, ModelError> {
             (Kind::Block { plate: 0 }, pts, vol)
         }
     };
+    // Unmodelled effects on the walls (off: factor 1): wall slip on every wall but the mould
+    // and the symmetry planes, adhesion on the mould (`crate::effects`).
+    let e = &cfg.effects;
+    let mould = match &kind {
+        Kind::Cone { mould, .. } => Some(*mould),
+        _ => None,
+    };
+    for (k, w) in walls.iter_mut().enumerate() {
+        if w.symmetry {
+            continue;
+        }
+        if Some(k) == mould {
+            w.f_s_factor = crate::effects::mould_adhesion::factor(e.mould_adhesion);
+        } else {
+            w.f_s_factor = crate::effects::plate_slip::factor(e.plate_slip);
+        }
+    }
     let mut world = World::new(params, walls)?;
     world.add_elements(&centres);
     Ok(Apparatus {

@@ -429,7 +429,7 @@ impl Component {
         let f = |g: &dyn Fn(&Sample) -> f64| s.map(g).unwrap_or(0.0);
         let x = match v.name {
             "time" => self.core.time,
-            "f_s" => sim.map_or(c.material.f_s, |s| s.world().params().material.f_s),
+            "f_s" => sim.map_or(c.material.f_s, |s| s.base_f_s()),
             "h" => sim.map_or(c.material.h, |s| s.world().params().material.h),
             "lift_speed" => sim.map_or(c.procedure.lift_speed, |s| s.lift_speed()),
             "gate_opening" => sim.map_or(c.procedure.gate_opening, |s| s.gate_opening()),
@@ -571,7 +571,7 @@ impl Component {
         if let Some(sim) = self.core.sim.as_mut() {
             let r = match v.name {
                 "f_s" => sim.set_strength(x, sim.world().params().material.h),
-                "h" => sim.set_strength(sim.world().params().material.f_s, x),
+                "h" => sim.set_strength(sim.base_f_s(), x),
                 "lift_speed" => sim.set_lift_speed(x),
                 "gate_opening" => sim.set_gate_opening(x),
                 other => unreachable!("{other} is tunable but has no setter"),
@@ -632,7 +632,7 @@ impl Component {
             self.core.cfg.clone(),
             self.core.sim.as_ref().map(|s| {
                 let m = &s.world().params().material;
-                (m.f_s, m.h, s.lift_speed(), s.gate_opening())
+                (s.base_f_s(), m.h, s.lift_speed(), s.gate_opening())
             }),
         );
         for (v, x) in checked {

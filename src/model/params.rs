@@ -63,6 +63,10 @@ pub struct MaterialParams {
     /// Whether the normal dashpot force counts in the tensile test of eq. (6). The paper writes
     /// the test on the spring force alone (`k_n δ_n ≥ −A_m f_n`), so the default is `false`.
     pub tensile_dashpot: bool,
+    /// Rolling-resistance coefficient μ_r \[-\] (an unmodelled effect of the paper, off = 0;
+    /// see `crate::effects::rolling`).
+    #[serde(default)]
+    pub rolling_resistance: Real,
 }
 
 impl MaterialParams {
@@ -78,6 +82,7 @@ impl MaterialParams {
             stiffness: StiffnessReading::Mm,
             shear_dashpot: ShearDashpot::InsideCap,
             tensile_dashpot: false,
+            rolling_resistance: 0.0,
         }
     }
 
@@ -142,6 +147,7 @@ impl MaterialParams {
             tensile_dashpot: self.tensile_dashpot,
             friction: true,
             cohesion: true,
+            rolling: self.rolling_resistance * 0.5 * self.radius,
         }
     }
 
@@ -217,6 +223,9 @@ pub struct ContactParams {
     pub friction: bool,
     /// Tension carried by the joint (false for symmetry planes).
     pub cohesion: bool,
+    /// Rolling-resistance lever μ_r R* \[m\] (R* = r/2 for two equal spheres); 0 = off.
+    #[serde(default)]
+    pub rolling: Real,
 }
 
 impl ContactParams {
@@ -224,6 +233,7 @@ impl ContactParams {
     pub fn symmetry(mut self) -> Self {
         self.friction = false;
         self.cohesion = false;
+        self.rolling = 0.0;
         self
     }
 }

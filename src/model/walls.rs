@@ -225,6 +225,14 @@ pub struct Wall {
     /// friction cannot (the image's contact point moves with the element's), so the plane has
     /// no friction and holds elements only as strongly as the full model's mid-plane would.
     pub symmetry: bool,
+    /// Factor on the material's f_s for this wall when it has no explicit `f_s` (wall slip,
+    /// mould adhesion: `crate::effects`); 1 in the paper's model.
+    #[serde(default = "one")]
+    pub f_s_factor: Real,
+}
+
+fn one() -> Real {
+    1.0
 }
 
 impl Wall {
@@ -241,6 +249,7 @@ impl Wall {
             f_s: None,
             h: None,
             symmetry: false,
+            f_s_factor: 1.0,
         }
     }
 

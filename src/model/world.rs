@@ -219,6 +219,10 @@ pub struct World {
     pub(crate) pairs: Vec<Pair>,
     /// Load of each pair on its i (j gets −force and the same torque), aligned with `pairs`.
     pub(crate) pair_loads: Vec<Load>,
+    /// Rolling-resistance torque of each pair on its i (j gets the opposite), aligned with
+    /// `pairs`; empty when rolling resistance is off.
+    #[serde(default)]
+    pub(crate) pair_roll: Vec<Vector>,
     pub(crate) rev_start: Vec<u32>,
     pub(crate) rev_pair: Vec<u32>,
     pub(crate) wall_start: Vec<u32>,
@@ -304,6 +308,7 @@ impl World {
             row_start: vec![0],
             pairs: Vec::new(),
             pair_loads: Vec::new(),
+            pair_roll: Vec::new(),
             rev_start: vec![0],
             rev_pair: Vec::new(),
             wall_start: vec![0],
@@ -457,7 +462,7 @@ impl World {
     pub(crate) fn refresh_wall_params(&mut self) {
         let m = &self.params.material;
         for w in &mut self.walls {
-            let c = m.contact(w.f_s.unwrap_or(m.f_s), w.h.unwrap_or(m.h));
+            let c = m.contact(w.f_s.unwrap_or(m.f_s * w.f_s_factor), w.h.unwrap_or(m.h));
             w.contact = if w.symmetry { c.symmetry() } else { c };
         }
     }
@@ -593,8 +598,16 @@ impl World {
         let r = self.radius;
         let two_r = 2.0 * r;
         let dt = self.params.dt;
+        let rolling = p.rolling > 0.0;
+        if rolling {
+            self.pair_roll.resize(self.pairs.len(), Vector::zeros());
+        } else {
+            self.pair_roll.clear();
+        }
+        let inertia = self.inertia;
         let pairs = SharedMut(self.pairs.as_mut_ptr());
         let pair_loads = SharedMut(self.pair_loads.as_mut_ptr());
+        let pair_roll = SharedMut(self.pair_roll.as_mut_ptr());
         self.pair_block_overlap
             .par_iter_mut()
             .enumerate()
@@ -606,17 +619,30 @@ impl World {
                 let block = unsafe { pairs.slice(p0, p1) };
                 // SAFETY: as above, `pair_loads` is aligned with `pairs`.
                 let block_loads = unsafe { pair_loads.slice(p0, p1) };
+                // SAFETY: as above; empty (and untouched) when rolling resistance is off.
+                let block_roll = if rolling {
+                    unsafe { pair_roll.slice(p0, p1) }
+                } else {
+                    &mut []
+                };
                 let mut m: Real = 0.0;
                 for i in i0..i1 {
                     let bi = &bodies[i];
                     let lo = rows[i] as usize - p0;
                     let hi = rows[i + 1] as usize - p0;
-                    for (pr, pl) in block[lo..hi].iter_mut().zip(&mut block_loads[lo..hi]) {
+                    for (q, (pr, pl)) in block[lo..hi]
+                        .iter_mut()
+                        .zip(&mut block_loads[lo..hi])
+                        .enumerate()
+                    {
                         let bj = &bodies[pr.j as usize];
                         let d = bj.pos - bi.pos;
                         let dist2 = d.norm_squared();
                         if !pr.bonded && dist2 >= two_r * two_r {
                             *pl = Load::default();
+                            if rolling {
+                                block_roll[lo + q] = Vector::zeros();
+                            }
                             continue;
                         }
                         let dist = dist2.sqrt();
@@ -632,11 +658,26 @@ impl World {
                                 pl.force = force;
                                 pl.torque = (nrm * r).cross(&tangential);
                                 m = m.max(overlap);
+                                if rolling {
+                                    let roll = crate::effects::rolling::torque(
+                                        p.rolling,
+                                        force.dot(&nrm).abs(),
+                                        &(bi.omega - bj.omega),
+                                        &nrm,
+                                        inertia,
+                                        dt,
+                                    );
+                                    pl.torque += roll;
+                                    block_roll[lo + q] = roll;
+                                }
                             }
                             ContactOutcome::Parted => {
                                 pr.bonded = false;
                                 pr.shear = Vector::zeros();
                                 *pl = Load::default();
+                                if rolling {
+                                    block_roll[lo + q] = Vector::zeros();
+                                }
                             }
                         }
                     }
@@ -658,6 +699,7 @@ impl World {
         let r = self.radius;
         let g = self.params.gravity * self.mass;
         let pairs = &self.pair_loads;
+        let roll = &self.pair_roll;
         let rows = &self.row_start;
         let rev_start = &self.rev_start;
         let rev_pair = &self.rev_pair;
@@ -691,6 +733,10 @@ impl World {
                         let pr = &pairs[q as usize];
                         f -= pr.force;
                         t += pr.torque;
+                        if !roll.is_empty() {
+                            // The rolling torque acts oppositely on j.
+                            t -= 2.0 * roll[q as usize];
+                        }
                     }
                     let lo = wall_start[i] as usize - w0;
                     let hi = wall_start[i + 1] as usize - w0;

@@ -1,0 +1,27 @@
+//! Finite lift speed.
+//!
+//! **Physics.** The paper does not state how fast its cones and pipes were lifted; a model
+//! that lifts at one speed compares against tests lifted by hand at another. A slow lift lets
+//! the column spread while the mould still holds part of it and drags on it; a fast one
+//! releases it at once (Tanigawa and Mori's and Roussel's slump studies show the lifting time
+//! matters for tall, fluid samples). The candidate's parameter is the lift speed itself.
+//!
+//! **Parameter.** `procedure.lift_speed` \[m/s\] (the base scenarios lift at 0.15 m/s).
+//!
+//! **Expected direction.** Slower lift → a smaller spread for the tall pipes (the diagnosis
+//! fits it in either direction).
+//!
+//! Reference: N. Roussel, P. Coussot, "Fifty-cent rheometer for yield stress measurements:
+//! from slump to spreading flow", J. Rheol. 49 (2005) 705–718.
+
+/// The candidate entry.
+pub const CANDIDATE: super::Candidate = super::Candidate {
+    name: "lift_speed",
+    path: "procedure.lift_speed",
+    unit: "m/s",
+    off: 0.15,
+    range: [0.02, 1.0],
+    physical: true,
+    direction: super::Direction::Wider,
+    summary: "the mould's lift speed (the paper does not state it)",
+};

@@ -1,0 +1,72 @@
+//! The effect library: candidate unmodelled effects for the sim-to-real gap diagnosis, each a
+//! model option that is off in the base model (the paper's), documented in its own file with
+//! its physics, parameter, unit, expected direction and reference.
+//!
+//! | effect | parameter (scenario path) | unit | file |
+//! |---|---|---|---|
+//! | rolling resistance | `effects.rolling_resistance` | - | [`rolling`] |
+//! | wall and plate slip | `effects.plate_slip` | - | [`plate_slip`] |
+//! | mould adhesion while lifting | `effects.mould_adhesion` | - | [`mould_adhesion`] |
+//! | thixotropic build-up during rest, breakdown by flow | `effects.thixotropy_buildup` | 1/s | [`thixotropy`] |
+//! | finite lift speed | `procedure.lift_speed` | m/s | [`lift_speed`] |
+//! | element size (numerical) | `material.radius` | m | [`numerical`] |
+//! | stiffness reading (numerical) | `model.stiffness` | - | [`numerical`] |
+//! | symmetry (numerical) | `apparatus.symmetry` | - | [`numerical`] |
+//!
+//! [`CANDIDATES`] lists them for the diagnosis. Each has a direction test in
+//! `tests/effects.rs`: switched on alone, it moves the spread the way its file says.
+
+pub mod lift_speed;
+pub mod mould_adhesion;
+pub mod numerical;
+pub mod plate_slip;
+pub mod rolling;
+pub mod thixotropy;
+
+/// How a candidate is expected to move the spread when its parameter grows.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Direction {
+    /// Larger parameter → larger spread.
+    Wider,
+    /// Larger parameter → smaller spread.
+    Narrower,
+    /// Either way, depending on the test (numerical effects).
+    Either,
+}
+
+/// One candidate effect.
+#[derive(Clone, Copy, Debug, serde::Serialize)]
+pub struct Candidate {
+    /// Short name used by `--candidates`.
+    pub name: &'static str,
+    /// Scenario path of its parameter.
+    pub path: &'static str,
+    /// Unit of the parameter.
+    pub unit: &'static str,
+    /// Value meaning "off" (the base model).
+    pub off: f64,
+    /// Range searched by a fit.
+    pub range: [f64; 2],
+    /// Physical (true) or numerical (false).
+    pub physical: bool,
+    /// Expected direction on the spread.
+    pub direction: Direction,
+    /// One line.
+    pub summary: &'static str,
+}
+
+/// Every candidate, physical first.
+pub const CANDIDATES: &[Candidate] = &[
+    rolling::CANDIDATE,
+    plate_slip::CANDIDATE,
+    mould_adhesion::CANDIDATE,
+    thixotropy::CANDIDATE,
+    lift_speed::CANDIDATE,
+    numerical::ELEMENT_SIZE,
+];
+
+/// A candidate by name.
+pub fn candidate(name: &str) -> Option<&'static Candidate> {
+    CANDIDATES.iter().find(|c| c.name == name)
+}

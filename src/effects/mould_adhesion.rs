@@ -1,0 +1,34 @@
+//! Mould friction or adhesion while lifting.
+//!
+//! **Physics.** The paper lifts the cone or pipe without saying how the mortar and the mould
+//! interact; in the base model the mould's contacts follow the element law. A real mould drags
+//! mortar up as it is lifted (adhesion of the paste film, friction of the grains against the
+//! wall), which holds the column back at the start of the flow and lifts some material. Here the
+//! mould's shear strength and joint become `(1 + a) f_s`.
+//!
+//! **Parameter.** `effects.mould_adhesion = a` \[-\] ≥ 0; 0 = off. An explicit
+//! `apparatus.mould_f_s` overrides it.
+//!
+//! **Expected direction.** More adhesion → more material held back and dragged up → a smaller
+//! spread, most in the tall pipes.
+//!
+//! Reference: N. Roussel, "Correlation between yield stress and slump: comparison between
+//! numerical simulations and concrete rheometers results", Materials and Structures 39 (2006)
+//! 501–509 (the lifting procedure's influence on slump).
+
+/// The candidate entry.
+pub const CANDIDATE: super::Candidate = super::Candidate {
+    name: "mould_adhesion",
+    path: "effects.mould_adhesion",
+    unit: "1",
+    off: 0.0,
+    range: [0.0, 10.0],
+    physical: true,
+    direction: super::Direction::Narrower,
+    summary: "stronger mould contact (1 + a) f_s while the mould is lifted",
+};
+
+/// The mould's shear-strength factor for adhesion `a`.
+pub fn factor(a: f64) -> f64 {
+    1.0 + a
+}

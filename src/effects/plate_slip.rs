@@ -1,0 +1,33 @@
+//! Wall and plate slip.
+//!
+//! **Physics.** The paper's base plate holds the mortar with the element law itself (the same
+//! f_s and joint as between elements): no slip at the wall. Fresh mortar on a wetted plate
+//! slips — a lubricating paste layer forms at smooth walls (wall slip is well documented in
+//! rheometry of pastes and concrete). Here the plate's contacts keep their stiffness and
+//! damping but their shear strength (slider) and tensile joint are reduced to `(1 − s) f_s`.
+//!
+//! **Parameter.** `effects.plate_slip = s` \[-\] in [0, 0.99]; 0 = off. An explicit
+//! `apparatus.plate_f_s` overrides it.
+//!
+//! **Expected direction.** More slip → the base of the flow moves more freely → a wider spread.
+//!
+//! Reference: H. A. Barnes, "A review of the slip (wall depletion) of polymer solutions,
+//! emulsions and particle suspensions in viscometers", J. Non-Newtonian Fluid Mech. 56 (1995)
+//! 221–251; N. Roussel (ed.), "Understanding the rheology of concrete", Woodhead (2012), ch. 5.
+
+/// The candidate entry.
+pub const CANDIDATE: super::Candidate = super::Candidate {
+    name: "plate_slip",
+    path: "effects.plate_slip",
+    unit: "1",
+    off: 0.0,
+    range: [0.0, 0.9],
+    physical: true,
+    direction: super::Direction::Wider,
+    summary: "reduced shear strength (1 - s) f_s at the base plate (wall slip)",
+};
+
+/// The plate's shear-strength factor for slip `s`.
+pub fn factor(s: f64) -> f64 {
+    1.0 - s
+}

@@ -1,0 +1,75 @@
+//! Rolling resistance between elements.
+//!
+//! **Physics.** The paper's elements roll freely: a contact transmits no moment, so a pile of
+//! spheres can flow by rolling with little resistance, which real mortar (angular sand in a
+//! paste) does not. The standard DEM remedy is a rolling-resistance moment. This is the
+//! directional constant-torque model ("model A" of Ai, Chen, Rotter & Ooi 2011): a moment of
+//! magnitude `μ_r R* |F_n|` opposing the relative rolling angular velocity `ω_r` (the part of
+//! `ω_i − ω_j` perpendicular to the contact normal), on i, and the opposite on j. To keep the
+//! constant torque from making the rotation chatter around zero, it is capped at the moment
+//! that would stop `ω_r` in a few steps.
+//!
+//! **Parameter.** `effects.rolling_resistance = μ_r` \[-\], 0 = off (the paper's model);
+//! typical 0.01–0.3 for sands. R* = r/2 for two equal spheres.
+//!
+//! **Expected direction.** Larger μ_r → less rolling → a smaller spread.
+//!
+//! Reference: J. Ai, J.-F. Chen, J. M. Rotter, J. Y. Ooi, "Assessment of rolling resistance
+//! models in discrete element simulations", Powder Technology 206 (2011) 269–282.
+
+use crate::math::{Real, Vector};
+
+/// The rolling-resistance torque on i for a contact with lever `mu_r_r = μ_r R*` \[m\], normal
+/// force magnitude `f_n` \[N\], relative angular velocity `w_rel = ω_i − ω_j` \[rad/s\] and
+/// unit normal `n`.
+#[inline]
+pub fn torque(
+    mu_r_r: Real,
+    f_n: Real,
+    w_rel: &Vector,
+    n: &Vector,
+    inertia: Real,
+    dt: Real,
+) -> Vector {
+    let w_r = w_rel - n * w_rel.dot(n);
+    let w = w_r.norm();
+    if w <= 0.0 {
+        return Vector::zeros();
+    }
+    // At most the moment that stops the relative rolling over 24 steps (an element has about
+    // a dozen contacts, each pulling both ways).
+    let m = (mu_r_r * f_n).min(inertia * w / (24.0 * dt));
+    -w_r * (m / w)
+}
+
+/// The candidate entry.
+pub const CANDIDATE: super::Candidate = super::Candidate {
+    name: "rolling_resistance",
+    path: "effects.rolling_resistance",
+    unit: "1",
+    off: 0.0,
+    range: [0.0, 0.5],
+    physical: true,
+    direction: super::Direction::Narrower,
+    summary: "rolling-resistance moment mu_r R* |F_n| between elements (Ai et al. 2011, model A)",
+};
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn opposes_rolling_and_ignores_twist() {
+        let n = Vector::z();
+        let t = torque(1e-3, 2.0, &Vector::new(3.0, 0.0, 5.0), &n, 1.0, 1e-5);
+        assert!(t.x < 0.0 && t.y == 0.0 && t.z == 0.0);
+        assert!((t.norm() - 2e-3).abs() < 1e-15);
+        assert_eq!(
+            torque(1e-3, 2.0, &Vector::new(0.0, 0.0, 5.0), &n, 1.0, 1e-5),
+            Vector::zeros()
+        );
+        // The cap: a tiny rotation is not reversed.
+        let t = torque(1.0, 1e6, &Vector::new(1e-3, 0.0, 0.0), &n, 1e-9, 1e-5);
+        assert!(t.norm() <= 1e-9 * 1e-3 / (24.0 * 1e-5) * (1.0 + 1e-12));
+    }
+}

@@ -1,0 +1,92 @@
+//! The effect library: each candidate, switched on alone, moves the spread of a small pipe cone
+//! the way its documentation says; switched off, the run is the paper's model bit for bit.
+
+use scmflow::scenario::Scenario;
+use scmflow::sim::Simulation;
+
+/// The small pipe of `runs.rs`, run for 1.2 s (the flow is well developed by then).
+fn spread(sets: &[&str]) -> f64 {
+    let mut s = crate::runs::small_pipe();
+    s.apply_set("procedure.max_time=1.2").unwrap();
+    for kv in sets {
+        s.apply_set(kv).unwrap();
+    }
+    let o = Simulation::new(&s).unwrap().run_to_end(|_| {}).unwrap();
+    let [d1, d2] = o.spread_mm.unwrap();
+    0.5 * (d1 + d2)
+}
+
+fn base() -> f64 {
+    static B: std::sync::OnceLock<f64> = std::sync::OnceLock::new();
+    *B.get_or_init(|| spread(&[]))
+}
+
+#[test]
+fn effects_off_are_the_papers_model_bit_for_bit() {
+    let a = spread(&[
+        "effects.rolling_resistance=0",
+        "effects.plate_slip=0",
+        "effects.mould_adhesion=0",
+        "effects.thixotropy_buildup=0",
+    ]);
+    assert_eq!(a.to_bits(), base().to_bits());
+}
+
+#[test]
+fn rolling_resistance_narrows_the_spread() {
+    let s = spread(&["effects.rolling_resistance=0.3"]);
+    assert!(s < base() - 3.0, "{s} vs {}", base());
+}
+
+#[test]
+fn plate_slip_widens_the_spread() {
+    let s = spread(&["effects.plate_slip=0.8"]);
+    assert!(s > base() + 3.0, "{s} vs {}", base());
+}
+
+#[test]
+fn mould_adhesion_narrows_the_spread() {
+    let s = spread(&["effects.mould_adhesion=5", "procedure.lift_speed=0.1"]);
+    let b = spread(&["procedure.lift_speed=0.1"]);
+    assert!(s < b - 3.0, "{s} vs {b}");
+}
+
+#[test]
+fn thixotropic_build_up_during_rest_narrows_the_spread() {
+    let b = spread(&["procedure.rest_time=0.2"]);
+    let s = spread(&["procedure.rest_time=0.2", "effects.thixotropy_buildup=10"]);
+    assert!(s < b - 3.0, "{s} vs {b}");
+}
+
+#[test]
+fn a_slower_lift_narrows_the_spread() {
+    let s = spread(&["procedure.lift_speed=0.05"]);
+    assert!(s < base() - 3.0, "{s} vs {}", base());
+}
+
+#[test]
+fn effect_values_out_of_range_are_refused_with_the_field() {
+    let mut s = Scenario::builtin("pipe-3").unwrap();
+    let e = s
+        .apply_set("effects.plate_slip=1.5")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("effects.plate_slip") && e.contains("1.5"), "{e}");
+    let e = s
+        .apply_set("effects.rolling_resistance=-1")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("effects.rolling_resistance"), "{e}");
+    let e = s.apply_set("effects.viscosity=3").unwrap_err().to_string();
+    assert!(e.contains("viscosity"), "{e}");
+}
+
+#[test]
+fn every_candidate_names_a_settable_parameter() {
+    for c in scmflow::effects::CANDIDATES {
+        let mut s = Scenario::builtin("pipe-3").unwrap();
+        s.apply_set(&format!("{}={:?}", c.path, c.range[1]))
+            .unwrap_or_else(|e| panic!("{}: {e}", c.name));
+        assert!(c.range[0] <= c.off && c.off <= c.range[1], "{}", c.name);
+    }
+}
