@@ -23,6 +23,7 @@ pub mod calibrate;
 pub mod cosim;
 pub mod effects;
 pub mod fmi;
+pub mod gap;
 pub mod math;
 pub mod metrics;
 pub mod model;

@@ -5,6 +5,7 @@ mod cli;
 mod cosim;
 mod effects;
 mod fmu;
+mod lab;
 mod live;
 mod physics;
 mod python;

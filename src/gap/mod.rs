@@ -1,0 +1,5 @@
+//! The sim-to-real gap diagnosis (issue 8; in progress): lab data ([`lab`]) and, with the effect
+//! library in `crate::effects`, the calibration–residual–candidate pipeline described in
+//! `docs/gap.md`.
+
+pub mod lab;
