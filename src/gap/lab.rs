@@ -282,7 +282,9 @@ impl LabData {
                         s.sigma
                     )));
                 }
-                if s.t_s.windows(2).any(|w| !(w[1] > w[0]))
+                if s.t_s
+                    .windows(2)
+                    .any(|w| w[1].partial_cmp(&w[0]) != Some(std::cmp::Ordering::Greater))
                     || s.t_s.iter().chain(&s.value).any(|x| !x.is_finite())
                 {
                     return Err(err(format!(
