@@ -101,3 +101,62 @@ fn a_test_the_engine_cannot_build_is_reported_before_running() {
         }
     }
 }
+
+/// `scmflow gap` on two small tests with f_s given: the report names where the gap lies and
+/// says plainly that the candidate stage is not evaluated; bad data is a one-line error.
+#[test]
+fn gap_reports_residuals_and_refuses_bad_data() {
+    let dir = std::env::temp_dir().join(format!("scmflow-gap-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let small = "\"apparatus.bottom_diameter=0.05\", \"apparatus.top_diameter=0.05\", \"apparatus.plate_size=0.5\", \"procedure.settle_time=0.05\", \"procedure.lift_speed=0.5\", \"procedure.max_time=0.6\"";
+    let text = format!(
+        "name = \"small\"\n[[test]]\nid = \"short\"\nscenario = \"pipe-3\"\nset = [{small}, \"apparatus.height=0.05\"]\n[test.measured]\nspread_mm = {{ value = 150.0, sigma = 7.5 }}\n\
+         [[test]]\nid = \"tall\"\nscenario = \"pipe-3\"\ncalibration = false\nset = [{small}, \"apparatus.height=0.08\"]\n[test.measured]\nspread_mm = {{ value = 170.0, sigma = 8.5 }}\n"
+    );
+    let data = dir.join("lab.toml");
+    std::fs::write(&data, text).unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_scmflow"))
+        .args([
+            "gap",
+            data.to_str().unwrap(),
+            "--f-s",
+            "80",
+            "--json",
+            "--runs",
+        ])
+        .arg(dir.join("runs"))
+        .arg("--out")
+        .arg(dir.join("out"))
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let res = v["where"]["residuals"].as_array().unwrap();
+    assert_eq!(res.len(), 2);
+    for r in res {
+        let z = r["z"].as_f64().unwrap();
+        let want = (r["simulated"].as_f64().unwrap() - r["measured"].as_f64().unwrap())
+            / r["sigma"].as_f64().unwrap();
+        assert!((z - want).abs() < 1e-9);
+    }
+    assert!(v["verdict"].as_str().unwrap().contains("not evaluated"));
+    assert!(std::fs::read_to_string(dir.join("out/report.md"))
+        .unwrap()
+        .contains("| tall |"));
+    // Bad data.
+    std::fs::write(&data, "[[test]]\nid = \"x\"\nscenario = \"pipe-3\"\n[test.measured]\nspread_mm = { value = 1.0, sigma = 0.0 }\n").unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_scmflow"))
+        .args(["gap", data.to_str().unwrap()])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && err.contains("sigma") && err.contains("`x`"),
+        "{err}"
+    );
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+}

@@ -17,6 +17,17 @@ pub struct Job {
     pub sets: Vec<String>,
 }
 
+/// A cached run of exactly this scenario under another key (the cache is content-addressed
+/// in effect: `gap` reuses what `reproduce` ran).
+fn same_configuration(dir: &Path, toml: &str) -> Option<Cached> {
+    std::fs::read_dir(dir).ok()?.flatten().find_map(|e| {
+        let t = std::fs::read_to_string(e.path()).ok()?;
+        serde_json::from_str::<Cached>(&t)
+            .ok()
+            .filter(|c| c.scenario_toml == toml && c.revision == RESULTS_REVISION)
+    })
+}
+
 /// Read the cached result of one job, if present (without running it).
 pub fn read_cached(dir: &Path, key: &str) -> Option<Cached> {
     std::fs::read_to_string(path_of(dir, key))
@@ -98,7 +109,8 @@ pub fn run_all_threads(
                 let cached = std::fs::read_to_string(&p)
                     .ok()
                     .and_then(|t| serde_json::from_str::<Cached>(&t).ok())
-                    .filter(|c| c.scenario_toml == toml && c.revision == RESULTS_REVISION);
+                    .filter(|c| c.scenario_toml == toml && c.revision == RESULTS_REVISION)
+                    .or_else(|| same_configuration(dir, &toml));
                 let c = match cached {
                     Some(c) => {
                         eprintln!(

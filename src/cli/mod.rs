@@ -5,6 +5,7 @@ mod bench;
 mod bench_live;
 mod calibrate;
 mod fmu;
+mod gap;
 mod progress;
 mod recording;
 mod reproduce;
@@ -57,6 +58,8 @@ enum Command {
     Resim(recording::ResimArgs),
     /// Export a recording's particle frames (VTK PolyData series for ParaView).
     Export(recording::ExportArgs),
+    /// Sim-to-real gap diagnosis on lab data (calibration and where the gap lies so far).
+    Gap(gap::GapArgs),
     /// Reproduce the paper's Table 2 (and, with --studies, the readings and trends).
     Reproduce(reproduce::ReproduceArgs),
 }
@@ -73,6 +76,7 @@ pub fn main() -> anyhow::Result<ExitCode> {
         Command::Calibrate(a) => calibrate::run(a),
         Command::Sweep(a) => sweep::run(a),
         Command::Fmu(a) => fmu::run(a),
+        Command::Gap(a) => gap::run(a),
         Command::Serve(a) => serve::run_serve(a),
         Command::Watch(a) => serve::run_watch(a),
         Command::Ctl(a) => serve::run_ctl(a),

@@ -106,6 +106,10 @@ pub struct LabTest {
     pub id: String,
     /// The scenario with its overrides applied.
     pub scenario: Scenario,
+    /// The scenario as named (a built-in name or a file path).
+    pub source: String,
+    /// The overrides, as `--set` assignments.
+    pub sets: Vec<String>,
     /// May be used for calibration.
     pub calibration: bool,
     /// Measured values by quantity.
@@ -296,6 +300,8 @@ impl LabData {
             tests.push(LabTest {
                 id: t.id,
                 scenario: sc,
+                source: name,
+                sets: t.set,
                 calibration: t.calibration,
                 measured: t.measured,
                 series: t.series,

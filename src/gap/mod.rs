@@ -3,3 +3,4 @@
 //! `docs/gap.md`.
 
 pub mod lab;
+pub mod residuals;
