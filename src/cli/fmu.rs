@@ -25,20 +25,28 @@ pub struct FmuArgs {
     pub library: Option<PathBuf>,
 }
 
-/// The cdylib built with this binary.
+/// The cdylib built with this binary: next to it (`cargo build`) or in `deps/` (where
+/// `cargo test` leaves it); the newest if both exist.
 fn default_library() -> anyhow::Result<PathBuf> {
     let exe = std::env::current_exe().context("cannot locate the scmflow executable")?;
     let dir = exe.parent().context("the executable has no directory")?;
-    for d in [dir.to_path_buf(), dir.join("..")] {
-        let p = d.join("libscmflow.so");
-        if p.exists() {
-            return Ok(p);
-        }
+    let newest = [
+        dir.join("libscmflow.so"),
+        dir.join("deps").join("libscmflow.so"),
+    ]
+    .into_iter()
+    .filter_map(|p| {
+        let t = std::fs::metadata(&p).and_then(|m| m.modified()).ok()?;
+        Some((t, p))
+    })
+    .max_by_key(|(t, _)| *t);
+    match newest {
+        Some((_, p)) => Ok(p),
+        None => anyhow::bail!(
+            "libscmflow.so not found next to {} — build it with `cargo build --release` (the library is a cdylib of the scmflow package) or pass --library",
+            exe.display()
+        ),
     }
-    anyhow::bail!(
-        "libscmflow.so not found next to {} — build it with `cargo build --release` (the library is a cdylib of the scmflow package) or pass --library",
-        exe.display()
-    )
 }
 
 pub fn run(a: FmuArgs) -> anyhow::Result<ExitCode> {

@@ -41,6 +41,12 @@ pub struct GapArgs {
     /// Extra `--set` applied to every test (e.g. a fidelity setting: material.radius=0.004).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
+    /// `gap benchmark`: number of synthetic cases.
+    #[arg(long, default_value_t = 20)]
+    pub cases: usize,
+    /// `gap benchmark`: seed of the synthetic cases.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
 }
 
 fn job(t: &LabTest, f_s: f64, h: f64, extra: &[String]) -> Job {
@@ -79,6 +85,39 @@ fn mean_z(tests: &[&LabTest], runs: &[Cached]) -> anyhow::Result<f64> {
 }
 
 pub fn run(a: GapArgs) -> anyhow::Result<ExitCode> {
+    if a.data.as_os_str() == "benchmark" {
+        let dir = if a.runs == std::path::Path::new("gap-runs") {
+            PathBuf::from("gap-bench-runs")
+        } else {
+            a.runs.clone()
+        };
+        let b = super::gap_bench::benchmark(a.cases, a.seed, a.jobs, &dir)?;
+        let text = serde_json::to_string_pretty(&b)?;
+        if let Some(out) = &a.out {
+            std::fs::create_dir_all(out)?;
+            std::fs::write(out.join("benchmark.json"), &text)?;
+        }
+        if a.json {
+            println!("{text}");
+        } else {
+            let v: serde_json::Value = serde_json::from_str(&text)?;
+            println!(
+                "gap benchmark: {} counted cases, correct verdicts {:.0} %, effects named in none-cases: {}, median shrink of the left-out residuals {:.0} %",
+                v["counted"], 100.0 * v["correct_rate"].as_f64().unwrap_or(0.0),
+                v["none_named_in_none_cases"], 100.0 * v["median_shrink"].as_f64().unwrap_or(0.0)
+            );
+            println!("confusion (rows hidden, columns verdict): {}", v["labels"]);
+            for (l, row) in v["labels"]
+                .as_array()
+                .into_iter()
+                .flatten()
+                .zip(v["confusion"].as_array().into_iter().flatten())
+            {
+                println!("  {:<20} {row}", l.as_str().unwrap_or(""));
+            }
+        }
+        return Ok(ExitCode::SUCCESS);
+    }
     let lab = LabData::load(&a.data)?;
     let cal: Vec<&LabTest> = lab.tests.iter().filter(|t| t.calibration).collect();
     let all: Vec<&LabTest> = lab.tests.iter().collect();

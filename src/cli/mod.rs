@@ -6,6 +6,7 @@ mod bench_live;
 mod calibrate;
 mod fmu;
 mod gap;
+mod gap_bench;
 mod progress;
 mod recording;
 mod reproduce;

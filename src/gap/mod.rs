@@ -2,5 +2,6 @@
 //! library in `crate::effects`, the calibration–residual–candidate pipeline described in
 //! `docs/gap.md`.
 
+pub mod candidates;
 pub mod lab;
 pub mod residuals;

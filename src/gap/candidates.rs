@@ -1,0 +1,261 @@
+//! Which effect: fitting candidates on a grid of simulated responses and scoring them by
+//! leave-one-test-out prediction.
+//!
+//! For one candidate, [`Grid`] holds each test's simulated value over a grid of the effect's
+//! parameter θ and the base strength f_s (what the DEM runs give); [`Grid::predict`] interpolates
+//! it (bilinear in θ and ln f_s). [`loo`] fits (θ, f_s) — or f_s alone for the base model — on
+//! all tests but one and predicts the one left out, for each test in turn. [`score`] turns the
+//! left-out residuals into a score with a penalty for the extra parameter, and [`verdict`] names
+//! the candidate that explains the gap, or none when the base model already predicts within
+//! noise or no candidate beats it by more than the penalty.
+
+use serde::Serialize;
+
+/// Simulated responses of every test over a (θ, f_s) grid.
+#[derive(Clone, Debug)]
+pub struct Grid {
+    /// Effect parameter values (ascending; one value for the base model).
+    pub theta: Vec<f64>,
+    /// f_s values \[Pa\] (ascending, > 0).
+    pub fs: Vec<f64>,
+    /// `values[test][k_theta][k_fs]`.
+    pub values: Vec<Vec<Vec<f64>>>,
+}
+
+fn bracket(xs: &[f64], x: f64) -> (usize, f64) {
+    if xs.len() == 1 || x <= xs[0] {
+        return (0, 0.0);
+    }
+    let n = xs.len();
+    if x >= xs[n - 1] {
+        return (n - 2, 1.0);
+    }
+    let k = xs.windows(2).position(|w| x < w[1]).unwrap_or(n - 2);
+    (k, (x - xs[k]) / (xs[k + 1] - xs[k]))
+}
+
+impl Grid {
+    /// Interpolated response of `test` at (θ, f_s), clamped to the grid.
+    pub fn predict(&self, test: usize, theta: f64, fs: f64) -> f64 {
+        let v = &self.values[test];
+        let lfs: Vec<f64> = self.fs.iter().map(|f| f.ln()).collect();
+        let (j, v_f) = bracket(&lfs, fs.ln());
+        let at = |i: usize| {
+            let row = &v[i];
+            if row.len() == 1 {
+                row[0]
+            } else {
+                row[j] * (1.0 - v_f) + row[j + 1] * v_f
+            }
+        };
+        if self.theta.len() == 1 {
+            return at(0);
+        }
+        let (i, u) = bracket(&self.theta, theta);
+        at(i) * (1.0 - u) + at(i + 1) * u
+    }
+}
+
+/// A fit of (θ, f_s).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Fit {
+    /// Effect parameter.
+    pub theta: f64,
+    /// f_s \[Pa\].
+    pub fs: f64,
+    /// Σ z² over the fitted tests.
+    pub chi2: f64,
+}
+
+/// Fit on `tests` (indices) to `meas` ± `sigma` (all tests' arrays); θ is searched over the
+/// grid's range when the grid has more than one θ.
+pub fn fit(g: &Grid, tests: &[usize], meas: &[f64], sigma: &[f64]) -> Fit {
+    let chi2 = |th: f64, fs: f64| {
+        tests
+            .iter()
+            .map(|&t| ((g.predict(t, th, fs) - meas[t]) / sigma[t]).powi(2))
+            .sum::<f64>()
+    };
+    let (t0, t1) = (g.theta[0], *g.theta.last().expect("theta"));
+    let (l0, l1) = (g.fs[0].ln(), g.fs.last().expect("fs").ln());
+    let nt = if g.theta.len() > 1 { 41 } else { 1 };
+    let mut best = Fit {
+        theta: t0,
+        fs: g.fs[0],
+        chi2: f64::INFINITY,
+    };
+    let search = |ta: f64, tb: f64, la: f64, lb: f64, best: &mut Fit| {
+        for i in 0..nt {
+            let th = if nt == 1 {
+                ta
+            } else {
+                ta + (tb - ta) * i as f64 / (nt - 1) as f64
+            };
+            for k in 0..=80 {
+                let fs = (la + (lb - la) * k as f64 / 80.0).exp();
+                let c = chi2(th, fs);
+                if c < best.chi2 {
+                    *best = Fit {
+                        theta: th,
+                        fs,
+                        chi2: c,
+                    };
+                }
+            }
+        }
+    };
+    search(t0, t1, l0, l1, &mut best);
+    // One refinement around the best point.
+    let dt = (t1 - t0) / 40.0;
+    let dl = (l1 - l0) / 80.0;
+    let (bt, bl) = (best.theta, best.fs.ln());
+    search(
+        (bt - dt).max(t0),
+        (bt + dt).min(t1),
+        (bl - dl).max(l0),
+        (bl + dl).min(l1),
+        &mut best,
+    );
+    best
+}
+
+/// Leave-one-test-out: the z of each test predicted from a fit on the others.
+pub fn loo(g: &Grid, meas: &[f64], sigma: &[f64]) -> Vec<f64> {
+    let n = meas.len();
+    (0..n)
+        .map(|left| {
+            let others: Vec<usize> = (0..n).filter(|&t| t != left).collect();
+            let f = fit(g, &others, meas, sigma);
+            (g.predict(left, f.theta, f.fs) - meas[left]) / sigma[left]
+        })
+        .collect()
+}
+
+/// A candidate's score.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Score {
+    /// Candidate name ("none" for the base model).
+    pub name: String,
+    /// Left-out z per test.
+    pub loo_z: Vec<f64>,
+    /// Σ of the left-out z².
+    pub loo_chi2: f64,
+    /// Penalty for its extra parameters (ln n per parameter, as BIC).
+    pub penalty: f64,
+    /// loo_chi2 + penalty.
+    pub score: f64,
+    /// The fit on all tests.
+    pub fit: Fit,
+}
+
+/// Score a candidate (`extra` parameters beyond f_s).
+pub fn score(name: &str, g: &Grid, meas: &[f64], sigma: &[f64], extra: usize) -> Score {
+    let z = loo(g, meas, sigma);
+    let chi2: f64 = z.iter().map(|x| x * x).sum();
+    let n = meas.len() as f64;
+    let penalty = extra as f64 * n.ln();
+    let all: Vec<usize> = (0..meas.len()).collect();
+    Score {
+        name: name.into(),
+        loo_chi2: chi2,
+        penalty,
+        score: chi2 + penalty,
+        fit: fit(g, &all, meas, sigma),
+        loo_z: z,
+    }
+}
+
+/// The verdict: the best candidate if the base model's left-out residuals exceed noise
+/// (Σ z² above the 95 % point of χ² with n degrees of freedom, ≈ n + 2√(2n)) and the
+/// candidate's penalised score beats the base model's by more than 4 (a clear improvement);
+/// otherwise none.
+pub fn verdict(base: &Score, candidates: &[Score]) -> Option<usize> {
+    let n = base.loo_z.len() as f64;
+    let noise = n + 2.0 * (2.0 * n).sqrt();
+    if base.loo_chi2 <= noise {
+        return None;
+    }
+    let (k, best) = candidates
+        .iter()
+        .enumerate()
+        .min_by(|a, b| a.1.score.total_cmp(&b.1.score))?;
+    (best.score + 4.0 < base.score).then_some(k)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// An analytic stand-in for the DEM: spread_i = a_i f_s^-0.4 (1 + c_i θ).
+    fn grid(a: &[f64], c: &[f64], theta: &[f64]) -> Grid {
+        let fs = vec![20.0, 40.0, 80.0, 160.0, 320.0];
+        Grid {
+            values: a
+                .iter()
+                .zip(c)
+                .map(|(a, c)| {
+                    theta
+                        .iter()
+                        .map(|th| {
+                            fs.iter()
+                                .map(|f| a * f64::powf(*f, -0.4) * (1.0 + c * th))
+                                .collect()
+                        })
+                        .collect()
+                })
+                .collect(),
+            theta: theta.to_vec(),
+            fs,
+        }
+    }
+
+    const A: [f64; 5] = [1000.0, 1500.0, 2000.0, 1200.0, 1800.0];
+
+    fn truth(c: &[f64], th: f64, fs: f64) -> Vec<f64> {
+        A.iter()
+            .zip(c)
+            .map(|(a, c)| a * fs.powf(-0.4) * (1.0 + c * th))
+            .collect()
+    }
+
+    #[test]
+    fn interpolation_reproduces_the_grid_and_is_linear_between() {
+        let g = grid(&A, &[0.5; 5], &[0.0, 1.0]);
+        assert!((g.predict(0, 0.0, 80.0) - 1000.0 * 80f64.powf(-0.4)).abs() < 1e-9);
+        let mid = g.predict(0, 0.5, 80.0);
+        assert!((mid - 1000.0 * 80f64.powf(-0.4) * 1.25).abs() < 1e-9);
+    }
+
+    #[test]
+    fn the_hidden_effect_is_named_and_none_when_there_is_none() {
+        let sig = [0.2, 0.4, 0.6, 0.8, 1.0];
+        let c1 = [0.0, 0.3, 0.6, 0.9, 1.2]; // grows along the tests
+        let c2 = [1.0, 0.0, 1.0, 0.0, 1.0]; // alternates
+        let meas = truth(&c1, 0.6, 60.0);
+        let sigma: Vec<f64> = meas
+            .iter()
+            .zip(sig)
+            .map(|(m, s)| 0.02 * m * (1.0 + 0.1 * s))
+            .collect();
+        let base = score("none", &grid(&A, &[0.0; 5], &[0.0]), &meas, &sigma, 0);
+        let cands = [
+            score("c1", &grid(&A, &c1, &[0.0, 0.5, 1.0]), &meas, &sigma, 1),
+            score("c2", &grid(&A, &c2, &[0.0, 0.5, 1.0]), &meas, &sigma, 1),
+        ];
+        assert_eq!(verdict(&base, &cands), Some(0), "{base:?} {cands:?}");
+        assert!(
+            (cands[0].fit.theta - 0.6).abs() < 0.05 && (cands[0].fit.fs / 60.0 - 1.0).abs() < 0.05
+        );
+        // No effect: the base model predicts within noise; nothing is named.
+        let meas = truth(&c1, 0.0, 60.0);
+        let base = score("none", &grid(&A, &[0.0; 5], &[0.0]), &meas, &sigma, 0);
+        let cands = [score(
+            "c1",
+            &grid(&A, &c1, &[0.0, 0.5, 1.0]),
+            &meas,
+            &sigma,
+            1,
+        )];
+        assert_eq!(verdict(&base, &cands), None);
+    }
+}
