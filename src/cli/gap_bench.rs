@@ -10,7 +10,7 @@
 //! the shrink of the left-out residuals with the chosen effect.
 
 use super::batch::{run_all, Job};
-use scmflow::gap::candidates::{score, verdict, Grid};
+use scmflow::gap::candidates::{combined_sigma, score, verdict, Grid};
 use scmflow::gap::residuals::simulated;
 use serde::Serialize;
 use std::path::Path;
@@ -118,6 +118,7 @@ pub struct Benchmark {
     /// confusion[hidden][verdict] over the counted cases, in `labels` order.
     confusion: Vec<Vec<usize>>,
     median_shrink: f64,
+    model_noise_mm: Vec<f64>,
 }
 
 pub fn benchmark(cases: usize, seed: u64, workers: usize, dir: &Path) -> anyhow::Result<Benchmark> {
@@ -159,6 +160,11 @@ pub fn benchmark(cases: usize, seed: u64, workers: usize, dir: &Path) -> anyhow:
                 .collect(),
         });
     }
+    let model_noise = base_grid.model_noise();
+    eprintln!(
+        "gap benchmark: model noise per test (scatter of the base grid about a smooth curve): {:?} mm",
+        model_noise.iter().map(|m| (m * 10.0).round() / 10.0).collect::<Vec<_>>()
+    );
     let mut labels: Vec<String> = vec!["none".into()];
     labels.extend(CANDS.iter().map(|c| c.0.to_string()));
     let mut confusion = vec![vec![0usize; labels.len()]; labels.len()];
@@ -188,11 +194,13 @@ pub fn benchmark(cases: usize, seed: u64, workers: usize, dir: &Path) -> anyhow:
         let max_effect = (0..nt)
             .map(|t| ((truth[t] - base_grid.predict(t, 0.0, true_fs)) / sigma[t]).abs())
             .fold(0.0, f64::max);
-        let base_score = score("none", &base_grid, &meas, &sigma, 0);
+        // The diagnosis weighs residuals by measurement and model noise together.
+        let s_eff = combined_sigma(&sigma, &model_noise);
+        let base_score = score("none", &base_grid, &meas, &s_eff, 0);
         let scores: Vec<_> = CANDS
             .iter()
             .zip(&grids)
-            .map(|(c, g)| score(c.0, g, &meas, &sigma, 1))
+            .map(|(c, g)| score(c.0, g, &meas, &s_eff, 1))
             .collect();
         let v = verdict(&base_score, &scores).map_or(0, |i| i + 1);
         let counted = h == 0 || max_effect > 3.0;
@@ -240,5 +248,6 @@ pub fn benchmark(cases: usize, seed: u64, workers: usize, dir: &Path) -> anyhow:
         labels,
         confusion,
         cases: out,
+        model_noise_mm: model_noise,
     })
 }

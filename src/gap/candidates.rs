@@ -56,6 +56,67 @@ impl Grid {
     }
 }
 
+impl Grid {
+    /// The model's own noise per test: the scatter of the (single-θ) responses about a
+    /// quadratic in ln f_s, corrected for the three fitted coefficients. DEM spreads are not
+    /// smooth in f_s (a small change reorders which joints part), and a diagnosis that ignored
+    /// this would read the scatter as a missing effect.
+    pub fn model_noise(&self) -> Vec<f64> {
+        let x: Vec<f64> = self.fs.iter().map(|f| f.ln()).collect();
+        self.values
+            .iter()
+            .map(|v| {
+                let y = &v[0];
+                let n = x.len();
+                if n <= 3 {
+                    return 0.0;
+                }
+                // Normal equations of y = a + b x + c x².
+                let mut m = [[0.0f64; 4]; 3];
+                for (xi, yi) in x.iter().zip(y) {
+                    let r = [1.0, *xi, xi * xi];
+                    for i in 0..3 {
+                        for j in 0..3 {
+                            m[i][j] += r[i] * r[j];
+                        }
+                        m[i][3] += r[i] * yi;
+                    }
+                }
+                // Gauss–Jordan on the 3×4 augmented matrix.
+                for i in 0..3 {
+                    let p = m[i][i];
+                    let pivot: [f64; 4] = std::array::from_fn(|j| m[i][j] / p);
+                    m[i] = pivot;
+                    for (k, row) in m.iter_mut().enumerate() {
+                        if k != i {
+                            let f = row[i];
+                            for (x, pv) in row.iter_mut().zip(&pivot) {
+                                *x -= f * pv;
+                            }
+                        }
+                    }
+                }
+                let (a, b, c) = (m[0][3], m[1][3], m[2][3]);
+                let ss: f64 = x
+                    .iter()
+                    .zip(y)
+                    .map(|(xi, yi)| (yi - (a + b * xi + c * xi * xi)).powi(2))
+                    .sum();
+                (ss / (n - 3) as f64).sqrt()
+            })
+            .collect()
+    }
+}
+
+/// Measurement and model noise combined, per test.
+pub fn combined_sigma(sigma: &[f64], model: &[f64]) -> Vec<f64> {
+    sigma
+        .iter()
+        .zip(model)
+        .map(|(s, m)| (s * s + m * m).sqrt())
+        .collect()
+}
+
 /// A fit of (θ, f_s).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct Fit {
@@ -257,5 +318,30 @@ mod tests {
             1,
         )];
         assert_eq!(verdict(&base, &cands), None);
+    }
+}
+
+#[cfg(test)]
+mod noise_tests {
+    use super::*;
+
+    #[test]
+    fn model_noise_is_zero_on_a_smooth_response_and_sees_scatter() {
+        let fs = vec![40.0, 56.6, 80.0, 113.1, 160.0];
+        let smooth: Vec<f64> = fs
+            .iter()
+            .map(|f: &f64| 300.0 - 20.0 * f.ln() + 2.0 * f.ln().powi(2))
+            .collect();
+        let mut rough = smooth.clone();
+        rough[2] += 30.0;
+        let g = Grid {
+            theta: vec![0.0],
+            fs,
+            values: vec![vec![smooth], vec![rough]],
+        };
+        let n = g.model_noise();
+        assert!(n[0] < 1e-6, "{n:?}");
+        assert!(n[1] > 10.0, "{n:?}");
+        assert_eq!(combined_sigma(&[3.0], &[4.0]), vec![5.0]);
     }
 }
