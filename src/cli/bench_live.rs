@@ -12,8 +12,8 @@
 use super::bench::median;
 use scmflow::record::Recorder;
 use scmflow::scenario::Scenario;
-use scmflow::service::{Client, Observer, Replayer};
-use scmflow_interface::ipc::{command, Command, Element, FrameHeader};
+use scmflow::service::{elements_of, Client, Observer, Replayer};
+use scmflow_interface::ipc::{command, Command, FrameHeader};
 use serde::Serialize;
 use std::time::{Duration, Instant};
 
@@ -53,17 +53,10 @@ pub fn live(frames: usize) -> anyhow::Result<Live> {
         w.step()?;
     }
     let dem_step = start.elapsed().as_secs_f64() / steps as f64;
-    let snapshot = |w: &scmflow::model::World| -> Vec<Element> {
-        w.bodies()
-            .iter()
-            .zip(w.ids())
-            .map(|(b, id)| Element {
-                pos: [b.pos.x as f32, b.pos.y as f32, b.pos.z as f32],
-                vel: [b.vel.x as f32, b.vel.y as f32, b.vel.z as f32],
-                id: *id,
-                speed: b.vel.norm() as f32,
-            })
-            .collect()
+    let snapshot = |w: &scmflow::model::World| {
+        let mut v = Vec::new();
+        elements_of(w, &mut v);
+        v
     };
     // Distinct frames, 10 DEM steps apart (a recording of the same frame repeated would
     // compress unrealistically well).

@@ -9,7 +9,6 @@ use scmflow::report::timeseries;
 use scmflow::scenario::Scenario;
 use scmflow::service::{frame_of, new_metrics, Observer};
 use scmflow::sim::{RunOutcome, Simulation};
-use scmflow_interface::ipc::FrameHeader;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -85,17 +84,7 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
                 r.metrics(&m);
                 recorded += 1;
             }
-            frame_of(comp, &mut frame);
-            let sim = comp.simulation().expect("stepping");
-            let h = FrameHeader {
-                run_id: 0,
-                step: sim.world().steps,
-                time: sim.time(),
-                count: frame.len() as u64,
-                radius: sim.world().radius(),
-                quarter: sim.is_quarter() as u32,
-                phase: sim.phase() as i32,
-            };
+            let h = frame_of(comp, 0, &mut frame);
             r.frame(&h, &frame);
         }
     };

@@ -38,8 +38,21 @@ impl Grid {
     /// Interpolated response of `test` at (θ, f_s), clamped to the grid.
     pub fn predict(&self, test: usize, theta: f64, fs: f64) -> f64 {
         let v = &self.values[test];
-        let lfs: Vec<f64> = self.fs.iter().map(|f| f.ln()).collect();
-        let (j, v_f) = bracket(&lfs, fs.ln());
+        // Linear in ln f_s between the bracketing grid points (no allocation: this runs in
+        // the fits' inner loops).
+        let (j, v_f) = {
+            let (j, _) = bracket(&self.fs, fs);
+            if self.fs.len() == 1 || fs <= self.fs[0] {
+                (0, 0.0)
+            } else if fs >= self.fs[self.fs.len() - 1] {
+                (j, 1.0)
+            } else {
+                (
+                    j,
+                    (fs.ln() - self.fs[j].ln()) / (self.fs[j + 1].ln() - self.fs[j].ln()),
+                )
+            }
+        };
         let at = |i: usize| {
             let row = &v[i];
             if row.len() == 1 {

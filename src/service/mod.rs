@@ -347,17 +347,35 @@ pub fn new_metrics(c: &Component, from: usize, run_id: u64) -> Vec<Metrics> {
     })
 }
 
-/// Fill `out` with the elements of the current state.
-pub fn frame_of(c: &Component, out: &mut Vec<Element>) {
+/// Fill `out` with the elements of `w` (single precision, as a viewer takes them).
+pub fn elements_of(w: &crate::model::World, out: &mut Vec<Element>) {
     out.clear();
-    if let Some(s) = c.simulation() {
-        let w = s.world();
-        out.extend(w.bodies().iter().zip(w.ids()).map(|(b, id)| Element {
-            pos: [b.pos.x as f32, b.pos.y as f32, b.pos.z as f32],
-            vel: [b.vel.x as f32, b.vel.y as f32, b.vel.z as f32],
-            id: *id,
-            speed: b.vel.norm() as f32,
-        }));
+    out.extend(w.bodies().iter().zip(w.ids()).map(|(b, id)| Element {
+        pos: [b.pos.x as f32, b.pos.y as f32, b.pos.z as f32],
+        vel: [b.vel.x as f32, b.vel.y as f32, b.vel.z as f32],
+        id: *id,
+        speed: b.vel.norm() as f32,
+    }));
+}
+
+/// Fill `out` with the elements of the current state and return the frame's header.
+pub fn frame_of(c: &Component, run_id: u64, out: &mut Vec<Element>) -> FrameHeader {
+    out.clear();
+    let Some(sim) = c.simulation() else {
+        return FrameHeader {
+            run_id,
+            ..Default::default()
+        };
+    };
+    elements_of(sim.world(), out);
+    FrameHeader {
+        run_id,
+        step: sim.world().steps,
+        time: sim.time(),
+        count: out.len() as u64,
+        radius: sim.world().radius(),
+        quarter: sim.is_quarter() as u32,
+        phase: sim.phase() as i32,
     }
 }
 
@@ -605,8 +623,6 @@ pub fn serve(
         until_time: None,
         shutdown: false,
     };
-    let radius = c.simulation().map_or(0.0, |s| s.world().radius());
-    let quarter = c.simulation().is_some_and(|s| s.is_quarter()) as u32;
     let mut buf = Vec::with_capacity(n);
     let mut next_frame = 0.0;
     let mut published_samples = 0usize;
@@ -640,16 +656,7 @@ pub fn serve(
         if o.frame_interval > 0.0 && (t + 0.5 * dt >= next_frame || force_frame) {
             let start = Instant::now();
             next_frame = (t / o.frame_interval).floor() * o.frame_interval + o.frame_interval;
-            frame_of(c, &mut buf);
-            let h = FrameHeader {
-                run_id,
-                step: c.simulation().map_or(0, |s| s.world().steps),
-                time: t,
-                count: buf.len() as u64,
-                radius,
-                quarter,
-                phase: c.get("phase").unwrap_or(0.0) as i32,
-            };
+            let h = frame_of(c, run_id, &mut buf);
             if let Ok(mut s) = frame_pub.loan_slice_uninit(buf.len()) {
                 *s.user_header_mut() = h;
                 let s = s.write_from_slice(&buf);
