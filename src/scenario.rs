@@ -342,6 +342,14 @@ pub struct EffectsConfig {
     /// \[m\]; 0 = the default 0.02 m.
     #[serde(default)]
     pub thixotropy_breakdown_length: Real,
+    /// Surface tension γ at the free surface \[N/m\] (element–element contacts short of
+    /// neighbours).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub surface_tension: Real,
+}
+
+fn is_zero(v: &Real) -> bool {
+    *v == 0.0
 }
 
 impl EffectsConfig {
@@ -364,6 +372,7 @@ impl EffectsConfig {
         range("plate_slip", e.plate_slip, 0.0, 0.99)?;
         range("mould_adhesion", e.mould_adhesion, 0.0, 100.0)?;
         range("thixotropy_buildup", e.thixotropy_buildup, 0.0, 100.0)?;
+        range("surface_tension", e.surface_tension, 0.0, 10.0)?;
         range(
             "thixotropy_breakdown_length",
             e.thixotropy_breakdown_length,
@@ -414,6 +423,7 @@ impl ScenarioConfig {
             shear_dashpot: self.model.shear_dashpot,
             tensile_dashpot: self.model.tensile_dashpot,
             rolling_resistance: self.effects.rolling_resistance,
+            surface_tension: self.effects.surface_tension,
         }
     }
 

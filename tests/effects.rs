@@ -28,6 +28,7 @@ fn effects_off_are_the_papers_model_bit_for_bit() {
         "effects.plate_slip=0",
         "effects.mould_adhesion=0",
         "effects.thixotropy_buildup=0",
+        "effects.surface_tension=0",
     ]);
     assert_eq!(a.to_bits(), base().to_bits());
 }
@@ -56,6 +57,12 @@ fn thixotropic_build_up_during_rest_narrows_the_spread() {
     let b = spread(&["procedure.rest_time=0.2"]);
     let s = spread(&["procedure.rest_time=0.2", "effects.thixotropy_buildup=10"]);
     assert!(s < b - 3.0, "{s} vs {b}");
+}
+
+#[test]
+fn surface_tension_narrows_the_spread() {
+    let s = spread(&["effects.surface_tension=0.5"]);
+    assert!(s < base() - 3.0, "{s} vs {}", base());
 }
 
 #[test]

@@ -340,3 +340,41 @@ fn contact_history_survives_rebuild_and_reorder() {
     let after = w.joined_contacts();
     assert_eq!(before, after);
 }
+
+/// Surface tension (`effects::surface_tension`): two lone touching elements (one neighbour
+/// each, surface weight 5/6) attract with γ·2r·5/6 and settle where the normal spring carries
+/// it: overlap = γ·2r·(5/6) / k_n (±0.5 %), with their total momentum zero throughout.
+#[test]
+fn surface_tension_pulls_a_lone_pair_to_the_closed_form_overlap() {
+    let gamma = 0.2;
+    let mut material = MaterialParams::paper();
+    material.f_s = 100.0;
+    material.h = 0.5;
+    material.surface_tension = gamma;
+    let params = WorldParams {
+        dt: scmflow::model::auto_dt(&material, 0.05),
+        material,
+        gravity: Vector::zeros(),
+        skin: 0.3 * 0.0025,
+        limits: StabilityLimits::default(),
+        domain: Aabb {
+            min: Vector::repeat(-1.0),
+            max: Vector::repeat(1.0),
+        },
+    };
+    let mut w = World::new(params, vec![]).unwrap();
+    // Just touching: the pull closes them from zero overlap (the spring never goes into tension).
+    w.add_elements(&[Vector::zeros(), Vector::new(0.005 - 1e-9, 0.0, 0.0)]);
+    for _ in 0..20_000 {
+        w.step().unwrap();
+        let p: Vector = w.bodies().iter().map(|b| b.vel).sum();
+        assert!(p.norm() < 1e-12, "momentum {p:?}");
+    }
+    let d = (w.bodies()[1].pos - w.bodies()[0].pos).norm();
+    let overlap = 0.005 - d;
+    let expect = gamma * 0.005 * (5.0 / 6.0) / w.contact_params().k_n;
+    assert!(
+        (overlap / expect - 1.0).abs() < 0.005,
+        "{overlap} vs {expect}"
+    );
+}

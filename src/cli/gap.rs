@@ -47,6 +47,9 @@ pub struct GapArgs {
     /// `gap benchmark`: seed of the synthetic cases.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    /// `gap benchmark`: the small version (coarse elements, two candidates; minutes).
+    #[arg(long)]
+    pub quick: bool,
 }
 
 fn job(t: &LabTest, f_s: f64, h: f64, extra: &[String]) -> Job {
@@ -91,7 +94,7 @@ pub fn run(a: GapArgs) -> anyhow::Result<ExitCode> {
         } else {
             a.runs.clone()
         };
-        let b = super::gap_bench::benchmark(a.cases, a.seed, a.jobs, &dir)?;
+        let b = super::gap_bench::benchmark(a.cases, a.seed, a.quick, a.jobs, &dir)?;
         let text = serde_json::to_string_pretty(&b)?;
         if let Some(out) = &a.out {
             std::fs::create_dir_all(out)?;

@@ -1,27 +1,43 @@
-//! `scmflow gap benchmark [--cases N] [--seed S] [--json]`: the diagnosis checked blind on
-//! synthetic lab data.
+//! `scmflow gap benchmark [--cases N] [--seed S] [--quick] [--json]`: the diagnosis checked
+//! blind on synthetic lab data.
 //!
-//! Four small pipe cones (Ø50/60 mm × 50/90 mm, quarter models, 1.5 s) stand in for a lab
-//! programme. Each case draws a hidden effect (or none), a random strength and a random true
-//! f_s, runs the DEM with it, adds measurement noise at σ = 5 % of each spread, and hands the
-//! diagnosis only the noisy numbers. The diagnosis fits each candidate on a grid of DEM runs
-//! (parameter × f_s, shared by all cases and cached in `--runs`) by leave-one-test-out and
-//! names an effect or none. Reported: the confusion matrix, the rate of correct verdicts, and
-//! the shrink of the left-out residuals with the chosen effect.
+//! Four small apparatus (a cone and three cylinders of H/D 0.5–3, quarter models of 600–950
+//! elements) stand in for a lab programme. Each case draws a hidden effect (or none), a random
+//! strength and a random true f_s, runs the DEM with it on a fresh fill (its own seed, as a new
+//! batch in the lab), adds measurement noise at σ = 5 % of each spread, and hands the
+//! diagnosis only the noisy numbers. The diagnosis knows the candidates, not the truth: it fits
+//! each on a grid of DEM runs (parameter × f_s, shared by all cases and cached in `--runs`),
+//! smoothed by least squares, by leave-one-test-out, and names an effect or none. The model's
+//! own noise (the scatter of one run about the response) is measured from replicate fills of
+//! the base grid and weighed together with the measurement σ. Reported: the confusion matrix,
+//! the rate of correct verdicts and the shrink of the left-out residuals with the chosen effect.
+//!
+//! `--quick` is the same with coarse elements (10 mm), three f_s values, two candidates and
+//! few cases: a smoke version that runs in the test suite in a couple of minutes.
 
 use super::batch::{run_all, Job};
-use scmflow::gap::candidates::{combined_sigma, score, verdict, Grid};
+use scmflow::gap::candidates::{pooled_sd, score, verdict, Grid, Score};
 use scmflow::gap::residuals::simulated;
 use serde::Serialize;
 use std::path::Path;
 
-/// (D, H) of the synthetic tests [m].
-const TESTS: [(f64, f64); 4] = [(0.05, 0.05), (0.05, 0.09), (0.06, 0.05), (0.06, 0.09)];
-/// f_s grid [Pa].
-const FS: [f64; 5] = [40.0, 56.6, 80.0, 113.1, 160.0];
+/// A synthetic test: name, bottom and top diameter, height [m].
+type TestDef = (&'static str, f64, f64, f64);
+
+const TESTS: [TestDef; 4] = [
+    ("cone 100/70 x 60", 0.10, 0.07, 0.06),
+    ("cylinder 60 x 120", 0.06, 0.06, 0.12),
+    ("cylinder 100 x 50", 0.10, 0.10, 0.05),
+    ("cylinder 50 x 150", 0.05, 0.05, 0.15),
+];
+
+/// The base model's lift speed [m/s] (the "lift_speed" candidate is a slower lab).
+const BASE_LIFT: f64 = 0.3;
 
 /// (name, scenario path, grid values ascending, value that means "off").
-const CANDS: [(&str, &str, [f64; 3], f64); 4] = [
+type CandDef = (&'static str, &'static str, [f64; 3], f64);
+
+const CANDS: [CandDef; 4] = [
     (
         "rolling_resistance",
         "effects.rolling_resistance",
@@ -35,48 +51,77 @@ const CANDS: [(&str, &str, [f64; 3], f64); 4] = [
         [0.0, 3.0, 6.0],
         0.0,
     ),
-    ("lift_speed", "procedure.lift_speed", [0.1, 0.3, 0.5], 0.5),
+    (
+        "lift_speed",
+        "procedure.lift_speed",
+        [0.06, 0.15, BASE_LIFT],
+        BASE_LIFT,
+    ),
 ];
 
-fn sets(d: f64, h: f64) -> Vec<String> {
-    vec![
-        format!("apparatus.bottom_diameter={d}"),
-        format!("apparatus.top_diameter={d}"),
-        format!("apparatus.height={h}"),
-        "apparatus.plate_size=0.5".into(),
-        "procedure.settle_time=0.05".into(),
-        "procedure.lift_speed=0.5".into(),
-        "procedure.max_time=1.5".into(),
-        "h=0.5".into(),
-    ]
+/// What one benchmark runs.
+struct Plan {
+    tests: &'static [TestDef],
+    fs: Vec<f64>,
+    /// Fill seeds per base grid point (replicates measure the model's own noise).
+    base_seeds: u64,
+    cands: &'static [CandDef],
+    /// Extra settings (fidelity).
+    extra: Vec<String>,
+    /// Cache-key prefix.
+    prefix: &'static str,
 }
 
-fn job(t: usize, fs: f64, extra: Option<(&str, f64)>) -> Job {
-    let (d, h) = TESTS[t];
-    let mut s = sets(d, h);
-    s.push(format!("f_s={fs}"));
-    let mut key = format!("bench-t{t}-fs-{fs:.3}");
-    if let Some((path, v)) = extra {
-        s.push(format!("{path}={v}"));
-        key.push_str(&format!("-{path}-{v:.4}"));
+impl Plan {
+    fn full() -> Plan {
+        Plan {
+            tests: &TESTS,
+            fs: vec![50.0, 70.0, 100.0, 140.0, 200.0],
+            base_seeds: 3,
+            cands: &CANDS,
+            extra: vec![],
+            prefix: "b2",
+        }
     }
-    Job {
-        key,
-        scenario: "pipe-3".into(),
-        sets: s,
-    }
-}
 
-fn spreads(jobs: &[Job], workers: usize, dir: &Path) -> anyhow::Result<Vec<f64>> {
-    run_all(jobs, workers, dir)?
-        .iter()
-        .map(|c| {
-            c.outcome
-                .as_ref()
-                .and_then(|o| simulated(o, "spread_mm"))
-                .ok_or_else(|| anyhow::anyhow!("run {} failed: {:?}", c.key, c.error))
-        })
-        .collect()
+    /// Coarse elements, three f_s values, two candidates.
+    fn quick() -> Plan {
+        Plan {
+            tests: &TESTS,
+            fs: vec![50.0, 100.0, 200.0],
+            base_seeds: 2,
+            cands: &CANDS[..2],
+            extra: vec!["material.radius=0.005".into()],
+            prefix: "b2q",
+        }
+    }
+
+    fn job(&self, t: usize, fs: f64, seed: u64, effect: Option<(&str, f64)>) -> Job {
+        let (_, db, dt, h) = self.tests[t];
+        let mut s = vec![
+            format!("apparatus.bottom_diameter={db}"),
+            format!("apparatus.top_diameter={dt}"),
+            format!("apparatus.height={h}"),
+            "apparatus.plate_size=1.0".into(),
+            "procedure.settle_time=0.1".into(),
+            format!("procedure.lift_speed={BASE_LIFT}"),
+            "procedure.max_time=5.0".into(),
+            "h=0.5".into(),
+            format!("procedure.seed={seed}"),
+            format!("f_s={fs}"),
+        ];
+        s.extend(self.extra.iter().cloned());
+        let mut key = format!("{}-t{t}-fs-{fs:.3}-s{seed}", self.prefix);
+        if let Some((path, v)) = effect {
+            s.push(format!("{path}={v}"));
+            key.push_str(&format!("-{path}-{v:.4}"));
+        }
+        Job {
+            key,
+            scenario: "pipe-3".into(),
+            sets: s,
+        }
+    }
 }
 
 /// splitmix64 → uniform [0, 1).
@@ -100,16 +145,26 @@ struct Case {
     hidden: String,
     strength: f64,
     true_f_s: f64,
+    /// How far the hidden effect moves the most affected test, in measurement σ (from the
+    /// smoothed response surfaces, so the model's own scatter does not inflate it).
     max_effect_sigma: f64,
     counted: bool,
     verdict: String,
     correct: bool,
+    measured_mm: Vec<f64>,
+    /// Left-out residuals (z) of the base model and of the verdict's model.
+    loo_z_before: Vec<f64>,
+    loo_z_after: Vec<f64>,
     loo_rms_before: f64,
     loo_rms_after: f64,
+    /// 1 − after / before of the left-out RMS (0 when the verdict is none).
+    shrink: f64,
+    scores: Vec<Score>,
 }
 
 #[derive(Serialize, Debug)]
 pub struct Benchmark {
+    tests: Vec<&'static str>,
     cases: Vec<Case>,
     counted: usize,
     correct_rate: f64,
@@ -118,126 +173,235 @@ pub struct Benchmark {
     /// confusion[hidden][verdict] over the counted cases, in `labels` order.
     confusion: Vec<Vec<usize>>,
     median_shrink: f64,
+    /// One run's scatter about the response, per test, from the base grid's replicate fills.
     model_noise_mm: Vec<f64>,
+    /// The runs' scatter about each candidate's smoothed surface, per candidate and test.
+    surface_scatter_mm: Vec<Vec<f64>>,
+    dem_runs: usize,
 }
 
-pub fn benchmark(cases: usize, seed: u64, workers: usize, dir: &Path) -> anyhow::Result<Benchmark> {
-    // The grids, shared by every case.
-    let nt = TESTS.len();
-    let mut grids = Vec::new();
-    let base_jobs: Vec<Job> = (0..nt)
-        .flat_map(|t| FS.iter().map(move |&f| job(t, f, None)))
-        .collect();
-    let base = spreads(&base_jobs, workers, dir)?;
-    let base_grid = Grid {
-        theta: vec![0.0],
-        fs: FS.to_vec(),
-        values: (0..nt)
-            .map(|t| vec![base[t * FS.len()..(t + 1) * FS.len()].to_vec()])
-            .collect(),
-    };
-    for (name, path, th, off) in CANDS {
-        let jobs: Vec<Job> = (0..nt)
-            .flat_map(|t| {
-                th.iter().flat_map(move |&v| {
-                    FS.iter()
-                        .map(move |&f| job(t, f, (v != off).then_some((path, v))))
-                })
-            })
-            .collect();
-        eprintln!("gap benchmark: grid of {name} ({} runs)", jobs.len());
-        let v = spreads(&jobs, workers, dir)?;
-        let per = th.len() * FS.len();
-        grids.push(Grid {
-            theta: th.to_vec(),
-            fs: FS.to_vec(),
-            values: (0..nt)
-                .map(|t| {
-                    (0..th.len())
-                        .map(|i| v[t * per + i * FS.len()..t * per + (i + 1) * FS.len()].to_vec())
-                        .collect()
-                })
-                .collect(),
-        });
-    }
-    let model_noise = base_grid.model_noise();
-    eprintln!(
-        "gap benchmark: model noise per test (scatter of the base grid about a smooth curve): {:?} mm",
-        model_noise.iter().map(|m| (m * 10.0).round() / 10.0).collect::<Vec<_>>()
-    );
+struct Drawn {
+    hidden: usize,
+    true_fs: f64,
+    strength: f64,
+    noise: Vec<f64>,
+}
+
+pub fn benchmark(
+    cases: usize,
+    seed: u64,
+    quick: bool,
+    workers: usize,
+    dir: &Path,
+) -> anyhow::Result<Benchmark> {
+    let plan = if quick { Plan::quick() } else { Plan::full() };
+    let nt = plan.tests.len();
+    let nf = plan.fs.len();
     let mut labels: Vec<String> = vec!["none".into()];
-    labels.extend(CANDS.iter().map(|c| c.0.to_string()));
+    labels.extend(plan.cands.iter().map(|c| c.0.to_string()));
+    // Draw the cases first, so every DEM run is known and one batch keeps the cores busy.
+    let mut rng = Rng(seed ^ 0x5eed);
+    let drawn: Vec<Drawn> = (0..cases)
+        .map(|_| {
+            let hidden = (rng.next() * labels.len() as f64) as usize % labels.len();
+            let true_fs = 60.0 + 90.0 * rng.next();
+            let strength = if hidden == 0 {
+                0.0
+            } else {
+                let (_, _, th, off) = plan.cands[hidden - 1];
+                // Between 40 % and 100 % of the way from "off" to the far end of the grid.
+                let far = if off == th[0] { th[2] } else { th[0] };
+                off + (far - off) * (0.4 + 0.6 * rng.next())
+            };
+            let noise = (0..nt).map(|_| rng.normal()).collect();
+            Drawn {
+                hidden,
+                true_fs,
+                strength,
+                noise,
+            }
+        })
+        .collect();
+    let mut jobs = Vec::new();
+    for t in 0..nt {
+        for &f in &plan.fs {
+            for s in 1..=plan.base_seeds {
+                jobs.push(plan.job(t, f, s, None));
+            }
+        }
+    }
+    let n_base = jobs.len();
+    for (_, path, th, off) in plan.cands {
+        for t in 0..nt {
+            for v in th.iter().filter(|v| **v != *off) {
+                for &f in &plan.fs {
+                    jobs.push(plan.job(t, f, 1, Some((path, *v))));
+                }
+            }
+        }
+    }
+    let n_grid = jobs.len();
+    for (k, d) in drawn.iter().enumerate() {
+        let effect = (d.hidden > 0).then(|| (plan.cands[d.hidden - 1].1, d.strength));
+        for t in 0..nt {
+            jobs.push(plan.job(t, d.true_fs, 1000 + k as u64, effect));
+        }
+    }
+    eprintln!(
+        "gap benchmark: {} DEM runs ({} base grid with {} fills per point, {} candidate grids, {} for {cases} cases)",
+        jobs.len(),
+        n_base,
+        plan.base_seeds,
+        n_grid - n_base,
+        jobs.len() - n_grid
+    );
+    let spreads: Vec<f64> = run_all(&jobs, workers, dir)?
+        .iter()
+        .map(|c| {
+            c.outcome
+                .as_ref()
+                .and_then(|o| simulated(o, "spread_mm"))
+                .ok_or_else(|| anyhow::anyhow!("run {} failed: {:?}", c.key, c.error))
+        })
+        .collect::<anyhow::Result<_>>()?;
+    // Base grid: the mean over fills; the replicates give the model's own noise.
+    let ns = plan.base_seeds as usize;
+    let base_at = |t: usize, k: usize| &spreads[(t * nf + k) * ns..(t * nf + k + 1) * ns];
+    let model_noise: Vec<f64> = (0..nt)
+        .map(|t| pooled_sd(&(0..nf).map(|k| base_at(t, k).to_vec()).collect::<Vec<_>>()))
+        .collect();
+    let base_mean: Vec<Vec<f64>> = (0..nt)
+        .map(|t| {
+            (0..nf)
+                .map(|k| base_at(t, k).iter().sum::<f64>() / ns as f64)
+                .collect()
+        })
+        .collect();
+    let raw_base = Grid {
+        theta: vec![0.0],
+        fs: plan.fs.clone(),
+        values: base_mean.iter().map(|v| vec![v.clone()]).collect(),
+    };
+    let (base_grid, _) = raw_base.smoothed(1, 33);
+    let mut grids = Vec::new();
+    let mut scatter = Vec::new();
+    let mut at = n_base;
+    for (_, _, th, off) in plan.cands {
+        let mut values = vec![vec![Vec::new(); th.len()]; nt];
+        for (t, row) in values.iter_mut().enumerate() {
+            for (i, v) in th.iter().enumerate() {
+                row[i] = if v == off {
+                    base_mean[t].clone()
+                } else {
+                    let r = spreads[at..at + nf].to_vec();
+                    at += nf;
+                    r
+                };
+            }
+        }
+        let raw = Grid {
+            theta: th.to_vec(),
+            fs: plan.fs.clone(),
+            values,
+        };
+        let (g, s) = raw.smoothed(9, 33);
+        grids.push(g);
+        scatter.push(s);
+    }
+    eprintln!(
+        "gap benchmark: one run's scatter (replicate fills of the base grid): {:?} mm",
+        model_noise
+            .iter()
+            .map(|m| (m * 10.0).round() / 10.0)
+            .collect::<Vec<_>>()
+    );
     let mut confusion = vec![vec![0usize; labels.len()]; labels.len()];
     let mut out = Vec::new();
-    let mut rng = Rng(seed ^ 0x5eed);
-    for k in 0..cases {
-        let h = (rng.next() * labels.len() as f64) as usize % labels.len();
-        let true_fs = 50.0 + 70.0 * rng.next();
-        let (strength, extra) = if h == 0 {
-            (0.0, None)
-        } else {
-            let (_, path, th, off) = CANDS[h - 1];
-            // A strength between 40 % and 100 % of the way from "off" to the far end.
-            let far = if off == th[0] { th[2] } else { th[0] };
-            let s = off + (far - off) * (0.4 + 0.6 * rng.next());
-            (s, Some((path, s)))
-        };
-        let jobs: Vec<Job> = (0..nt).map(|t| job(t, true_fs, extra)).collect();
-        let truth = spreads(&jobs, workers, dir)?;
+    let rms = |z: &[f64]| (z.iter().map(|x| x * x).sum::<f64>() / z.len().max(1) as f64).sqrt();
+    for (k, d) in drawn.iter().enumerate() {
+        let truth = &spreads[n_grid + k * nt..n_grid + (k + 1) * nt];
         let sigma: Vec<f64> = truth.iter().map(|s| 0.05 * s).collect();
         let meas: Vec<f64> = truth
             .iter()
             .zip(&sigma)
-            .map(|(t, s)| t + s * rng.normal())
+            .zip(&d.noise)
+            .map(|((t, s), e)| t + s * e)
             .collect();
-        // How far the hidden effect moves each test, against the base model at the same f_s.
-        let max_effect = (0..nt)
-            .map(|t| ((truth[t] - base_grid.predict(t, 0.0, true_fs)) / sigma[t]).abs())
-            .fold(0.0, f64::max);
-        // The diagnosis weighs residuals by measurement and model noise together.
-        let s_eff = combined_sigma(&sigma, &model_noise);
+        let max_effect = if d.hidden == 0 {
+            0.0
+        } else {
+            let g = &grids[d.hidden - 1];
+            let off = plan.cands[d.hidden - 1].3;
+            (0..nt)
+                .map(|t| {
+                    ((g.predict(t, d.strength, d.true_fs) - g.predict(t, off, d.true_fs))
+                        / sigma[t])
+                        .abs()
+                })
+                .fold(0.0, f64::max)
+        };
+        // Measurement σ and the model's noise together: the measured value carries one run's
+        // scatter (the lab's "truth" is one fill) and the smoothed surface a fraction of it
+        // (taken as half: 1.5 σ_model² in all).
+        let s_eff: Vec<f64> = sigma
+            .iter()
+            .zip(&model_noise)
+            .map(|(s, m)| (s * s + 1.5 * m * m).sqrt())
+            .collect();
         let base_score = score("none", &base_grid, &meas, &s_eff, 0);
-        let scores: Vec<_> = CANDS
+        let scores: Vec<Score> = plan
+            .cands
             .iter()
             .zip(&grids)
             .map(|(c, g)| score(c.0, g, &meas, &s_eff, 1))
             .collect();
         let v = verdict(&base_score, &scores).map_or(0, |i| i + 1);
-        let counted = h == 0 || max_effect > 3.0;
-        let rms = |z: &[f64]| (z.iter().map(|x| x * x).sum::<f64>() / z.len() as f64).sqrt();
+        let counted = d.hidden == 0 || max_effect > 3.0;
         let after = if v == 0 {
-            rms(&base_score.loo_z)
+            base_score.loo_z.clone()
         } else {
-            rms(&scores[v - 1].loo_z)
+            scores[v - 1].loo_z.clone()
         };
         if counted {
-            confusion[h][v] += 1;
+            confusion[d.hidden][v] += 1;
         }
+        let (before_rms, after_rms) = (rms(&base_score.loo_z), rms(&after));
         eprintln!(
-            "  case {k:>2}: hidden {:<18} strength {strength:.3} f_s {true_fs:.1}: moves a test by {max_effect:.1} sigma; verdict {:<18} {}",
-            labels[h], labels[v], if v == h { "correct" } else { "wrong" }
+            "  case {k:>2}: hidden {:<18} strength {:.3} f_s {:.1}: moves a test by {max_effect:.1} sigma; verdict {:<18} {} (left-out RMS {before_rms:.2} -> {after_rms:.2})",
+            labels[d.hidden], d.strength, d.true_fs, labels[v],
+            if !counted { "not counted" } else if v == d.hidden { "correct" } else { "wrong" }
         );
         out.push(Case {
-            hidden: labels[h].clone(),
-            strength,
-            true_f_s: true_fs,
+            hidden: labels[d.hidden].clone(),
+            strength: d.strength,
+            true_f_s: d.true_fs,
             max_effect_sigma: max_effect,
             counted,
             verdict: labels[v].clone(),
-            correct: v == h,
-            loo_rms_before: rms(&base_score.loo_z),
-            loo_rms_after: after,
+            correct: v == d.hidden,
+            measured_mm: meas,
+            loo_z_before: base_score.loo_z.clone(),
+            loo_z_after: after,
+            loo_rms_before: before_rms,
+            loo_rms_after: after_rms,
+            shrink: if before_rms > 0.0 {
+                1.0 - after_rms / before_rms
+            } else {
+                0.0
+            },
+            scores: std::iter::once(base_score).chain(scores).collect(),
         });
     }
     let counted: Vec<&Case> = out.iter().filter(|c| c.counted).collect();
     let correct = counted.iter().filter(|c| c.correct).count();
-    let mut shrink: Vec<f64> = out
+    let mut shrink: Vec<f64> = counted
         .iter()
-        .filter(|c| c.counted && c.hidden != "none" && c.loo_rms_before > 0.0)
-        .map(|c| 1.0 - c.loo_rms_after / c.loo_rms_before)
+        .filter(|c| c.hidden != "none")
+        .map(|c| c.shrink)
         .collect();
     shrink.sort_by(f64::total_cmp);
     Ok(Benchmark {
+        tests: plan.tests.iter().map(|t| t.0).collect(),
         counted: counted.len(),
         correct_rate: correct as f64 / counted.len().max(1) as f64,
         none_named_in_none_cases: out
@@ -249,5 +413,7 @@ pub fn benchmark(cases: usize, seed: u64, workers: usize, dir: &Path) -> anyhow:
         confusion,
         cases: out,
         model_noise_mm: model_noise,
+        surface_scatter_mm: scatter,
+        dem_runs: jobs.len(),
     })
 }

@@ -7,6 +7,7 @@
 //! | rolling resistance | `effects.rolling_resistance` | - | [`rolling`] |
 //! | wall and plate slip | `effects.plate_slip` | - | [`plate_slip`] |
 //! | mould adhesion while lifting | `effects.mould_adhesion` | - | [`mould_adhesion`] |
+//! | surface tension at the free edge | `effects.surface_tension` | N/m | [`surface_tension`] |
 //! | thixotropic build-up during rest, breakdown by flow | `effects.thixotropy_buildup` | 1/s | [`thixotropy`] |
 //! | finite lift speed | `procedure.lift_speed` | m/s | [`lift_speed`] |
 //! | element size (numerical) | `material.radius` | m | [`numerical`] |
@@ -21,6 +22,7 @@ pub mod mould_adhesion;
 pub mod numerical;
 pub mod plate_slip;
 pub mod rolling;
+pub mod surface_tension;
 pub mod thixotropy;
 
 /// How a candidate is expected to move the spread when its parameter grows.
@@ -61,6 +63,7 @@ pub const CANDIDATES: &[Candidate] = &[
     rolling::CANDIDATE,
     plate_slip::CANDIDATE,
     mould_adhesion::CANDIDATE,
+    surface_tension::CANDIDATE,
     thixotropy::CANDIDATE,
     lift_speed::CANDIDATE,
     numerical::ELEMENT_SIZE,

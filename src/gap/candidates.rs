@@ -69,55 +69,167 @@ impl Grid {
     }
 }
 
+/// Least squares: the coefficients c minimising Σ (y − Σ_k c_k basis_k)², by the normal
+/// equations and Gauss–Jordan elimination with partial pivoting (a handful of unknowns).
+/// None when the basis is degenerate on these points.
+pub fn least_squares(rows: &[Vec<f64>], y: &[f64]) -> Option<Vec<f64>> {
+    let p = rows.first()?.len();
+    let mut m = vec![vec![0.0f64; p + 1]; p];
+    for (r, yi) in rows.iter().zip(y) {
+        for i in 0..p {
+            for j in 0..p {
+                m[i][j] += r[i] * r[j];
+            }
+            m[i][p] += r[i] * yi;
+        }
+    }
+    let scale = m
+        .iter()
+        .map(|r| r[..p].iter().fold(0.0f64, |a, b| a.max(b.abs())))
+        .fold(0.0, f64::max);
+    for i in 0..p {
+        let k = (i..p).max_by(|&a, &b| m[a][i].abs().total_cmp(&m[b][i].abs()))?;
+        m.swap(i, k);
+        let piv = m[i][i];
+        if piv.abs() <= 1e-12 * scale.max(1e-300) {
+            return None;
+        }
+        let row: Vec<f64> = m[i].iter().map(|v| v / piv).collect();
+        for (k, r) in m.iter_mut().enumerate() {
+            if k != i {
+                let f = r[i];
+                for (x, pv) in r.iter_mut().zip(&row) {
+                    *x -= f * pv;
+                }
+            }
+        }
+        m[i] = row;
+    }
+    Some(m.iter().map(|r| r[p]).collect())
+}
+
 impl Grid {
-    /// The model's own noise per test: the scatter of the (single-θ) responses about a
-    /// quadratic in ln f_s, corrected for the three fitted coefficients. DEM spreads are not
-    /// smooth in f_s (a small change reorders which joints part), and a diagnosis that ignored
-    /// this would read the scatter as a missing effect.
-    pub fn model_noise(&self) -> Vec<f64> {
-        let x: Vec<f64> = self.fs.iter().map(|f| f.ln()).collect();
-        self.values
+    /// The regression basis at (θ, f_s): quadratic in ln f_s, and for a grid with several θ also
+    /// linear and quadratic in θ with a θ·ln f_s interaction. θ and ln f_s are mapped to
+    /// [0, 1] over the grid for conditioning.
+    fn basis(&self, theta: f64, fs: f64) -> Vec<f64> {
+        let (l0, l1) = (self.fs[0].ln(), self.fs[self.fs.len() - 1].ln());
+        let x = if l1 > l0 {
+            (fs.ln() - l0) / (l1 - l0)
+        } else {
+            0.0
+        };
+        if self.theta.len() == 1 {
+            return vec![1.0, x, x * x];
+        }
+        let (t0, t1) = (self.theta[0], self.theta[self.theta.len() - 1]);
+        let u = (theta - t0) / (t1 - t0);
+        vec![1.0, x, x * x, u, u * x, u * u]
+    }
+
+    /// The grid with each test's response replaced by its least-squares surface (see
+    /// [`Grid::basis`]), tabulated densely (`n_theta` × `n_fs` nodes over the same ranges) so
+    /// that [`Grid::predict`] follows the surface. Single DEM runs scatter about a smooth
+    /// response (a small change of f_s reorders which joints part); the surface averages that
+    /// scatter over the whole grid instead of passing through every noisy run.
+    /// The residual scatter of the runs about their surface is returned too (per test, RMS
+    /// corrected for the fitted coefficients; 0 when there are no spare runs).
+    pub fn smoothed(&self, n_theta: usize, n_fs: usize) -> (Grid, Vec<f64>) {
+        let nt = if self.theta.len() == 1 {
+            1
+        } else {
+            n_theta.max(2)
+        };
+        let theta: Vec<f64> = (0..nt)
+            .map(|i| {
+                if nt == 1 {
+                    self.theta[0]
+                } else {
+                    self.theta[0]
+                        + (self.theta[self.theta.len() - 1] - self.theta[0]) * i as f64
+                            / (nt - 1) as f64
+                }
+            })
+            .collect();
+        let (l0, l1) = (self.fs[0].ln(), self.fs[self.fs.len() - 1].ln());
+        let nf = n_fs.max(2);
+        let fs: Vec<f64> = (0..nf)
+            .map(|k| (l0 + (l1 - l0) * k as f64 / (nf - 1) as f64).exp())
+            .collect();
+        let mut scatter = Vec::new();
+        let values = self
+            .values
             .iter()
             .map(|v| {
-                let y = &v[0];
-                let n = x.len();
-                if n <= 3 {
-                    return 0.0;
-                }
-                // Normal equations of y = a + b x + c x².
-                let mut m = [[0.0f64; 4]; 3];
-                for (xi, yi) in x.iter().zip(y) {
-                    let r = [1.0, *xi, xi * xi];
-                    for i in 0..3 {
-                        for j in 0..3 {
-                            m[i][j] += r[i] * r[j];
-                        }
-                        m[i][3] += r[i] * yi;
+                let mut rows = Vec::new();
+                let mut y = Vec::new();
+                for (i, th) in self.theta.iter().enumerate() {
+                    for (k, f) in self.fs.iter().enumerate() {
+                        rows.push(self.basis(*th, *f));
+                        y.push(v[i][k]);
                     }
                 }
-                // Gauss–Jordan on the 3×4 augmented matrix.
-                for i in 0..3 {
-                    let p = m[i][i];
-                    let pivot: [f64; 4] = std::array::from_fn(|j| m[i][j] / p);
-                    m[i] = pivot;
-                    for (k, row) in m.iter_mut().enumerate() {
-                        if k != i {
-                            let f = row[i];
-                            for (x, pv) in row.iter_mut().zip(&pivot) {
-                                *x -= f * pv;
-                            }
-                        }
-                    }
-                }
-                let (a, b, c) = (m[0][3], m[1][3], m[2][3]);
-                let ss: f64 = x
+                let p = rows[0].len();
+                let Some(c) = least_squares(&rows, &y) else {
+                    // Too few runs for the surface: keep the runs themselves.
+                    scatter.push(0.0);
+                    return theta
+                        .iter()
+                        .map(|th| fs.iter().map(|f| self.predict_raw(v, *th, *f)).collect())
+                        .collect();
+                };
+                let eval = |th: f64, f: f64| -> f64 {
+                    self.basis(th, f).iter().zip(&c).map(|(b, c)| b * c).sum()
+                };
+                let ss: f64 = rows
                     .iter()
-                    .zip(y)
-                    .map(|(xi, yi)| (yi - (a + b * xi + c * xi * xi)).powi(2))
+                    .zip(&y)
+                    .map(|(r, yi)| (yi - r.iter().zip(&c).map(|(b, c)| b * c).sum::<f64>()).powi(2))
                     .sum();
-                (ss / (n - 3) as f64).sqrt()
+                scatter.push(if y.len() > p {
+                    (ss / (y.len() - p) as f64).sqrt()
+                } else {
+                    0.0
+                });
+                theta
+                    .iter()
+                    .map(|th| fs.iter().map(|f| eval(*th, *f)).collect())
+                    .collect()
             })
-            .collect()
+            .collect();
+        (Grid { theta, fs, values }, scatter)
+    }
+
+    fn predict_raw(&self, v: &[Vec<f64>], theta: f64, fs: f64) -> f64 {
+        let g = Grid {
+            theta: self.theta.clone(),
+            fs: self.fs.clone(),
+            values: vec![v.to_vec()],
+        };
+        g.predict(0, theta, fs)
+    }
+
+    /// The model's own noise per test: the scatter of the (single-θ) responses about a
+    /// quadratic in ln f_s, corrected for the three fitted coefficients.
+    pub fn model_noise(&self) -> Vec<f64> {
+        self.smoothed(1, 2).1
+    }
+}
+
+/// Pooled standard deviation of replicate groups (e.g. the spreads of several fill seeds at
+/// each grid point): √(Σ_groups Σ (y − ȳ_group)² / Σ_groups (n_group − 1)). 0 without
+/// replicates.
+pub fn pooled_sd(groups: &[Vec<f64>]) -> f64 {
+    let (mut ss, mut dof) = (0.0, 0usize);
+    for g in groups.iter().filter(|g| g.len() > 1) {
+        let m = g.iter().sum::<f64>() / g.len() as f64;
+        ss += g.iter().map(|y| (y - m).powi(2)).sum::<f64>();
+        dof += g.len() - 1;
+    }
+    if dof == 0 {
+        0.0
+    } else {
+        (ss / dof as f64).sqrt()
     }
 }
 
@@ -356,5 +468,41 @@ mod noise_tests {
         assert!(n[0] < 1e-6, "{n:?}");
         assert!(n[1] > 10.0, "{n:?}");
         assert_eq!(combined_sigma(&[3.0], &[4.0]), vec![5.0]);
+    }
+
+    #[test]
+    fn the_smoothed_surface_recovers_a_polynomial_response_through_noise() {
+        // y = 400 − 60 x + 5 x² + θ (−80 + 10 x), x = ln f_s; a fixed ±8 "noise" pattern.
+        let fs = vec![50.0, 70.0, 100.0, 140.0, 200.0];
+        let theta = vec![0.0, 0.5, 1.0];
+        let truth = |th: f64, f: f64| {
+            let x = f64::ln(f);
+            400.0 - 60.0 * x + 5.0 * x * x + th * (-80.0 + 10.0 * x)
+        };
+        let noise = [8.0, -8.0, 5.0, -5.0, 0.0];
+        let values = vec![theta
+            .iter()
+            .enumerate()
+            .map(|(i, th)| {
+                fs.iter()
+                    .enumerate()
+                    .map(|(k, f)| truth(*th, *f) + noise[(i + k) % 5])
+                    .collect()
+            })
+            .collect()];
+        let g = Grid { theta, fs, values };
+        let (s, scatter) = g.smoothed(9, 33);
+        // The surface is closer to the truth than the noise amplitude, and the scatter is seen.
+        for (th, f) in [(0.25, 60.0), (0.75, 150.0), (0.0, 100.0)] {
+            let e = (s.predict(0, th, f) - truth(th, f)).abs();
+            assert!(e < 5.0, "error {e} at {th}, {f}");
+        }
+        assert!(scatter[0] > 3.0 && scatter[0] < 12.0, "{scatter:?}");
+        assert!((pooled_sd(&[vec![1.0, 3.0], vec![10.0, 12.0]]) - 2f64.sqrt()).abs() < 1e-12);
+        assert_eq!(pooled_sd(&[vec![1.0]]), 0.0);
+        assert_eq!(
+            least_squares(&[vec![1.0, 1.0], vec![1.0, 1.0]], &[1.0, 2.0]),
+            None
+        );
     }
 }

@@ -67,6 +67,10 @@ pub struct MaterialParams {
     /// see `crate::effects::rolling`).
     #[serde(default)]
     pub rolling_resistance: Real,
+    /// Surface tension γ \[N/m\] at the free surface (an unmodelled effect of the paper, off =
+    /// 0; see `crate::effects::surface_tension`).
+    #[serde(default)]
+    pub surface_tension: Real,
 }
 
 impl MaterialParams {
@@ -83,6 +87,7 @@ impl MaterialParams {
             shear_dashpot: ShearDashpot::InsideCap,
             tensile_dashpot: false,
             rolling_resistance: 0.0,
+            surface_tension: 0.0,
         }
     }
 
@@ -148,6 +153,7 @@ impl MaterialParams {
             friction: true,
             cohesion: true,
             rolling: self.rolling_resistance * 0.5 * self.radius,
+            tension: self.surface_tension * 2.0 * self.radius,
         }
     }
 
@@ -226,6 +232,9 @@ pub struct ContactParams {
     /// Rolling-resistance lever μ_r R* \[m\] (R* = r/2 for two equal spheres); 0 = off.
     #[serde(default)]
     pub rolling: Real,
+    /// Surface-tension force scale γ · 2r \[N\]; 0 = off.
+    #[serde(default)]
+    pub tension: Real,
 }
 
 impl ContactParams {
@@ -234,6 +243,7 @@ impl ContactParams {
         self.friction = false;
         self.cohesion = false;
         self.rolling = 0.0;
+        self.tension = 0.0;
         self
     }
 }

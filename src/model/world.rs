@@ -223,6 +223,13 @@ pub struct World {
     /// `pairs`; empty when rolling resistance is off.
     #[serde(default)]
     pub(crate) pair_roll: Vec<Vector>,
+    /// Scratch of the surface-tension effect (empty when it is off): whether each pair
+    /// touches, and each element's touching neighbours (walls count
+    /// `effects::surface_tension::WALL_COORDINATION`). Recomputed every step.
+    #[serde(skip)]
+    pub(crate) pair_touch: Vec<bool>,
+    #[serde(skip)]
+    pub(crate) coordination: Vec<u16>,
     pub(crate) rev_start: Vec<u32>,
     pub(crate) rev_pair: Vec<u32>,
     pub(crate) wall_start: Vec<u32>,
@@ -309,6 +316,8 @@ impl World {
             pairs: Vec::new(),
             pair_loads: Vec::new(),
             pair_roll: Vec::new(),
+            pair_touch: Vec::new(),
+            coordination: Vec::new(),
             rev_start: vec![0],
             rev_pair: Vec::new(),
             wall_start: vec![0],
@@ -587,8 +596,69 @@ impl World {
             .reduce(|| 0.0, Real::max)
     }
 
+    /// Surface tension's coordination numbers: which pairs touch (or are joined) and how many
+    /// touching neighbours each element has, walls included. Two parallel passes in fixed
+    /// blocks (forward pairs, then each element's gather over its forward and reverse pairs
+    /// and its wall contacts), so the counts do not depend on the thread count.
+    fn coordination_pass(&mut self) {
+        let n = self.bodies.len();
+        let two_r2 = (2.0 * self.radius).powi(2);
+        let bodies = &self.bodies;
+        let rows = &self.row_start;
+        let pairs = &self.pairs;
+        self.pair_touch.resize(pairs.len(), false);
+        let touch = SharedMut(self.pair_touch.as_mut_ptr());
+        (0..n.div_ceil(BLOCK)).into_par_iter().for_each(|b| {
+            let i0 = b * BLOCK;
+            let i1 = (i0 + BLOCK).min(n);
+            let (p0, p1) = (rows[i0] as usize, rows[i1] as usize);
+            // SAFETY: rows of different blocks own disjoint pair ranges (CSR is monotone).
+            let t = unsafe { touch.slice(p0, p1) };
+            for i in i0..i1 {
+                for q in rows[i] as usize..rows[i + 1] as usize {
+                    let pr = &pairs[q];
+                    t[q - p0] = pr.bonded
+                        || (bodies[pr.j as usize].pos - bodies[i].pos).norm_squared() < two_r2;
+                }
+            }
+        });
+        let touch = &self.pair_touch;
+        let (rev_start, rev_pair) = (&self.rev_start, &self.rev_pair);
+        let (wall_start, wcs, walls) = (&self.wall_start, &self.wall_contacts, &self.walls);
+        self.coordination.resize(n, 0);
+        self.coordination
+            .par_chunks_mut(BLOCK)
+            .enumerate()
+            .for_each(|(b, chunk)| {
+                for (k, c) in chunk.iter_mut().enumerate() {
+                    let i = b * BLOCK + k;
+                    let fwd = (rows[i] as usize..rows[i + 1] as usize)
+                        .filter(|&q| touch[q])
+                        .count();
+                    let rev = rev_pair[rev_start[i] as usize..rev_start[i + 1] as usize]
+                        .iter()
+                        .filter(|&&q| touch[q as usize])
+                        .count();
+                    let wall = wcs[wall_start[i] as usize..wall_start[i + 1] as usize]
+                        .iter()
+                        .filter(|wc| wc.bonded && walls[wc.wall as usize].active)
+                        .count();
+                    *c = (fwd + rev).min(u16::MAX as usize / 2) as u16
+                        + (wall.min(8) as u16) * crate::effects::surface_tension::WALL_COORDINATION;
+                }
+            });
+    }
+
     /// Evaluate every candidate pair once; store forces and torques in the pair records.
     pub(crate) fn pair_pass(&mut self) {
+        let tension = self.ee.tension > 0.0;
+        if tension {
+            self.coordination_pass();
+        } else {
+            self.pair_touch.clear();
+            self.coordination.clear();
+        }
+        let coordination = &self.coordination;
         let n = self.bodies.len();
         let nblocks = n.div_ceil(BLOCK);
         self.pair_block_overlap.resize(nblocks, 0.0);
@@ -669,6 +739,15 @@ impl World {
                                     );
                                     pl.torque += roll;
                                     block_roll[lo + q] = roll;
+                                }
+                                if tension {
+                                    // Attraction of i toward j (+n on i, −n on j).
+                                    pl.force += nrm
+                                        * crate::effects::surface_tension::pull(
+                                            p.tension,
+                                            coordination[i],
+                                            coordination[pr.j as usize],
+                                        );
                                 }
                             }
                             ContactOutcome::Parted => {
