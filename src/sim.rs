@@ -126,6 +126,11 @@ pub struct RunOutcome {
     pub max_overlap_ratio_before_release: Real,
     /// Final spread \[mm\]: d1, d2 (cone and pipe tests).
     pub spread_mm: Option<[Real; 2]>,
+    /// Final mean diameter over all directions, 2 × the mean front radius \[mm\] (cone and
+    /// pipe tests): the same quantity as (d1 + d2) / 2 for an axisymmetric spread, with far
+    /// less scatter from run to run (every direction counts, not two rays).
+    #[serde(default)]
+    pub mean_diameter_mm: Option<Real>,
     /// Γm.
     pub gamma_m: Option<Real>,
     /// Funnel time \[s\].
@@ -654,6 +659,7 @@ impl Simulation {
                 self.world.max_overlap_ratio
             },
             spread_mm: (!is_funnel).then_some([last.d1 * 1000.0, last.d2 * 1000.0]),
+            mean_diameter_mm: (!is_funnel).then_some(2000.0 * last.front_radius),
             gamma_m: (!is_funnel).then_some(last.gamma_m),
             funnel_time_s: self.discharge.funnel_time,
             r_m: self.discharge.r_m(),

@@ -5,6 +5,7 @@ mod cli;
 mod cosim;
 mod effects;
 mod fmu;
+mod gap;
 mod lab;
 mod live;
 mod physics;

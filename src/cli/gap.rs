@@ -9,7 +9,7 @@
 
 use super::batch::{run_all, Cached, Job};
 use clap::Args;
-use scmflow::calibrate::{solve_monotone, CalibrationError, Solve};
+use scmflow::gap::candidates::least_squares;
 use scmflow::gap::lab::{LabData, LabTest};
 use scmflow::gap::residuals::{correlations, residuals, Residual};
 use scmflow::report::svg::{Chart, Series};
@@ -41,6 +41,14 @@ pub struct GapArgs {
     /// Extra `--set` applied to every test (e.g. a fidelity setting: material.radius=0.004).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
+    /// Candidate effects for the which stage, comma-separated (names as in `src/effects`;
+    /// default: the physical ones; `none` skips the stage).
+    #[arg(long, value_delimiter = ',')]
+    pub candidates: Vec<String>,
+    /// Fidelity: `full` (the scenarios as they are) or `screening` (10 mm elements: about 16×
+    /// cheaper; calibrate and diagnose at it, confirm at full).
+    #[arg(long, default_value = "full")]
+    pub fidelity: String,
     /// `gap benchmark`: number of synthetic cases.
     #[arg(long, default_value_t = 20)]
     pub cases: usize,
@@ -121,6 +129,32 @@ pub fn run(a: GapArgs) -> anyhow::Result<ExitCode> {
         }
         return Ok(ExitCode::SUCCESS);
     }
+    let mut a = a;
+    match a.fidelity.as_str() {
+        "full" => {}
+        "screening" => a.set.insert(0, "material.radius=0.005".into()),
+        other => anyhow::bail!("--fidelity must be `full` or `screening`, got `{other}`"),
+    }
+    let cands: Vec<&'static scmflow::effects::Candidate> =
+        if a.candidates.is_empty() || a.candidates == ["none"] {
+            vec![]
+        } else {
+            a.candidates
+                .iter()
+                .map(|n| {
+                    scmflow::effects::candidate(n).ok_or_else(|| {
+                        anyhow::anyhow!(
+                            "--candidates: unknown effect `{n}` (known: {})",
+                            scmflow::effects::CANDIDATES
+                                .iter()
+                                .map(|c| c.name)
+                                .collect::<Vec<_>>()
+                                .join(", ")
+                        )
+                    })
+                })
+                .collect::<anyhow::Result<_>>()?
+        };
     let lab = LabData::load(&a.data)?;
     let cal: Vec<&LabTest> = lab.tests.iter().filter(|t| t.calibration).collect();
     let all: Vec<&LabTest> = lab.tests.iter().collect();
@@ -133,33 +167,7 @@ pub fn run(a: GapArgs) -> anyhow::Result<ExitCode> {
     let mut trials = Vec::new();
     let f_s = match a.f_s {
         Some(f) => f,
-        None => {
-            let solved = solve_monotone(
-                |f| {
-                    let jobs: Vec<Job> = cal.iter().map(|t| job(t, f, a.h, &a.set)).collect();
-                    let runs = run_all(&jobs, a.jobs, &a.runs)
-                        .map_err(|e| CalibrationError::Run(e.to_string()))?;
-                    let z =
-                        mean_z(&cal, &runs).map_err(|e| CalibrationError::Run(e.to_string()))?;
-                    eprintln!("  calibration trial f_s = {f:.4} Pa: mean residual {z:+.3} sigma");
-                    trials.push((f, z));
-                    Ok(z)
-                },
-                &Solve {
-                    target: 0.0,
-                    bracket: (2.0, 2000.0),
-                    // The model's own noise: the cone's spread scatters by ±7 mm over seeds
-                    // (0.57 sigma at sigma = 5 %) and jumps by a sigma for f_s changes of
-                    // 0.05 Pa, so a tighter tolerance chases noise.
-                    tol: 0.5,
-                    start: Some(50.0),
-                    max_evaluations: 14,
-                    names: ("mean residual of the calibration tests [sigma]", "f_s"),
-                    log_offset: None,
-                },
-            )?;
-            solved.x
-        }
+        None => calibrate(&cal, &a, &mut trials)?,
     };
     eprintln!("gap: base model f_s = {f_s:.4} Pa, h = {}", a.h);
     let jobs: Vec<Job> = all.iter().map(|t| job(t, f_s, a.h, &a.set)).collect();
@@ -172,16 +180,44 @@ pub fn run(a: GapArgs) -> anyhow::Result<ExitCode> {
         res.extend(residuals(t, &o));
     }
     let corr = correlations(&all, &res, &durations);
+    let cands = if a.candidates.is_empty() {
+        super::gap_which::default_candidates(&all)
+    } else {
+        cands
+    };
+    let skipped = if cands.is_empty() {
+        Some("not evaluated (--candidates none)".to_string())
+    } else if all.len() < 3 {
+        Some(format!(
+            "not evaluated: the candidate stage needs at least 3 tests (leave-one-out fits f_s and one parameter), the data has {}",
+            all.len()
+        ))
+    } else {
+        None
+    };
+    let which = if skipped.is_some() {
+        None
+    } else {
+        Some(super::gap_which::which(
+            &all, &cands, f_s, a.h, &a.set, a.jobs, &a.runs,
+        )?)
+    };
     let withheld: Vec<&Residual> = res.iter().filter(|r| !r.calibration).collect();
     let rms =
         |v: &[&Residual]| (v.iter().map(|r| r.z * r.z).sum::<f64>() / v.len().max(1) as f64).sqrt();
     let report = serde_json::json!({
         "data": a.data, "f_s_pa": f_s, "h": a.h, "calibration_trials": trials,
         "where": {"residuals": res, "correlations": corr, "rms_z_withheld": rms(&withheld)},
-        "candidates": null,
-        "verdict": "not evaluated: the candidate stage of the diagnosis is not built yet",
-        "before": res.iter().filter(|r| !r.calibration).map(|r| serde_json::json!({"test": r.test, "z": r.z})).collect::<Vec<_>>(),
-        "after": null,
+        "fidelity": a.fidelity, "sets": a.set,
+        "candidates": which.as_ref().map(|w| serde_json::json!({
+            "base": w.base, "candidates": w.candidates, "model_noise": w.model_noise,
+            "sigma_effective": w.sigma_effective, "f_s_grid": w.f_s_grid, "dem_runs": w.dem_runs,
+            "quantities": w.quantities,
+        })),
+        "verdict": which.as_ref().map_or(skipped.clone().unwrap_or_default(), |w| w.verdict_text.clone()),
+        "verdict_effect": which.as_ref().and_then(|w| w.verdict.clone()),
+        "before": which.as_ref().map(|w| w.tests.iter().zip(&w.before).map(|(t, z)| serde_json::json!({"test": t, "z": z})).collect::<Vec<_>>()),
+        "after": which.as_ref().map(|w| w.tests.iter().zip(&w.after).map(|(t, z)| serde_json::json!({"test": t, "z": z})).collect::<Vec<_>>()),
     });
     if let Some(dir) = &a.out {
         std::fs::create_dir_all(dir)?;
@@ -241,7 +277,20 @@ pub fn run(a: GapArgs) -> anyhow::Result<ExitCode> {
         for c in &corr {
             md.push_str(&format!("| {} | {:+.2} |\n", c.descriptor, c.r));
         }
-        md.push_str(&format!("\nRMS residual of the withheld tests: {:.1} sigma.\n\nWhich effect explains the gap, and how far it shrinks: not evaluated — the candidate stage is not built yet.\n", rms(&withheld)));
+        md.push_str(&format!(
+            "\nRMS residual of the withheld tests: {:.1} sigma.\n",
+            rms(&withheld)
+        ));
+        match &which {
+            None => md.push_str(&format!(
+                "\nWhich effect, how far: {}.\n",
+                skipped.as_deref().unwrap_or("not evaluated")
+            )),
+            Some(w) => {
+                md.push_str(&which_markdown(w));
+                std::fs::write(dir.join("before-after.svg"), before_after_chart(w).to_svg())?;
+            }
+        }
         std::fs::write(dir.join("report.md"), md)?;
     }
     if a.json {
@@ -266,7 +315,179 @@ pub fn run(a: GapArgs) -> anyhow::Result<ExitCode> {
                 c.descriptor, c.r
             );
         }
-        println!("  which effect / how far: not evaluated (the candidate stage is not built yet)");
+        match &which {
+            None => println!(
+                "  which effect / how far: {}",
+                skipped.as_deref().unwrap_or("not evaluated")
+            ),
+            Some(w) => {
+                println!("  candidates (left-out score = sum z^2 + penalty; lower is better):");
+                println!(
+                    "    {:<20} {:>8}",
+                    "none (base)",
+                    format!("{:.1}", w.base.score)
+                );
+                for c in &w.candidates {
+                    println!(
+                        "    {:<20} {:>8}  fit {} = {:.4}, f_s = {:.1} Pa",
+                        c.name,
+                        format!("{:.1}", c.score.score),
+                        c.path,
+                        c.score.fit.theta,
+                        c.score.fit.fs
+                    );
+                }
+                println!("  verdict: {}", w.verdict_text);
+                for (t, (b, af)) in w.tests.iter().zip(w.before.iter().zip(&w.after)) {
+                    println!("    {t:<14} left-out z before {b:+6.1}  after {af:+6.1}");
+                }
+            }
+        }
     }
     Ok(ExitCode::SUCCESS)
+}
+
+fn which_markdown(w: &super::gap_which::Which) -> String {
+    let mut md = format!(
+        "\n## Which effect\n\nEvery candidate fitted with f_s by leave-one-test-out on a grid of {} DEM runs (f_s {} Pa; the base row with two fills, whose scatter is the model's own noise: {} per test). Score = Σ of the left-out z² + ln(n) per extra parameter; σ_eff = √(σ² + 1.5 σ_model²).\n\n| model | left-out Σz² | penalty | score | fit |\n|---|---|---|---|---|\n| base (f_s only) | {:.1} | 0 | {:.1} | f_s = {:.1} Pa |\n",
+        w.dem_runs,
+        w.f_s_grid.iter().map(|f| format!("{f:.1}")).collect::<Vec<_>>().join(", "),
+        w.model_noise.iter().map(|m| format!("{m:.1}")).collect::<Vec<_>>().join(", "),
+        w.base.loo_chi2, w.base.score, w.base.fit.fs
+    );
+    for c in &w.candidates {
+        md.push_str(&format!(
+            "| {} | {:.1} | {:.1} | {:.1} | {} = {:.4} {}, f_s = {:.1} Pa |\n",
+            c.name,
+            c.score.loo_chi2,
+            c.score.penalty,
+            c.score.score,
+            c.path,
+            c.score.fit.theta,
+            c.unit,
+            c.score.fit.fs
+        ));
+    }
+    md.push_str(&format!("\n**Verdict:** {}\n\n## How far the gap shrinks (left-out tests)\n\n![before and after](before-after.svg)\n\n| test | measured | σ_eff | left-out z before | after |\n|---|---|---|---|---|\n", w.verdict_text));
+    for k in 0..w.tests.len() {
+        md.push_str(&format!(
+            "| {} | {:.1} | {:.1} | {:+.1} | {:+.1} |\n",
+            w.tests[k], w.measured[k], w.sigma_effective[k], w.before[k], w.after[k]
+        ));
+    }
+    md
+}
+
+fn before_after_chart(w: &super::gap_which::Which) -> Chart {
+    let pts = |z: &[f64]| -> Vec<(f64, f64)> {
+        z.iter()
+            .enumerate()
+            .map(|(k, z)| (k as f64 + 1.0, *z))
+            .collect()
+    };
+    Chart {
+        title: format!(
+            "Left-out residuals before / after ({})",
+            w.verdict.as_deref().unwrap_or("no effect named")
+        ),
+        x_label: format!("test: {}", w.tests.join(", ")),
+        y_label: "(predicted - measured) / sigma_eff".into(),
+        series: vec![
+            Series {
+                label: "before (base)".into(),
+                points: pts(&w.before),
+                markers: true,
+            },
+            Series {
+                label: "after".into(),
+                points: pts(&w.after),
+                markers: true,
+            },
+        ],
+        y_from_zero: true,
+        ..Default::default()
+    }
+}
+
+/// Stage 1: f_s such that the σ-weighted mean residual of the calibration tests is zero (the
+/// paper's procedure: match the calibration test's spread by f_s), solved against the model's
+/// own noise. A bisection chases that noise (near the solution the mortar cone's spread jumps
+/// by a σ for 0.05 Pa, and at the screening fidelity by 10σ), so instead: (a) a ladder of f_s
+/// values a factor 2 apart (10–640 Pa) finds where the mean residual changes sign; (b) five
+/// values across that bracket, each with two fills, give a straight line of the mean residual
+/// against ln f_s by least squares, whose zero is the calibrated f_s. Every trial is recorded.
+fn calibrate(
+    cal: &[&LabTest],
+    a: &GapArgs,
+    trials: &mut Vec<(f64, u64, f64)>,
+) -> anyhow::Result<f64> {
+    anyhow::ensure!(!cal.is_empty(), "no test is marked `calibration = true`");
+    let mut eval = |fs: &[f64], seeds: &[u64]| -> anyhow::Result<Vec<(f64, u64, f64)>> {
+        let mut jobs = Vec::new();
+        for &f in fs {
+            for &seed in seeds {
+                for t in cal {
+                    let mut j = job(t, f, a.h, &a.set);
+                    if seed != 1 {
+                        j.sets.push(format!("procedure.seed={seed}"));
+                        j.key.push_str(&format!("-s{seed}"));
+                    }
+                    jobs.push(j);
+                }
+            }
+        }
+        let runs = run_all(&jobs, a.jobs, &a.runs)?;
+        let n = cal.len();
+        let mut out = Vec::new();
+        for (k, chunk) in runs.chunks(n).enumerate() {
+            let (f, seed) = (fs[k / seeds.len()], seeds[k % seeds.len()]);
+            let z = mean_z(cal, chunk)?;
+            eprintln!(
+                "  calibration trial f_s = {f:.3} Pa (fill {seed}): mean residual {z:+.2} sigma"
+            );
+            out.push((f, seed, z));
+        }
+        trials.extend(out.iter().copied());
+        Ok(out)
+    };
+    let ladder: Vec<f64> = (0..7).map(|k| 10.0 * 2f64.powi(k)).collect();
+    let first = eval(&ladder, &[1])?;
+    let cross = first.windows(2).position(|w| w[0].2 > 0.0 && w[1].2 <= 0.0);
+    let Some(k) = cross else {
+        anyhow::bail!(
+            "calibration: the mean residual of the calibration tests does not change sign over f_s = 10..640 Pa ({}); the model cannot match them by f_s alone",
+            first.iter().map(|t| format!("{:.0} Pa: {:+.1}", t.0, t.2)).collect::<Vec<_>>().join(", ")
+        );
+    };
+    let (lo, hi) = (first[k].0, first[k + 1].0);
+    let fine: Vec<f64> = (0..5)
+        .map(|i| (lo.ln() + (hi.ln() - lo.ln()) * i as f64 / 4.0).exp())
+        .collect();
+    let second = eval(&fine, &[1, 2])?;
+    let pts: Vec<(f64, f64)> = second
+        .iter()
+        .map(|t| (t.0.ln(), t.2))
+        .chain([(lo.ln(), first[k].2), (hi.ln(), first[k + 1].2)])
+        .collect();
+    let rows: Vec<Vec<f64>> = pts.iter().map(|p| vec![1.0, p.0 - lo.ln()]).collect();
+    let y: Vec<f64> = pts.iter().map(|p| p.1).collect();
+    let c =
+        least_squares(&rows, &y).ok_or_else(|| anyhow::anyhow!("calibration: degenerate fit"))?;
+    anyhow::ensure!(
+        c[1] < 0.0,
+        "calibration: across {lo:.0}..{hi:.0} Pa the mean residual does not fall with f_s (slope {:+.2} sigma per ln Pa): the calibration tests are dominated by the model's noise at this fidelity",
+        c[1]
+    );
+    let f = (lo.ln() - c[0] / c[1]).exp().clamp(lo, hi);
+    let scatter = (pts
+        .iter()
+        .map(|p| (p.1 - c[0] - c[1] * (p.0 - lo.ln())).powi(2))
+        .sum::<f64>()
+        / (pts.len() - 2) as f64)
+        .sqrt();
+    eprintln!(
+        "gap: calibrated f_s = {f:.3} Pa (line through {} trials in {lo:.0}..{hi:.0} Pa; scatter about it {scatter:.2} sigma)",
+        pts.len()
+    );
+    Ok(f)
 }

@@ -5,7 +5,9 @@
 //! elements) stand in for a lab programme. Each case draws a hidden effect (or none), a random
 //! strength and a random true f_s, runs the DEM with it on a fresh fill (its own seed, as a new
 //! batch in the lab), adds measurement noise at σ = 5 % of each spread, and hands the
-//! diagnosis only the noisy numbers. The diagnosis knows the candidates, not the truth: it fits
+//! diagnosis only the noisy numbers. The synthetic lab measures the mean spread diameter over
+//! all directions (`mean_diameter_mm`; two axis rays of a quarter model scatter several times
+//! more). The diagnosis knows the candidates, not the truth: it fits
 //! each on a grid of DEM runs (parameter × f_s, shared by all cases and cached in `--runs`),
 //! smoothed by least squares, by leave-one-test-out, and names an effect or none. The model's
 //! own noise (the scatter of one run about the response) is measured from replicate fills of
@@ -76,7 +78,7 @@ impl Plan {
     fn full() -> Plan {
         Plan {
             tests: &TESTS,
-            fs: vec![50.0, 70.0, 100.0, 140.0, 200.0],
+            fs: vec![60.0, 84.0, 120.0, 170.0, 240.0],
             base_seeds: 3,
             cands: &CANDS,
             extra: vec![],
@@ -88,7 +90,7 @@ impl Plan {
     fn quick() -> Plan {
         Plan {
             tests: &TESTS,
-            fs: vec![50.0, 100.0, 200.0],
+            fs: vec![60.0, 120.0, 240.0],
             base_seeds: 2,
             cands: &CANDS[..2],
             extra: vec!["material.radius=0.005".into()],
@@ -204,7 +206,7 @@ pub fn benchmark(
     let drawn: Vec<Drawn> = (0..cases)
         .map(|_| {
             let hidden = (rng.next() * labels.len() as f64) as usize % labels.len();
-            let true_fs = 60.0 + 90.0 * rng.next();
+            let true_fs = 70.0 + 100.0 * rng.next();
             let strength = if hidden == 0 {
                 0.0
             } else {
@@ -260,7 +262,7 @@ pub fn benchmark(
         .map(|c| {
             c.outcome
                 .as_ref()
-                .and_then(|o| simulated(o, "spread_mm"))
+                .and_then(|o| simulated(o, "mean_diameter_mm"))
                 .ok_or_else(|| anyhow::anyhow!("run {} failed: {:?}", c.key, c.error))
         })
         .collect::<anyhow::Result<_>>()?;

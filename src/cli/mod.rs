@@ -7,6 +7,7 @@ mod calibrate;
 mod fmu;
 mod gap;
 mod gap_bench;
+mod gap_which;
 mod progress;
 mod recording;
 mod reproduce;

@@ -21,6 +21,7 @@ pub const CANDIDATE: super::Candidate = super::Candidate {
     unit: "m/s",
     off: 0.15,
     range: [0.02, 1.0],
+    grid: [0.03, 0.08, 0.15],
     physical: true,
     direction: super::Direction::Wider,
     summary: "the mould's lift speed (the paper does not state it)",

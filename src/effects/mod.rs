@@ -48,8 +48,11 @@ pub struct Candidate {
     pub unit: &'static str,
     /// Value meaning "off" (the base model).
     pub off: f64,
-    /// Range searched by a fit.
+    /// Range the parameter may take.
     pub range: [f64; 2],
+    /// The diagnosis's grid of DEM runs over the parameter (ascending, one of them `off`): the
+    /// fits interpolate a smooth surface through it, so it spans the strengths worth testing.
+    pub grid: [f64; 3],
     /// Physical (true) or numerical (false).
     pub physical: bool,
     /// Expected direction on the spread.

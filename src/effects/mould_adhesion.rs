@@ -23,6 +23,7 @@ pub const CANDIDATE: super::Candidate = super::Candidate {
     unit: "1",
     off: 0.0,
     range: [0.0, 10.0],
+    grid: [0.0, 3.0, 6.0],
     physical: true,
     direction: super::Direction::Narrower,
     summary: "stronger mould contact (1 + a) f_s while the mould is lifted",

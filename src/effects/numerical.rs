@@ -19,6 +19,7 @@ pub const ELEMENT_SIZE: super::Candidate = super::Candidate {
     unit: "m",
     off: 0.0025,
     range: [0.0015, 0.004],
+    grid: [0.0015, 0.0025, 0.004],
     physical: false,
     direction: super::Direction::Either,
     summary: "element radius (the paper's 2.5 mm)",

@@ -49,6 +49,7 @@ pub const CANDIDATE: super::Candidate = super::Candidate {
     unit: "1",
     off: 0.0,
     range: [0.0, 0.5],
+    grid: [0.0, 0.15, 0.3],
     physical: true,
     direction: super::Direction::Narrower,
     summary: "rolling-resistance moment mu_r R* |F_n| between elements (Ai et al. 2011, model A)",

@@ -50,6 +50,7 @@ pub const CANDIDATE: super::Candidate = super::Candidate {
     unit: "N/m",
     off: 0.0,
     range: [0.0, 0.5],
+    grid: [0.0, 0.25, 0.5],
     physical: true,
     direction: super::Direction::Narrower,
     summary: "surface tension gamma pulling free-surface elements together (gamma 2r per contact, weighted by missing neighbours)",

@@ -26,12 +26,20 @@ pub struct Residual {
 }
 
 /// The simulated value of `quantity` from a run's outcome (JSON as `scmflow run --json`).
+///
+/// A measured `spread_mm` (the operator's (d1 + d2) / 2) is compared with the run's mean
+/// diameter over all directions, the same quantity in expectation with far less scatter from
+/// run to run (a quarter model's d1 and d2 are two rays); runs cached before the mean
+/// diameter was reported fall back to (d1 + d2) / 2.
 pub fn simulated(outcome: &serde_json::Value, quantity: &str) -> Option<f64> {
     let spread = |k: usize| outcome["spread_mm"].get(k).and_then(|v| v.as_f64());
     match quantity {
-        "spread_mm" => Some(0.5 * (spread(0)? + spread(1)?)),
+        "spread_mm" => outcome["mean_diameter_mm"]
+            .as_f64()
+            .or_else(|| Some(0.5 * (spread(0)? + spread(1)?))),
         "d1_mm" => spread(0),
         "d2_mm" => spread(1),
+        "mean_diameter_mm" => outcome["mean_diameter_mm"].as_f64(),
         "funnel_time_s" => outcome["funnel_time_s"].as_f64(),
         "r_m" => outcome["r_m"].as_f64(),
         _ => None,

@@ -1,0 +1,268 @@
+//! Stages 3 and 4 of `scmflow gap DATA`: which candidate effect explains the gap, and how far
+//! the gap shrinks with it on tests withheld from the fit.
+//!
+//! For every candidate a grid of DEM runs is made over its parameter (the candidate's `grid`,
+//! one value of which is "off") and f_s (five values around the calibrated f_s, ratio 1.6, so
+//! the joint re-calibration can move f_s by a factor of four either way), for every test. The
+//! base row is run with two fills (seeds), whose scatter is the model's own noise. Each test's
+//! responses are smoothed by least squares (`Grid::smoothed`); then the base model (f_s alone)
+//! and each candidate (its parameter and f_s together) are fitted by leave-one-test-out and
+//! scored (`gap::candidates::score`, `verdict`). How far: the left-out residual of every test
+//! before (base model, re-calibrated without the effect) and after (the verdict's effect).
+
+use super::batch::{run_all, Job};
+use scmflow::effects::Candidate;
+use scmflow::gap::candidates::{pooled_sd, score, verdict, Grid, Score};
+use scmflow::gap::lab::LabTest;
+use scmflow::gap::residuals::simulated;
+use serde::Serialize;
+use std::path::Path;
+
+/// The quantity each test is scored on: its spread, else its funnel time.
+pub fn primary(t: &LabTest) -> Option<(&'static str, f64, f64)> {
+    [
+        "spread_mm",
+        "mean_diameter_mm",
+        "d1_mm",
+        "funnel_time_s",
+        "r_m",
+    ]
+    .into_iter()
+    .find_map(|q| t.measured.get(q).map(|m| (q, m.value, m.sigma)))
+}
+
+/// The default candidates for lab data: the physical effects (thixotropy only when some test
+/// rests before the lift; without rest it does nothing).
+pub fn default_candidates(tests: &[&LabTest]) -> Vec<&'static Candidate> {
+    let rest = tests
+        .iter()
+        .any(|t| t.scenario.config().procedure.rest_time > 0.0);
+    scmflow::effects::CANDIDATES
+        .iter()
+        .filter(|c| c.physical && (c.name != "thixotropy_buildup" || rest))
+        .collect()
+}
+
+#[derive(Serialize, Debug)]
+pub struct CandidateReport {
+    pub name: String,
+    pub path: String,
+    pub unit: String,
+    pub grid: Vec<f64>,
+    /// Left-out score, penalty and fit on all tests.
+    #[serde(flatten)]
+    pub score: Score,
+    /// RMS scatter of the runs about the smoothed surface, per test.
+    pub surface_scatter: Vec<f64>,
+}
+
+#[derive(Serialize, Debug)]
+pub struct Which {
+    pub tests: Vec<String>,
+    pub quantities: Vec<String>,
+    pub measured: Vec<f64>,
+    pub sigma: Vec<f64>,
+    /// One run's scatter per test (two fills of the base grid).
+    pub model_noise: Vec<f64>,
+    /// σ used in the scores: √(σ² + 1.5 σ_model²).
+    pub sigma_effective: Vec<f64>,
+    pub f_s_grid: Vec<f64>,
+    pub base: Score,
+    pub candidates: Vec<CandidateReport>,
+    /// The candidate named, or None.
+    pub verdict: Option<String>,
+    pub verdict_text: String,
+    /// Left-out z per test before (base model) and after (verdict's model; = before for none).
+    pub before: Vec<f64>,
+    pub after: Vec<f64>,
+    pub dem_runs: usize,
+}
+
+fn job(t: &LabTest, fs: f64, h: f64, seed: u64, extra: &[String], eff: Option<(&str, f64)>) -> Job {
+    let mut sets: Vec<String> = t.sets.clone();
+    sets.extend(extra.iter().cloned());
+    sets.push(format!("f_s={fs}"));
+    sets.push(format!("h={h}"));
+    let mut key = format!("gap-{}-fs-{fs:.6}-h-{h}", t.id);
+    if seed != 1 {
+        sets.push(format!("procedure.seed={seed}"));
+        key.push_str(&format!("-s{seed}"));
+    }
+    if let Some((p, v)) = eff {
+        sets.push(format!("{p}={v}"));
+        key.push_str(&format!("-{p}-{v:.5}"));
+    }
+    Job {
+        key,
+        scenario: t.source.clone(),
+        sets,
+    }
+}
+
+/// Run the candidate stage around the calibrated `f_s`.
+pub fn which(
+    tests: &[&LabTest],
+    cands: &[&'static Candidate],
+    f_s: f64,
+    h: f64,
+    extra: &[String],
+    workers: usize,
+    dir: &Path,
+) -> anyhow::Result<Which> {
+    let prim: Vec<(&str, f64, f64)> = tests
+        .iter()
+        .map(|t| {
+            primary(t).ok_or_else(|| {
+                anyhow::anyhow!("test `{}` has no measured spread or funnel time", t.id)
+            })
+        })
+        .collect::<anyhow::Result<_>>()?;
+    anyhow::ensure!(
+        tests.len() >= 3,
+        "the candidate stage needs at least 3 tests (leave-one-out fits 2 parameters), got {}",
+        tests.len()
+    );
+    let fs: Vec<f64> = [-2, -1, 0, 1, 2]
+        .iter()
+        .map(|k| f_s * 1.6f64.powi(*k))
+        .collect();
+    let nt = tests.len();
+    let nf = fs.len();
+    let mut jobs = Vec::new();
+    for t in tests {
+        for &f in &fs {
+            for seed in [1, 2] {
+                jobs.push(job(t, f, h, seed, extra, None));
+            }
+        }
+    }
+    let n_base = jobs.len();
+    for c in cands {
+        for t in tests {
+            for v in c.grid.iter().filter(|v| **v != c.off) {
+                for &f in &fs {
+                    jobs.push(job(t, f, h, 1, extra, Some((c.path, *v))));
+                }
+            }
+        }
+    }
+    eprintln!(
+        "gap: candidate stage, {} DEM runs ({} candidates x 2 strengths x {nf} f_s x {nt} tests, base with 2 fills)",
+        jobs.len(),
+        cands.len()
+    );
+    let runs = run_all(&jobs, workers, dir)?;
+    let vals: Vec<f64> = runs
+        .iter()
+        .zip(&jobs)
+        .enumerate()
+        .map(|(k, (c, j))| {
+            let t = if k < n_base {
+                k / (2 * nf)
+            } else {
+                ((k - n_base) / (2 * nf)) % nt
+            };
+            c.outcome
+                .as_ref()
+                .and_then(|o| simulated(o, prim[t].0))
+                .ok_or_else(|| anyhow::anyhow!("run {} failed: {:?}", j.key, c.error))
+        })
+        .collect::<anyhow::Result<_>>()?;
+    let base_at = |t: usize, k: usize| vec![vals[(t * nf + k) * 2], vals[(t * nf + k) * 2 + 1]];
+    let model_noise: Vec<f64> = (0..nt)
+        .map(|t| pooled_sd(&(0..nf).map(|k| base_at(t, k)).collect::<Vec<_>>()))
+        .collect();
+    let base_mean: Vec<Vec<f64>> = (0..nt)
+        .map(|t| {
+            (0..nf)
+                .map(|k| 0.5 * base_at(t, k).iter().sum::<f64>())
+                .collect()
+        })
+        .collect();
+    let (base_grid, _) = Grid {
+        theta: vec![0.0],
+        fs: fs.clone(),
+        values: base_mean.iter().map(|v| vec![v.clone()]).collect(),
+    }
+    .smoothed(1, 33);
+    let meas: Vec<f64> = prim.iter().map(|p| p.1).collect();
+    let sigma: Vec<f64> = prim.iter().map(|p| p.2).collect();
+    let s_eff: Vec<f64> = sigma
+        .iter()
+        .zip(&model_noise)
+        .map(|(s, m)| (s * s + 1.5 * m * m).sqrt())
+        .collect();
+    let base = score("none", &base_grid, &meas, &s_eff, 0);
+    let mut at = n_base;
+    let mut reports = Vec::new();
+    for c in cands {
+        let mut values = vec![vec![Vec::new(); 3]; nt];
+        for (t, row) in values.iter_mut().enumerate() {
+            for (i, v) in c.grid.iter().enumerate() {
+                row[i] = if *v == c.off {
+                    base_mean[t].clone()
+                } else {
+                    let r = vals[at..at + nf].to_vec();
+                    at += nf;
+                    r
+                };
+            }
+        }
+        let (g, scatter) = Grid {
+            theta: c.grid.to_vec(),
+            fs: fs.clone(),
+            values,
+        }
+        .smoothed(9, 33);
+        reports.push(CandidateReport {
+            name: c.name.into(),
+            path: c.path.into(),
+            unit: c.unit.into(),
+            grid: c.grid.to_vec(),
+            score: score(c.name, &g, &meas, &s_eff, 1),
+            surface_scatter: scatter,
+        });
+    }
+    let scores: Vec<Score> = reports.iter().map(|r| r.score.clone()).collect();
+    let v = verdict(&base, &scores);
+    let n = nt as f64;
+    let gate = n + 2.0 * (2.0 * n).sqrt();
+    let verdict_text = match v {
+        Some(k) => format!(
+            "{} explains the gap: its left-out score {:.1} (Σz² {:.1} + penalty {:.1}) beats the re-calibrated base model's {:.1} by more than 4; fitted {} = {:.4} {} with f_s = {:.1} Pa",
+            reports[k].name, scores[k].score, scores[k].loo_chi2, scores[k].penalty, base.score,
+            reports[k].path, scores[k].fit.theta, reports[k].unit, scores[k].fit.fs
+        ),
+        None if base.loo_chi2 <= gate => format!(
+            "none: the re-calibrated base model predicts the left-out tests within noise (Σz² {:.1} ≤ {gate:.1}, the 95 % point for {nt} tests)",
+            base.loo_chi2
+        ),
+        None => {
+            let best = scores.iter().min_by(|a, b| a.score.total_cmp(&b.score));
+            format!(
+                "none of the candidates: the base model misses beyond noise (Σz² {:.1} > {gate:.1}) but no candidate's penalised left-out score beats its {:.1} by more than 4 (best: {})",
+                base.loo_chi2,
+                base.score,
+                best.map_or("-".into(), |b| format!("{} {:.1}", b.name, b.score))
+            )
+        }
+    };
+    let before = base.loo_z.clone();
+    let after = v.map_or(before.clone(), |k| scores[k].loo_z.clone());
+    Ok(Which {
+        tests: tests.iter().map(|t| t.id.clone()).collect(),
+        quantities: prim.iter().map(|p| p.0.to_string()).collect(),
+        measured: meas,
+        sigma,
+        model_noise,
+        sigma_effective: s_eff,
+        f_s_grid: fs,
+        base,
+        candidates: reports,
+        verdict: v.map(|k| scores[k].name.clone()),
+        verdict_text,
+        before,
+        after,
+        dem_runs: jobs.len(),
+    })
+}

@@ -1,0 +1,161 @@
+//! The gap diagnosis end to end on small DEM models: the candidate and how-far stages of
+//! `scmflow gap DATA`, and the small (`--quick`) version of `scmflow gap benchmark`.
+
+use std::process::Command;
+
+fn gap(args: &[&str]) -> serde_json::Value {
+    let out = Command::new(env!("CARGO_BIN_EXE_scmflow"))
+        .arg("gap")
+        .args(args)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+fn tmp(name: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("scmflow-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// Three small cylinders, one candidate: the candidate is fitted by leave-one-test-out (its
+/// Σz² is that of its left-out residuals, its penalty ln 3), the verdict names it or none, and
+/// the report carries the left-out residuals before and after (equal when none is named), a
+/// "Which effect" section and the before/after chart.
+#[test]
+fn the_candidate_stage_scores_every_candidate_and_reports_before_and_after() {
+    let dir = tmp("gap-which");
+    let small = "\"apparatus.bottom_diameter=0.05\", \"apparatus.top_diameter=0.05\", \"apparatus.plate_size=0.5\", \"procedure.settle_time=0.05\", \"procedure.lift_speed=0.5\", \"procedure.max_time=0.6\"";
+    let mut text = String::from("name = \"small\"\n");
+    for (id, h, spread) in [("a", 0.04, 140.0), ("b", 0.06, 160.0), ("c", 0.08, 175.0)] {
+        text.push_str(&format!(
+            "[[test]]\nid = \"{id}\"\nscenario = \"pipe-3\"\ncalibration = {}\nset = [{small}, \"apparatus.height={h}\"]\n[test.measured]\nspread_mm = {{ value = {spread}, sigma = {} }}\n",
+            id == "a",
+            0.05 * spread
+        ));
+    }
+    let data = dir.join("lab.toml");
+    std::fs::write(&data, text).unwrap();
+    let runs = dir.join("runs");
+    let out = dir.join("out");
+    let v = gap(&[
+        data.to_str().unwrap(),
+        "--f-s",
+        "80",
+        "--candidates",
+        "plate_slip",
+        "--json",
+        "--runs",
+        runs.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let c = &v["candidates"];
+    assert_eq!(
+        c["dem_runs"], 60,
+        "3 tests x 5 f_s x (2 base fills + 2 strengths)"
+    );
+    assert_eq!(c["candidates"].as_array().unwrap().len(), 1);
+    let slip = &c["candidates"][0];
+    assert_eq!(slip["name"], "plate_slip");
+    let loo: Vec<f64> = slip["loo_z"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|z| z.as_f64().unwrap())
+        .collect();
+    let chi2: f64 = loo.iter().map(|z| z * z).sum();
+    assert!((chi2 - slip["loo_chi2"].as_f64().unwrap()).abs() < 1e-9);
+    assert!((slip["penalty"].as_f64().unwrap() - 3f64.ln()).abs() < 1e-12);
+    let verdict = v["verdict"].as_str().unwrap();
+    assert!(
+        verdict.starts_with("none") || verdict.starts_with("plate_slip"),
+        "{verdict}"
+    );
+    let before = v["before"].as_array().unwrap();
+    let after = v["after"].as_array().unwrap();
+    assert_eq!((before.len(), after.len()), (3, 3));
+    if v["verdict_effect"].is_null() {
+        assert_eq!(before, after);
+    }
+    let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(
+        md.contains("## Which effect") && md.contains("**Verdict:**"),
+        "{md}"
+    );
+    assert!(std::fs::read_to_string(out.join("before-after.svg"))
+        .unwrap()
+        .starts_with("<svg"));
+    // An unknown candidate is refused by name.
+    let out = Command::new(env!("CARGO_BIN_EXE_scmflow"))
+        .args(["gap", data.to_str().unwrap(), "--candidates", "viscosity"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && err.contains("`viscosity`"),
+        "{err}"
+    );
+}
+
+/// The small benchmark: blind diagnosis of synthetic cases on coarse models. The JSON is
+/// consistent (confusion matrix over the counted cases, the rate from it, every verdict a
+/// label), and analysing the cached runs again gives the same bytes.
+#[test]
+fn the_quick_benchmark_runs_blind_and_is_reproducible() {
+    let dir = tmp("gap-bench");
+    let runs = dir.join("runs");
+    let args = [
+        "benchmark",
+        "--quick",
+        "--cases",
+        "3",
+        "--seed",
+        "2",
+        "--json",
+        "--runs",
+        runs.to_str().unwrap(),
+    ];
+    let v = gap(&args);
+    let labels: Vec<&str> = v["labels"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|l| l.as_str().unwrap())
+        .collect();
+    assert_eq!(labels, ["none", "rolling_resistance", "plate_slip"]);
+    let cases = v["cases"].as_array().unwrap();
+    assert_eq!(cases.len(), 3);
+    assert_eq!(v["dem_runs"], 24 + 48 + 12);
+    let counted = cases.iter().filter(|c| c["counted"] == true).count();
+    assert_eq!(v["counted"], counted);
+    let total: u64 = v["confusion"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .flat_map(|r| r.as_array().unwrap())
+        .map(|x| x.as_u64().unwrap())
+        .sum();
+    assert_eq!(total as usize, counted);
+    let correct = cases
+        .iter()
+        .filter(|c| c["counted"] == true && c["hidden"] == c["verdict"])
+        .count();
+    let rate = v["correct_rate"].as_f64().unwrap();
+    assert!((rate - correct as f64 / counted.max(1) as f64).abs() < 1e-12);
+    for c in cases {
+        assert!(labels.contains(&c["verdict"].as_str().unwrap()));
+        assert_eq!(c["measured_mm"].as_array().unwrap().len(), 4);
+    }
+    for m in v["model_noise_mm"].as_array().unwrap() {
+        let m = m.as_f64().unwrap();
+        assert!(m.is_finite() && m >= 0.0);
+    }
+    assert_eq!(gap(&args), v, "re-analysis of the cached runs differs");
+}
