@@ -49,7 +49,12 @@ pub struct GapArgs {
     /// cheaper; calibrate and diagnose at it, confirm at full).
     #[arg(long, default_value = "full")]
     pub fidelity: String,
-    /// `gap benchmark`: number of synthetic cases.
+    /// Which-stage method: `grid` (every candidate fitted with f_s on a grid of runs of every
+    /// test, by leave-one-test-out; model noise from two fills) or `recalibrate` (f_s
+    /// calibrated on the calibration tests for each candidate, the others predicted; far fewer
+    /// runs of the expensive tests).
+    #[arg(long, default_value = "grid")]
+    pub which: String,
     #[arg(long, default_value_t = 20)]
     pub cases: usize,
     /// `gap benchmark`: seed of the synthetic cases.
@@ -135,6 +140,11 @@ pub fn run(a: GapArgs) -> anyhow::Result<ExitCode> {
         "screening" => a.set.insert(0, "material.radius=0.005".into()),
         other => anyhow::bail!("--fidelity must be `full` or `screening`, got `{other}`"),
     }
+    anyhow::ensure!(
+        ["grid", "recalibrate"].contains(&a.which.as_str()),
+        "--which must be `grid` or `recalibrate`, got `{}`",
+        a.which
+    );
     let cands: Vec<&'static scmflow::effects::Candidate> =
         if a.candidates.is_empty() || a.candidates == ["none"] {
             vec![]
@@ -198,9 +208,13 @@ pub fn run(a: GapArgs) -> anyhow::Result<ExitCode> {
     let which = if skipped.is_some() {
         None
     } else {
-        Some(super::gap_which::which(
-            &all, &cands, f_s, a.h, &a.set, a.jobs, &a.runs,
-        )?)
+        Some(match a.which.as_str() {
+            "grid" => super::gap_which::which(&all, &cands, f_s, a.h, &a.set, a.jobs, &a.runs)?,
+            "recalibrate" => super::gap_which::which_recalibrated(
+                &all, &cands, f_s, a.h, &a.set, a.jobs, &a.runs,
+            )?,
+            other => anyhow::bail!("--which must be `grid` or `recalibrate`, got `{other}`"),
+        })
     };
     let withheld: Vec<&Residual> = res.iter().filter(|r| !r.calibration).collect();
     let rms =
@@ -212,7 +226,7 @@ pub fn run(a: GapArgs) -> anyhow::Result<ExitCode> {
         "candidates": which.as_ref().map(|w| serde_json::json!({
             "base": w.base, "candidates": w.candidates, "model_noise": w.model_noise,
             "sigma_effective": w.sigma_effective, "f_s_grid": w.f_s_grid, "dem_runs": w.dem_runs,
-            "quantities": w.quantities,
+            "quantities": w.quantities, "method": w.method,
         })),
         "verdict": which.as_ref().map_or(skipped.clone().unwrap_or_default(), |w| w.verdict_text.clone()),
         "verdict_effect": which.as_ref().and_then(|w| w.verdict.clone()),
@@ -348,11 +362,22 @@ pub fn run(a: GapArgs) -> anyhow::Result<ExitCode> {
 }
 
 fn which_markdown(w: &super::gap_which::Which) -> String {
+    let method = if w.method == "grid" {
+        format!(
+            "Every candidate fitted with f_s by leave-one-test-out on a grid of {} DEM runs (f_s {} Pa; the base row with two fills, whose scatter is the model's own noise: {} per test). Score = Σ of the left-out z² + ln(n) per extra parameter; σ_eff = √(σ² + 1.5 σ_model²).",
+            w.dem_runs,
+            w.f_s_grid.iter().map(|f| format!("{f:.1}")).collect::<Vec<_>>().join(", "),
+            w.model_noise.iter().map(|m| format!("{m:.1}")).collect::<Vec<_>>().join(", ")
+        )
+    } else {
+        format!(
+            "Recalibrating method ({} DEM runs): the base model and every candidate at the far end of its grid calibrated on the calibration tests (f_s = {} Pa, in that order), the other tests predicted; each candidate's parameter fitted by leave-one-test-out over the predicted tests (linear between off and its far value). Score = Σ of the left-out z² + ln(n) for the parameter; σ = the measurement's (the model's own noise is not measured by this method).",
+            w.dem_runs,
+            w.f_s_grid.iter().map(|f| format!("{f:.1}")).collect::<Vec<_>>().join(", ")
+        )
+    };
     let mut md = format!(
-        "\n## Which effect\n\nEvery candidate fitted with f_s by leave-one-test-out on a grid of {} DEM runs (f_s {} Pa; the base row with two fills, whose scatter is the model's own noise: {} per test). Score = Σ of the left-out z² + ln(n) per extra parameter; σ_eff = √(σ² + 1.5 σ_model²).\n\n| model | left-out Σz² | penalty | score | fit |\n|---|---|---|---|---|\n| base (f_s only) | {:.1} | 0 | {:.1} | f_s = {:.1} Pa |\n",
-        w.dem_runs,
-        w.f_s_grid.iter().map(|f| format!("{f:.1}")).collect::<Vec<_>>().join(", "),
-        w.model_noise.iter().map(|m| format!("{m:.1}")).collect::<Vec<_>>().join(", "),
+        "\n## Which effect\n\n{method}\n\n| model | left-out Σz² | penalty | score | fit |\n|---|---|---|---|---|\n| base (f_s only) | {:.1} | 0 | {:.1} | f_s = {:.1} Pa |\n",
         w.base.loo_chi2, w.base.score, w.base.fit.fs
     );
     for c in &w.candidates {

@@ -12,7 +12,7 @@
 
 use super::batch::{run_all, Job};
 use scmflow::effects::Candidate;
-use scmflow::gap::candidates::{pooled_sd, score, verdict, Grid, Score};
+use scmflow::gap::candidates::{least_squares, pooled_sd, score, verdict, Grid, Score};
 use scmflow::gap::lab::LabTest;
 use scmflow::gap::residuals::simulated;
 use serde::Serialize;
@@ -58,6 +58,8 @@ pub struct CandidateReport {
 
 #[derive(Serialize, Debug)]
 pub struct Which {
+    /// `grid` or `recalibrate`.
+    pub method: String,
     pub tests: Vec<String>,
     pub quantities: Vec<String>,
     pub measured: Vec<f64>,
@@ -225,31 +227,11 @@ pub fn which(
     }
     let scores: Vec<Score> = reports.iter().map(|r| r.score.clone()).collect();
     let v = verdict(&base, &scores);
-    let n = nt as f64;
-    let gate = n + 2.0 * (2.0 * n).sqrt();
-    let verdict_text = match v {
-        Some(k) => format!(
-            "{} explains the gap: its left-out score {:.1} (Σz² {:.1} + penalty {:.1}) beats the re-calibrated base model's {:.1} by more than 4; fitted {} = {:.4} {} with f_s = {:.1} Pa",
-            reports[k].name, scores[k].score, scores[k].loo_chi2, scores[k].penalty, base.score,
-            reports[k].path, scores[k].fit.theta, reports[k].unit, scores[k].fit.fs
-        ),
-        None if base.loo_chi2 <= gate => format!(
-            "none: the re-calibrated base model predicts the left-out tests within noise (Σz² {:.1} ≤ {gate:.1}, the 95 % point for {nt} tests)",
-            base.loo_chi2
-        ),
-        None => {
-            let best = scores.iter().min_by(|a, b| a.score.total_cmp(&b.score));
-            format!(
-                "none of the candidates: the base model misses beyond noise (Σz² {:.1} > {gate:.1}) but no candidate's penalised left-out score beats its {:.1} by more than 4 (best: {})",
-                base.loo_chi2,
-                base.score,
-                best.map_or("-".into(), |b| format!("{} {:.1}", b.name, b.score))
-            )
-        }
-    };
+    let verdict_text = verdict_text(&base, &reports, v, nt);
     let before = base.loo_z.clone();
     let after = v.map_or(before.clone(), |k| scores[k].loo_z.clone());
     Ok(Which {
+        method: "grid".into(),
         tests: tests.iter().map(|t| t.id.clone()).collect(),
         quantities: prim.iter().map(|p| p.0.to_string()).collect(),
         measured: meas,
@@ -265,4 +247,246 @@ pub fn which(
         after,
         dem_runs: jobs.len(),
     })
+}
+
+/// The recalibrating form of the which stage (`--which recalibrate`), for expensive tests:
+/// every model is calibrated the paper's way — f_s from the calibration tests — and predicts
+/// the others. For the base model and for each candidate at the far end of its grid, f_s is
+/// solved on the calibration tests from five runs (f_s × 1.6^−2..2 around `f0`, a quadratic in
+/// ln f_s of the mean residual); the other tests are then run once at that f_s. A candidate's
+/// response between "off" and its far value is taken as linear in its parameter. Leave one
+/// out over the prediction tests: the parameter is fitted on the others (f_s re-calibrated
+/// with it), the left-out test predicted; the base model has no parameter fitted to them, so
+/// its left-out residuals are its plain residuals. DEM runs: (1 + candidates) × (5 ×
+/// calibration tests + prediction tests). No fill replicates: the model's own noise is not
+/// measured here and the scores use the measurement σ.
+pub fn which_recalibrated(
+    tests: &[&LabTest],
+    cands: &[&'static Candidate],
+    f0: f64,
+    h: f64,
+    extra: &[String],
+    workers: usize,
+    dir: &Path,
+) -> anyhow::Result<Which> {
+    let cal: Vec<&LabTest> = tests.iter().copied().filter(|t| t.calibration).collect();
+    let pred: Vec<&LabTest> = tests.iter().copied().filter(|t| !t.calibration).collect();
+    anyhow::ensure!(
+        !cal.is_empty() && pred.len() >= 2,
+        "--which recalibrate needs calibration tests and at least 2 others, got {} and {}",
+        cal.len(),
+        pred.len()
+    );
+    let prim = |t: &LabTest| {
+        primary(t).ok_or_else(|| anyhow::anyhow!("test `{}` has no measured spread or funnel time", t.id))
+    };
+    let far = |c: &Candidate| {
+        if c.off == c.grid[0] {
+            c.grid[2]
+        } else {
+            c.grid[0]
+        }
+    };
+    let models: Vec<Option<(&str, f64)>> = std::iter::once(None)
+        .chain(cands.iter().map(|c| Some((c.path, far(c)))))
+        .collect();
+    let ladder: Vec<f64> = (-2..=2).map(|k| f0 * 1.6f64.powi(k)).collect();
+    let mut jobs = Vec::new();
+    for m in &models {
+        for &f in &ladder {
+            for t in &cal {
+                jobs.push(job(t, f, h, 1, extra, *m));
+            }
+        }
+    }
+    eprintln!(
+        "gap: candidate stage (recalibrate), {} calibration runs for {} models",
+        jobs.len(),
+        models.len()
+    );
+    let runs = run_all(&jobs, workers, dir)?;
+    let z_of = |t: &LabTest, c: &super::batch::Cached| -> anyhow::Result<f64> {
+        let (q, v, s) = prim(t)?;
+        let y = c
+            .outcome
+            .as_ref()
+            .and_then(|o| simulated(o, q))
+            .ok_or_else(|| anyhow::anyhow!("run {} failed: {:?}", c.key, c.error))?;
+        Ok((y - v) / s)
+    };
+    let mut f_cal = Vec::new();
+    for (mi, m) in models.iter().enumerate() {
+        let mut rows = Vec::new();
+        let mut y = Vec::new();
+        for (k, f) in ladder.iter().enumerate() {
+            let at = (mi * ladder.len() + k) * cal.len();
+            let z: f64 = cal
+                .iter()
+                .zip(&runs[at..at + cal.len()])
+                .map(|(t, c)| z_of(t, c))
+                .sum::<anyhow::Result<f64>>()?
+                / cal.len() as f64;
+            let x = (f / f0).ln();
+            rows.push(vec![1.0, x, x * x]);
+            y.push(z);
+        }
+        let c = least_squares(&rows, &y)
+            .ok_or_else(|| anyhow::anyhow!("calibration: degenerate fit"))?;
+        // The zero of the quadratic on the ladder (the first sign change from + to −), else
+        // the ladder point closest to zero.
+        let (x0, x1) = ((ladder[0] / f0).ln(), (ladder[4] / f0).ln());
+        let q = |x: f64| c[0] + c[1] * x + c[2] * x * x;
+        let xs: Vec<f64> = (0..=400).map(|i| x0 + (x1 - x0) * i as f64 / 400.0).collect();
+        let root = xs
+            .windows(2)
+            .find(|w| q(w[0]) > 0.0 && q(w[1]) <= 0.0)
+            .map(|w| w[0] + (w[1] - w[0]) * q(w[0]) / (q(w[0]) - q(w[1])));
+        let x = root.unwrap_or_else(|| {
+            let k = (0..y.len())
+                .min_by(|&a, &b| y[a].abs().total_cmp(&y[b].abs()))
+                .unwrap_or(2);
+            eprintln!(
+                "gap: warning: the calibration of {} does not cross zero on {:.0}..{:.0} Pa; using the closest ladder point",
+                m.map_or("the base model", |m| m.0),
+                ladder[0],
+                ladder[4]
+            );
+            rows[k][1]
+        });
+        let f = f0 * x.exp();
+        eprintln!(
+            "gap: {} calibrated f_s = {f:.2} Pa (mean residuals on the ladder: {})",
+            m.map_or("base model".to_string(), |m| format!("{} = {}", m.0, m.1)),
+            y.iter().map(|z| format!("{z:+.1}")).collect::<Vec<_>>().join(", ")
+        );
+        f_cal.push(f);
+    }
+    let mut pjobs = Vec::new();
+    for (m, f) in models.iter().zip(&f_cal) {
+        for t in &pred {
+            pjobs.push(job(t, *f, h, 1, extra, *m));
+        }
+    }
+    eprintln!("gap: {} prediction runs", pjobs.len());
+    let pruns = run_all(&pjobs, workers, dir)?;
+    let np = pred.len();
+    // z[model][test]
+    let z: Vec<Vec<f64>> = (0..models.len())
+        .map(|mi| {
+            pred.iter()
+                .zip(&pruns[mi * np..(mi + 1) * np])
+                .map(|(t, c)| z_of(t, c))
+                .collect::<anyhow::Result<Vec<f64>>>()
+        })
+        .collect::<anyhow::Result<_>>()?;
+    let zero_fit = |fs: f64, chi2: f64| scmflow::gap::candidates::Fit {
+        theta: 0.0,
+        fs,
+        chi2,
+    };
+    let chi = |v: &[f64]| v.iter().map(|x| x * x).sum::<f64>();
+    let base = Score {
+        name: "none".into(),
+        loo_z: z[0].clone(),
+        loo_chi2: chi(&z[0]),
+        penalty: 0.0,
+        score: chi(&z[0]),
+        fit: zero_fit(f_cal[0], chi(&z[0])),
+    };
+    let mut reports = Vec::new();
+    for (ci, c) in cands.iter().enumerate() {
+        let (z_off, z_far) = (&z[0], &z[ci + 1]);
+        // z at fraction u ∈ [0, 1] of the way from off to far (linear), and the f_s with it.
+        let at = |t: usize, u: f64| z_off[t] + u * (z_far[t] - z_off[t]);
+        let fit_on = |ts: &[usize]| -> (f64, f64) {
+            (0..=200)
+                .map(|i| {
+                    let u = i as f64 / 200.0;
+                    (u, ts.iter().map(|&t| at(t, u).powi(2)).sum::<f64>())
+                })
+                .min_by(|a, b| a.1.total_cmp(&b.1))
+                .unwrap_or((0.0, f64::INFINITY))
+        };
+        let loo: Vec<f64> = (0..np)
+            .map(|left| {
+                let others: Vec<usize> = (0..np).filter(|&t| t != left).collect();
+                at(left, fit_on(&others).0)
+            })
+            .collect();
+        let all: Vec<usize> = (0..np).collect();
+        let (u, c2) = fit_on(&all);
+        let theta = c.off + u * (far(c) - c.off);
+        let penalty = (np as f64).ln();
+        let s = Score {
+            name: c.name.into(),
+            loo_chi2: chi(&loo),
+            penalty,
+            score: chi(&loo) + penalty,
+            loo_z: loo,
+            fit: scmflow::gap::candidates::Fit {
+                theta,
+                fs: (f_cal[0].ln() + u * (f_cal[ci + 1].ln() - f_cal[0].ln())).exp(),
+                chi2: c2,
+            },
+        };
+        reports.push(CandidateReport {
+            name: c.name.into(),
+            path: c.path.into(),
+            unit: c.unit.into(),
+            grid: vec![c.off, far(c)],
+            score: s,
+            surface_scatter: vec![],
+        });
+    }
+    let scores: Vec<Score> = reports.iter().map(|r| r.score.clone()).collect();
+    let v = verdict(&base, &scores);
+    let verdict_text = verdict_text(&base, &reports, v, np);
+    let before = base.loo_z.clone();
+    let after = v.map_or(before.clone(), |k| scores[k].loo_z.clone());
+    let prim_all: Vec<(&str, f64, f64)> = pred.iter().map(|t| prim(t)).collect::<anyhow::Result<_>>()?;
+    Ok(Which {
+        method: "recalibrate".into(),
+        tests: pred.iter().map(|t| t.id.clone()).collect(),
+        quantities: prim_all.iter().map(|p| p.0.to_string()).collect(),
+        measured: prim_all.iter().map(|p| p.1).collect(),
+        sigma: prim_all.iter().map(|p| p.2).collect(),
+        model_noise: vec![0.0; np],
+        sigma_effective: prim_all.iter().map(|p| p.2).collect(),
+        f_s_grid: f_cal,
+        base,
+        candidates: reports,
+        verdict: v.map(|k| scores[k].name.clone()),
+        verdict_text,
+        before,
+        after,
+        dem_runs: jobs.len() + pjobs.len(),
+    })
+}
+
+fn verdict_text(base: &Score, reports: &[CandidateReport], v: Option<usize>, nt: usize) -> String {
+    let n = nt as f64;
+    let gate = n + 2.0 * (2.0 * n).sqrt();
+    match v {
+        Some(k) => {
+            let s = &reports[k].score;
+            format!(
+                "{} explains the gap: its left-out score {:.1} (Σz² {:.1} + penalty {:.1}) beats the re-calibrated base model's {:.1} by more than 4; fitted {} = {:.4} {} with f_s = {:.1} Pa",
+                reports[k].name, s.score, s.loo_chi2, s.penalty, base.score,
+                reports[k].path, s.fit.theta, reports[k].unit, s.fit.fs
+            )
+        }
+        None if base.loo_chi2 <= gate => format!(
+            "none: the re-calibrated base model predicts the left-out tests within noise (Σz² {:.1} ≤ {gate:.1}, the 95 % point for {nt} tests)",
+            base.loo_chi2
+        ),
+        None => {
+            let best = reports.iter().min_by(|a, b| a.score.score.total_cmp(&b.score.score));
+            format!(
+                "none of the candidates: the base model misses beyond noise (Σz² {:.1} > {gate:.1}) but no candidate's penalised left-out score beats its {:.1} by more than 4 (best: {})",
+                base.loo_chi2,
+                base.score,
+                best.map_or("-".into(), |b| format!("{} {:.1}", b.name, b.score.score))
+            )
+        }
+    }
 }
