@@ -278,7 +278,8 @@ pub fn which_recalibrated(
         pred.len()
     );
     let prim = |t: &LabTest| {
-        primary(t).ok_or_else(|| anyhow::anyhow!("test `{}` has no measured spread or funnel time", t.id))
+        primary(t)
+            .ok_or_else(|| anyhow::anyhow!("test `{}` has no measured spread or funnel time", t.id))
     };
     let far = |c: &Candidate| {
         if c.off == c.grid[0] {
@@ -336,7 +337,9 @@ pub fn which_recalibrated(
         // the ladder point closest to zero.
         let (x0, x1) = ((ladder[0] / f0).ln(), (ladder[4] / f0).ln());
         let q = |x: f64| c[0] + c[1] * x + c[2] * x * x;
-        let xs: Vec<f64> = (0..=400).map(|i| x0 + (x1 - x0) * i as f64 / 400.0).collect();
+        let xs: Vec<f64> = (0..=400)
+            .map(|i| x0 + (x1 - x0) * i as f64 / 400.0)
+            .collect();
         let root = xs
             .windows(2)
             .find(|w| q(w[0]) > 0.0 && q(w[1]) <= 0.0)
@@ -357,7 +360,10 @@ pub fn which_recalibrated(
         eprintln!(
             "gap: {} calibrated f_s = {f:.2} Pa (mean residuals on the ladder: {})",
             m.map_or("base model".to_string(), |m| format!("{} = {}", m.0, m.1)),
-            y.iter().map(|z| format!("{z:+.1}")).collect::<Vec<_>>().join(", ")
+            y.iter()
+                .map(|z| format!("{z:+.1}"))
+                .collect::<Vec<_>>()
+                .join(", ")
         );
         f_cal.push(f);
     }
@@ -443,7 +449,10 @@ pub fn which_recalibrated(
     let verdict_text = verdict_text(&base, &reports, v, np);
     let before = base.loo_z.clone();
     let after = v.map_or(before.clone(), |k| scores[k].loo_z.clone());
-    let prim_all: Vec<(&str, f64, f64)> = pred.iter().map(|t| prim(t)).collect::<anyhow::Result<_>>()?;
+    let prim_all: Vec<(&str, f64, f64)> = pred
+        .iter()
+        .map(|t| prim(t))
+        .collect::<anyhow::Result<_>>()?;
     Ok(Which {
         method: "recalibrate".into(),
         tests: pred.iter().map(|t| t.id.clone()).collect(),
