@@ -75,7 +75,9 @@ fn the_candidate_stage_scores_every_candidate_and_reports_before_and_after() {
     assert!((slip["penalty"].as_f64().unwrap() - 3f64.ln()).abs() < 1e-12);
     let verdict = v["verdict"].as_str().unwrap();
     assert!(
-        verdict.starts_with("none") || verdict.starts_with("plate_slip"),
+        verdict.starts_with("none")
+            || verdict.starts_with("plate_slip")
+            || verdict.starts_with("no candidate"),
         "{verdict}"
     );
     let before = v["before"].as_array().unwrap();
@@ -83,6 +85,7 @@ fn the_candidate_stage_scores_every_candidate_and_reports_before_and_after() {
     assert_eq!((before.len(), after.len()), (3, 3));
     if v["verdict_effect"].is_null() {
         assert_eq!(before, after);
+        assert!(v["verdict_explains_gap"] == false);
     }
     let md = std::fs::read_to_string(out.join("report.md")).unwrap();
     assert!(

@@ -230,6 +230,7 @@ pub fn run(a: GapArgs) -> anyhow::Result<ExitCode> {
         })),
         "verdict": which.as_ref().map_or(skipped.clone().unwrap_or_default(), |w| w.verdict_text.clone()),
         "verdict_effect": which.as_ref().and_then(|w| w.verdict.clone()),
+        "verdict_explains_gap": which.as_ref().map(|w| w.explains),
         "before": which.as_ref().map(|w| w.tests.iter().zip(&w.before).map(|(t, z)| serde_json::json!({"test": t, "z": z})).collect::<Vec<_>>()),
         "after": which.as_ref().map(|w| w.tests.iter().zip(&w.after).map(|(t, z)| serde_json::json!({"test": t, "z": z})).collect::<Vec<_>>()),
     });

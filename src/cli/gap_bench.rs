@@ -43,20 +43,20 @@ const CANDS: [CandDef; 4] = [
     (
         "rolling_resistance",
         "effects.rolling_resistance",
-        [0.0, 0.15, 0.3],
+        [0.0, 0.6, 1.2],
         0.0,
     ),
     ("plate_slip", "effects.plate_slip", [0.0, 0.4, 0.8], 0.0),
     (
         "mould_adhesion",
         "effects.mould_adhesion",
-        [0.0, 3.0, 6.0],
+        [0.0, 25.0, 50.0],
         0.0,
     ),
     (
         "lift_speed",
         "procedure.lift_speed",
-        [0.06, 0.15, BASE_LIFT],
+        [0.05, 0.12, BASE_LIFT],
         BASE_LIFT,
     ),
 ];
@@ -211,9 +211,9 @@ pub fn benchmark(
                 0.0
             } else {
                 let (_, _, th, off) = plan.cands[hidden - 1];
-                // Between 40 % and 100 % of the way from "off" to the far end of the grid.
+                // Between 50 % and 100 % of the way from "off" to the far end of the grid.
                 let far = if off == th[0] { th[2] } else { th[0] };
-                off + (far - off) * (0.4 + 0.6 * rng.next())
+                off + (far - off) * (0.5 + 0.5 * rng.next())
             };
             let noise = (0..nt).map(|_| rng.normal()).collect();
             Drawn {

@@ -71,8 +71,10 @@ pub struct Which {
     pub f_s_grid: Vec<f64>,
     pub base: Score,
     pub candidates: Vec<CandidateReport>,
-    /// The candidate named, or None.
+    /// The candidate named (the best, when it beats the base model clearly), or None.
     pub verdict: Option<String>,
+    /// Whether the named candidate brings the left-out residuals within noise.
+    pub explains: bool,
     pub verdict_text: String,
     /// Left-out z per test before (base model) and after (verdict's model; = before for none).
     pub before: Vec<f64>,
@@ -242,6 +244,7 @@ pub fn which(
         base,
         candidates: reports,
         verdict: v.map(|k| scores[k].name.clone()),
+        explains: v.is_some_and(|k| scores[k].loo_chi2 <= chi2_gate(tests.len())),
         verdict_text,
         before,
         after,
@@ -465,6 +468,7 @@ pub fn which_recalibrated(
         base,
         candidates: reports,
         verdict: v.map(|k| scores[k].name.clone()),
+        explains: v.is_some_and(|k| scores[k].loo_chi2 <= chi2_gate(np)),
         verdict_text,
         before,
         after,
@@ -472,16 +476,31 @@ pub fn which_recalibrated(
     })
 }
 
+/// The 95 % point of χ² with n degrees of freedom, ≈ n + 2√(2n) (as `verdict`).
+fn chi2_gate(n: usize) -> f64 {
+    let n = n as f64;
+    n + 2.0 * (2.0 * n).sqrt()
+}
+
 fn verdict_text(base: &Score, reports: &[CandidateReport], v: Option<usize>, nt: usize) -> String {
-    let n = nt as f64;
-    let gate = n + 2.0 * (2.0 * n).sqrt();
+    let gate = chi2_gate(nt);
     match v {
-        Some(k) => {
+        Some(k) if reports[k].score.loo_chi2 <= gate => {
             let s = &reports[k].score;
             format!(
-                "{} explains the gap: its left-out score {:.1} (Σz² {:.1} + penalty {:.1}) beats the re-calibrated base model's {:.1} by more than 4; fitted {} = {:.4} {} with f_s = {:.1} Pa",
+                "{} explains the gap: its left-out score {:.1} (Σz² {:.1} + penalty {:.1}) beats the re-calibrated base model's {:.1} by more than 4, and its left-out residuals are within noise (Σz² ≤ {gate:.1}); fitted {} = {:.4} {} with f_s = {:.1} Pa",
                 reports[k].name, s.score, s.loo_chi2, s.penalty, base.score,
                 reports[k].path, s.fit.theta, reports[k].unit, s.fit.fs
+            )
+        }
+        Some(k) => {
+            let s = &reports[k].score;
+            let rms = |v: &[f64]| (v.iter().map(|x| x * x).sum::<f64>() / v.len().max(1) as f64).sqrt();
+            format!(
+                "no candidate explains the gap. The best, {}, improves the left-out score from {:.1} to {:.1} (left-out RMS z {:.1} -> {:.1}, {:.0} % smaller; fitted {} = {:.4} {} with f_s = {:.1} Pa), but its left-out residuals stay far beyond noise (Σz² {:.1} > {gate:.1}): it acts in the right direction, and the gap is mostly something else",
+                reports[k].name, base.score, s.score, rms(&base.loo_z), rms(&s.loo_z),
+                100.0 * (1.0 - rms(&s.loo_z) / rms(&base.loo_z).max(1e-300)),
+                reports[k].path, s.fit.theta, reports[k].unit, s.fit.fs, s.loo_chi2
             )
         }
         None if base.loo_chi2 <= gate => format!(

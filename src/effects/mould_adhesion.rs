@@ -6,7 +6,8 @@
 //! wall), which holds the column back at the start of the flow and lifts some material. Here the
 //! mould's shear strength and joint become `(1 + a) f_s`.
 //!
-//! **Parameter.** `effects.mould_adhesion = a` \[-\] ≥ 0; 0 = off. An explicit
+//! **Parameter.** `effects.mould_adhesion = a` \[-\] in [0, 100]; 0 = off (the diagnosis tries
+//! up to 50: a mould wall that holds fifty times the mortar's own strength). An explicit
 //! `apparatus.mould_f_s` overrides it.
 //!
 //! **Expected direction.** More adhesion → more material held back and dragged up → a smaller
@@ -22,8 +23,8 @@ pub const CANDIDATE: super::Candidate = super::Candidate {
     path: "effects.mould_adhesion",
     unit: "1",
     off: 0.0,
-    range: [0.0, 10.0],
-    grid: [0.0, 3.0, 6.0],
+    range: [0.0, 100.0],
+    grid: [0.0, 25.0, 50.0],
     physical: true,
     direction: super::Direction::Narrower,
     summary: "stronger mould contact (1 + a) f_s while the mould is lifted",
