@@ -18,7 +18,7 @@
 //! few cases: a smoke version that runs in the test suite in a couple of minutes.
 
 use super::batch::{run_all, Job};
-use scmflow::gap::candidates::{pooled_sd, score, verdict, Grid, Score};
+use scmflow::gap::candidates::{base_from_fills, candidate_grid, score, verdict, Score};
 use scmflow::gap::residuals::simulated;
 use serde::Serialize;
 use std::path::Path;
@@ -267,46 +267,16 @@ pub fn benchmark(
         })
         .collect::<anyhow::Result<_>>()?;
     // Base grid: the mean over fills; the replicates give the model's own noise.
-    let ns = plan.base_seeds as usize;
-    let base_at = |t: usize, k: usize| &spreads[(t * nf + k) * ns..(t * nf + k + 1) * ns];
-    let model_noise: Vec<f64> = (0..nt)
-        .map(|t| pooled_sd(&(0..nf).map(|k| base_at(t, k).to_vec()).collect::<Vec<_>>()))
-        .collect();
-    let base_mean: Vec<Vec<f64>> = (0..nt)
-        .map(|t| {
-            (0..nf)
-                .map(|k| base_at(t, k).iter().sum::<f64>() / ns as f64)
-                .collect()
-        })
-        .collect();
-    let raw_base = Grid {
-        theta: vec![0.0],
-        fs: plan.fs.clone(),
-        values: base_mean.iter().map(|v| vec![v.clone()]).collect(),
-    };
+    let (raw_base, model_noise) =
+        base_from_fills(&plan.fs, plan.base_seeds as usize, &spreads[..n_base]);
     let (base_grid, _) = raw_base.smoothed(1, 33);
     let mut grids = Vec::new();
     let mut scatter = Vec::new();
     let mut at = n_base;
     for (_, _, th, off) in plan.cands {
-        let mut values = vec![vec![Vec::new(); th.len()]; nt];
-        for (t, row) in values.iter_mut().enumerate() {
-            for (i, v) in th.iter().enumerate() {
-                row[i] = if v == off {
-                    base_mean[t].clone()
-                } else {
-                    let r = spreads[at..at + nf].to_vec();
-                    at += nf;
-                    r
-                };
-            }
-        }
-        let raw = Grid {
-            theta: th.to_vec(),
-            fs: plan.fs.clone(),
-            values,
-        };
-        let (g, s) = raw.smoothed(9, 33);
+        let n = nt * (th.len() - 1) * nf;
+        let (g, s) = candidate_grid(th, *off, &raw_base, &spreads[at..at + n]).smoothed(9, 33);
+        at += n;
         grids.push(g);
         scatter.push(s);
     }

@@ -12,7 +12,9 @@
 
 use super::batch::{run_all, Job};
 use scmflow::effects::Candidate;
-use scmflow::gap::candidates::{least_squares, pooled_sd, score, verdict, Grid, Score};
+use scmflow::gap::candidates::{
+    base_from_fills, candidate_grid, least_squares, score, verdict, Score,
+};
 use scmflow::gap::lab::LabTest;
 use scmflow::gap::residuals::simulated;
 use serde::Serialize;
@@ -172,23 +174,8 @@ pub fn which(
                 .ok_or_else(|| anyhow::anyhow!("run {} failed: {:?}", j.key, c.error))
         })
         .collect::<anyhow::Result<_>>()?;
-    let base_at = |t: usize, k: usize| vec![vals[(t * nf + k) * 2], vals[(t * nf + k) * 2 + 1]];
-    let model_noise: Vec<f64> = (0..nt)
-        .map(|t| pooled_sd(&(0..nf).map(|k| base_at(t, k)).collect::<Vec<_>>()))
-        .collect();
-    let base_mean: Vec<Vec<f64>> = (0..nt)
-        .map(|t| {
-            (0..nf)
-                .map(|k| 0.5 * base_at(t, k).iter().sum::<f64>())
-                .collect()
-        })
-        .collect();
-    let (base_grid, _) = Grid {
-        theta: vec![0.0],
-        fs: fs.clone(),
-        values: base_mean.iter().map(|v| vec![v.clone()]).collect(),
-    }
-    .smoothed(1, 33);
+    let (raw_base, model_noise) = base_from_fills(&fs, 2, &vals[..n_base]);
+    let (base_grid, _) = raw_base.smoothed(1, 33);
     let meas: Vec<f64> = prim.iter().map(|p| p.1).collect();
     let sigma: Vec<f64> = prim.iter().map(|p| p.2).collect();
     let s_eff: Vec<f64> = sigma
@@ -200,24 +187,10 @@ pub fn which(
     let mut at = n_base;
     let mut reports = Vec::new();
     for c in cands {
-        let mut values = vec![vec![Vec::new(); 3]; nt];
-        for (t, row) in values.iter_mut().enumerate() {
-            for (i, v) in c.grid.iter().enumerate() {
-                row[i] = if *v == c.off {
-                    base_mean[t].clone()
-                } else {
-                    let r = vals[at..at + nf].to_vec();
-                    at += nf;
-                    r
-                };
-            }
-        }
-        let (g, scatter) = Grid {
-            theta: c.grid.to_vec(),
-            fs: fs.clone(),
-            values,
-        }
-        .smoothed(9, 33);
+        let n = nt * 2 * nf;
+        let (g, scatter) =
+            candidate_grid(&c.grid, c.off, &raw_base, &vals[at..at + n]).smoothed(9, 33);
+        at += n;
         reports.push(CandidateReport {
             name: c.name.into(),
             path: c.path.into(),

@@ -233,6 +233,63 @@ pub fn pooled_sd(groups: &[Vec<f64>]) -> f64 {
     }
 }
 
+/// The base model's grid from replicate fills, laid out test by test, f_s by f_s, fill by fill
+/// (`runs[(t · fs.len() + k) · fills + s]`): the mean over the fills per point, and the model's
+/// own noise per test (the pooled scatter between fills).
+pub fn base_from_fills(fs: &[f64], fills: usize, runs: &[f64]) -> (Grid, Vec<f64>) {
+    let nf = fs.len();
+    let nt = runs.len() / (nf * fills);
+    let at = |t: usize, k: usize| &runs[(t * nf + k) * fills..(t * nf + k + 1) * fills];
+    let noise = (0..nt)
+        .map(|t| pooled_sd(&(0..nf).map(|k| at(t, k).to_vec()).collect::<Vec<_>>()))
+        .collect();
+    let values = (0..nt)
+        .map(|t| {
+            vec![(0..nf)
+                .map(|k| at(t, k).iter().sum::<f64>() / fills as f64)
+                .collect()]
+        })
+        .collect();
+    (
+        Grid {
+            theta: vec![0.0],
+            fs: fs.to_vec(),
+            values,
+        },
+        noise,
+    )
+}
+
+/// A candidate's grid over `theta` (ascending, containing `off`): the "off" row is the base
+/// model's (`base`, as from [`base_from_fills`]), the others come from `runs`, laid out test by
+/// test, then θ (without `off`), then f_s.
+pub fn candidate_grid(theta: &[f64], off: f64, base: &Grid, runs: &[f64]) -> Grid {
+    let nf = base.fs.len();
+    let mut at = 0;
+    let values = base
+        .values
+        .iter()
+        .map(|b| {
+            theta
+                .iter()
+                .map(|v| {
+                    if *v == off {
+                        b[0].clone()
+                    } else {
+                        at += nf;
+                        runs[at - nf..at].to_vec()
+                    }
+                })
+                .collect()
+        })
+        .collect();
+    Grid {
+        theta: theta.to_vec(),
+        fs: base.fs.clone(),
+        values,
+    }
+}
+
 /// Measurement and model noise combined, per test.
 pub fn combined_sigma(sigma: &[f64], model: &[f64]) -> Vec<f64> {
     sigma
@@ -504,5 +561,28 @@ mod noise_tests {
             least_squares(&[vec![1.0, 1.0], vec![1.0, 1.0]], &[1.0, 2.0]),
             None
         );
+    }
+
+    #[test]
+    fn grids_are_assembled_from_fills_and_candidate_runs_in_their_layout() {
+        // 2 tests × 2 f_s × 2 fills.
+        let fs = [10.0, 20.0];
+        let runs = [1.0, 3.0, 5.0, 5.0, 10.0, 12.0, 20.0, 22.0];
+        let (b, noise) = base_from_fills(&fs, 2, &runs);
+        assert_eq!(b.values, vec![vec![vec![2.0, 5.0]], vec![vec![11.0, 21.0]]]);
+        // Fills differ by 2, 0, 2, 2: pooled variance (2 + 0) / 2 for test 0, (2 + 2) / 2 for 1.
+        assert!((noise[0] - 1.0).abs() < 1e-12 && (noise[1] - 2f64.sqrt()).abs() < 1e-12);
+        // θ = [0, 1, 2] with off = 0: runs per test, θ = 1 then 2, f_s inner.
+        let c = candidate_grid(
+            &[0.0, 1.0, 2.0],
+            0.0,
+            &b,
+            &[6.0, 7.0, 8.0, 9.0, 60.0, 70.0, 80.0, 90.0],
+        );
+        assert_eq!(
+            c.values[0],
+            vec![vec![2.0, 5.0], vec![6.0, 7.0], vec![8.0, 9.0]]
+        );
+        assert_eq!(c.values[1][2], vec![80.0, 90.0]);
     }
 }
