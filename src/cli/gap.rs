@@ -8,6 +8,7 @@
 //! (resumable; a configuration already run under another name is reused).
 
 use super::batch::{run_all, Cached, Job};
+use super::gap_which::job;
 use clap::Args;
 use scmflow::gap::candidates::least_squares;
 use scmflow::gap::lab::{LabData, LabTest};
@@ -63,17 +64,6 @@ pub struct GapArgs {
     /// `gap benchmark`: the small version (coarse elements, two candidates; minutes).
     #[arg(long)]
     pub quick: bool,
-}
-
-fn job(t: &LabTest, f_s: f64, h: f64, extra: &[String]) -> Job {
-    let mut sets: Vec<String> = extra.to_vec();
-    sets.push(format!("f_s={f_s}"));
-    sets.push(format!("h={h}"));
-    Job {
-        key: format!("gap-{}-fs-{f_s:.6}-h-{h}", t.id),
-        scenario: t.source.clone(),
-        sets: t.sets.iter().cloned().chain(sets).collect(),
-    }
 }
 
 fn outcome(c: &Cached, id: &str) -> anyhow::Result<serde_json::Value> {
@@ -180,7 +170,10 @@ pub fn run(a: GapArgs) -> anyhow::Result<ExitCode> {
         None => calibrate(&cal, &a, &mut trials)?,
     };
     eprintln!("gap: base model f_s = {f_s:.4} Pa, h = {}", a.h);
-    let jobs: Vec<Job> = all.iter().map(|t| job(t, f_s, a.h, &a.set)).collect();
+    let jobs: Vec<Job> = all
+        .iter()
+        .map(|t| job(t, f_s, a.h, 1, &a.set, None))
+        .collect();
     let runs = run_all(&jobs, a.jobs, &a.runs)?;
     let mut res: Vec<Residual> = Vec::new();
     let mut durations = Vec::new();
@@ -453,12 +446,7 @@ fn calibrate(
         for &f in fs {
             for &seed in seeds {
                 for t in cal {
-                    let mut j = job(t, f, a.h, &a.set);
-                    if seed != 1 {
-                        j.sets.push(format!("procedure.seed={seed}"));
-                        j.key.push_str(&format!("-s{seed}"));
-                    }
-                    jobs.push(j);
+                    jobs.push(job(t, f, a.h, seed, &a.set, None));
                 }
             }
         }

@@ -13,7 +13,7 @@
 use super::batch::{run_all, Job};
 use scmflow::effects::Candidate;
 use scmflow::gap::candidates::{
-    base_from_fills, candidate_grid, least_squares, score, verdict, Score,
+    base_from_fills, candidate_grid, least_squares, noise_gate, score, verdict, Score,
 };
 use scmflow::gap::lab::LabTest;
 use scmflow::gap::residuals::simulated;
@@ -84,7 +84,17 @@ pub struct Which {
     pub dem_runs: usize,
 }
 
-fn job(t: &LabTest, fs: f64, h: f64, seed: u64, extra: &[String], eff: Option<(&str, f64)>) -> Job {
+/// The run of test `t` at f_s and h (with the file's `--set`s), on fill `seed`, with an effect
+/// set; the key names what differs from the test's own scenario (shared by every stage, so
+/// the cache serves them all).
+pub(super) fn job(
+    t: &LabTest,
+    fs: f64,
+    h: f64,
+    seed: u64,
+    extra: &[String],
+    eff: Option<(&str, f64)>,
+) -> Job {
     let mut sets: Vec<String> = t.sets.clone();
     sets.extend(extra.iter().cloned());
     sets.push(format!("f_s={fs}"));
@@ -217,7 +227,7 @@ pub fn which(
         base,
         candidates: reports,
         verdict: v.map(|k| scores[k].name.clone()),
-        explains: v.is_some_and(|k| scores[k].loo_chi2 <= chi2_gate(tests.len())),
+        explains: v.is_some_and(|k| scores[k].loo_chi2 <= noise_gate(tests.len())),
         verdict_text,
         before,
         after,
@@ -441,7 +451,7 @@ pub fn which_recalibrated(
         base,
         candidates: reports,
         verdict: v.map(|k| scores[k].name.clone()),
-        explains: v.is_some_and(|k| scores[k].loo_chi2 <= chi2_gate(np)),
+        explains: v.is_some_and(|k| scores[k].loo_chi2 <= noise_gate(np)),
         verdict_text,
         before,
         after,
@@ -449,14 +459,8 @@ pub fn which_recalibrated(
     })
 }
 
-/// The 95 % point of χ² with n degrees of freedom, ≈ n + 2√(2n) (as `verdict`).
-fn chi2_gate(n: usize) -> f64 {
-    let n = n as f64;
-    n + 2.0 * (2.0 * n).sqrt()
-}
-
 fn verdict_text(base: &Score, reports: &[CandidateReport], v: Option<usize>, nt: usize) -> String {
-    let gate = chi2_gate(nt);
+    let gate = noise_gate(nt);
     match v {
         Some(k) if reports[k].score.loo_chi2 <= gate => {
             let s = &reports[k].score;

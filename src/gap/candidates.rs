@@ -173,9 +173,14 @@ impl Grid {
                 let Some(c) = least_squares(&rows, &y) else {
                     // Too few runs for the surface: keep the runs themselves.
                     scatter.push(0.0);
+                    let raw = Grid {
+                        theta: self.theta.clone(),
+                        fs: self.fs.clone(),
+                        values: vec![v.clone()],
+                    };
                     return theta
                         .iter()
-                        .map(|th| fs.iter().map(|f| self.predict_raw(v, *th, *f)).collect())
+                        .map(|th| fs.iter().map(|f| raw.predict(0, *th, *f)).collect())
                         .collect();
                 };
                 let eval = |th: f64, f: f64| -> f64 {
@@ -198,15 +203,6 @@ impl Grid {
             })
             .collect();
         (Grid { theta, fs, values }, scatter)
-    }
-
-    fn predict_raw(&self, v: &[Vec<f64>], theta: f64, fs: f64) -> f64 {
-        let g = Grid {
-            theta: self.theta.clone(),
-            fs: self.fs.clone(),
-            values: vec![v.to_vec()],
-        };
-        g.predict(0, theta, fs)
     }
 
     /// The model's own noise per test: the scatter of the (single-θ) responses about a
@@ -408,14 +404,19 @@ pub fn score(name: &str, g: &Grid, meas: &[f64], sigma: &[f64], extra: usize) ->
     }
 }
 
+/// The 95 % point of χ² with n degrees of freedom, ≈ n + 2√(2n): left-out residuals with a
+/// smaller Σz² are within noise.
+pub fn noise_gate(n: usize) -> f64 {
+    let n = n as f64;
+    n + 2.0 * (2.0 * n).sqrt()
+}
+
 /// The verdict: the best candidate if the base model's left-out residuals exceed noise
 /// (Σ z² above the 95 % point of χ² with n degrees of freedom, ≈ n + 2√(2n)) and the
 /// candidate's penalised score beats the base model's by more than 4 (a clear improvement);
 /// otherwise none.
 pub fn verdict(base: &Score, candidates: &[Score]) -> Option<usize> {
-    let n = base.loo_z.len() as f64;
-    let noise = n + 2.0 * (2.0 * n).sqrt();
-    if base.loo_chi2 <= noise {
+    if base.loo_chi2 <= noise_gate(base.loo_z.len()) {
         return None;
     }
     let (k, best) = candidates
