@@ -25,9 +25,10 @@ fn tmp(name: &str) -> std::path::PathBuf {
 }
 
 /// Three small cylinders, one candidate: the candidate is fitted by leave-one-test-out (its
-/// Σz² is that of its left-out residuals, its penalty ln 3), the verdict names it or none, and
-/// the report carries the left-out residuals before and after (equal when none is named), a
-/// "Which effect" section and the before/after chart.
+/// Σz² is that of its left-out residuals; one test's spread series adds two observations, left
+/// out with their test, so the penalty is ln 5), the verdict names it or none, and the report
+/// carries the left-out residuals before and after (equal when none is named), a "Which
+/// effect" section and the before/after chart.
 #[test]
 fn the_candidate_stage_scores_every_candidate_and_reports_before_and_after() {
     let dir = tmp("gap-which");
@@ -39,6 +40,9 @@ fn the_candidate_stage_scores_every_candidate_and_reports_before_and_after() {
             id == "a",
             0.05 * spread
         ));
+        if id == "b" {
+            text.push_str("[[test.series]]\nquantity = \"spread_mm\"\nt_s = [0.1, 0.2]\nvalue = [100.0, 140.0]\nsigma = [5.0, 7.0]\n");
+        }
     }
     let data = dir.join("lab.toml");
     std::fs::write(&data, text).unwrap();
@@ -72,7 +76,8 @@ fn the_candidate_stage_scores_every_candidate_and_reports_before_and_after() {
         .collect();
     let chi2: f64 = loo.iter().map(|z| z * z).sum();
     assert!((chi2 - slip["loo_chi2"].as_f64().unwrap()).abs() < 1e-9);
-    assert!((slip["penalty"].as_f64().unwrap() - 3f64.ln()).abs() < 1e-12);
+    assert_eq!(loo.len(), 5);
+    assert!((slip["penalty"].as_f64().unwrap() - 5f64.ln()).abs() < 1e-12);
     let verdict = v["verdict"].as_str().unwrap();
     assert!(
         verdict.starts_with("none")
@@ -82,7 +87,8 @@ fn the_candidate_stage_scores_every_candidate_and_reports_before_and_after() {
     );
     let before = v["before"].as_array().unwrap();
     let after = v["after"].as_array().unwrap();
-    assert_eq!((before.len(), after.len()), (3, 3));
+    assert_eq!((before.len(), after.len()), (5, 5));
+    assert_eq!(c["quantities"].as_array().unwrap().len(), 5);
     if v["verdict_effect"].is_null() {
         assert_eq!(before, after);
         assert!(v["verdict_explains_gap"] == false);
@@ -154,7 +160,19 @@ fn the_quick_benchmark_runs_blind_and_is_reproducible() {
     assert!((rate - correct as f64 / counted.max(1) as f64).abs() < 1e-12);
     for c in cases {
         assert!(labels.contains(&c["verdict"].as_str().unwrap()));
-        assert_eq!(c["measured_mm"].as_array().unwrap().len(), 4);
+        // Four tests, each with its final spread and the spread at two times.
+        assert_eq!(c["measured_mm"].as_array().unwrap().len(), 12);
+    }
+    // The diagnosis read each case from a lab file that does not name the hidden effect.
+    for k in 0..3 {
+        let p = runs.join("cases").join(format!("case-{k:02}.toml"));
+        let text = std::fs::read_to_string(&p).unwrap();
+        for secret in ["rolling", "slip", "f_s", "seed"] {
+            assert!(!text.contains(secret), "{} names `{secret}`", p.display());
+        }
+        let lab = scmflow::gap::lab::LabData::load(&p).unwrap();
+        assert_eq!(lab.tests.len(), 4);
+        assert_eq!(lab.tests[0].series[0].t_s.len(), 2);
     }
     for m in v["model_noise_mm"].as_array().unwrap() {
         let m = m.as_f64().unwrap();

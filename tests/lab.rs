@@ -70,6 +70,14 @@ fn bad_lab_files_are_refused_with_the_test_and_field() {
         ),
         (&format!("{ONE}{ONE}"), &["twice"]),
         (
+            &format!("{ONE}[[test.series]]\nquantity = \"spread_mm\"\nt_s = [0.1, 0.2]\nvalue = [100.0, 200.0]\nsigma = [5.0]\n"),
+            &["`a`", "series 0", "1 sigmas for 2 values"],
+        ),
+        (
+            &format!("{ONE}[[test.series]]\nquantity = \"spread_mm\"\nt_s = [0.1, 0.2]\nvalue = [100.0, 200.0]\nsigma = [5.0, -1.0]\n"),
+            &["`a`", "series 0", "sigma must be > 0", "-1"],
+        ),
+        (
             &ONE.replace("[[test]]", "[[test]]\ncalibration = false"),
             &["calibration"],
         ),
@@ -111,6 +119,7 @@ fn gap_reports_residuals_and_refuses_bad_data() {
     let small = "\"apparatus.bottom_diameter=0.05\", \"apparatus.top_diameter=0.05\", \"apparatus.plate_size=0.5\", \"procedure.settle_time=0.05\", \"procedure.lift_speed=0.5\", \"procedure.max_time=0.6\"";
     let text = format!(
         "name = \"small\"\n[[test]]\nid = \"short\"\nscenario = \"pipe-3\"\nset = [{small}, \"apparatus.height=0.05\"]\n[test.measured]\nspread_mm = {{ value = 150.0, sigma = 7.5 }}\n\
+         [[test.series]]\nquantity = \"spread_mm\"\nt_s = [0.02, 0.3, 5.0]\nvalue = [60.0, 120.0, 150.0]\nsigma = [5.0, 6.0, 7.5]\n\
          [[test]]\nid = \"tall\"\nscenario = \"pipe-3\"\ncalibration = false\nset = [{small}, \"apparatus.height=0.08\"]\n[test.measured]\nspread_mm = {{ value = 170.0, sigma = 8.5 }}\n"
     );
     let data = dir.join("lab.toml");
@@ -136,7 +145,31 @@ fn gap_reports_residuals_and_refuses_bad_data() {
     );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let res = v["where"]["residuals"].as_array().unwrap();
-    assert_eq!(res.len(), 2);
+    // Two end values and the short test's three series points, told apart by flow phase: at
+    // 0.02 s the mould is still being lifted, 5 s is after the end of the 0.6 s run.
+    assert_eq!(res.len(), 5);
+    let phase = |t: f64| {
+        res.iter()
+            .find(|r| r["t_s"].as_f64() == Some(t))
+            .map(|r| r["phase"].as_str().unwrap().to_string())
+    };
+    assert_eq!(phase(0.02).as_deref(), Some("release"));
+    assert_eq!(phase(5.0).as_deref(), Some("at_rest"));
+    assert!(matches!(phase(0.3).as_deref(), Some("flow" | "at_rest")));
+    // After the end the series is the final spread.
+    let end = |id: &str, t: Option<f64>| {
+        res.iter()
+            .find(|r| r["test"] == id && r["t_s"].as_f64() == t)
+            .unwrap()["simulated"]
+            .as_f64()
+            .unwrap()
+    };
+    assert!((end("short", Some(5.0)) - end("short", None)).abs() < 0.06);
+    let phases = v["where"]["phases"].as_array().unwrap();
+    assert_eq!(
+        phases.iter().map(|p| p["n"].as_u64().unwrap()).sum::<u64>(),
+        5
+    );
     for r in res {
         let z = r["z"].as_f64().unwrap();
         let want = (r["simulated"].as_f64().unwrap() - r["measured"].as_f64().unwrap())
@@ -144,9 +177,12 @@ fn gap_reports_residuals_and_refuses_bad_data() {
         assert!((z - want).abs() < 1e-9);
     }
     assert!(v["verdict"].as_str().unwrap().contains("not evaluated"));
-    assert!(std::fs::read_to_string(dir.join("out/report.md"))
-        .unwrap()
-        .contains("| tall |"));
+    let md = std::fs::read_to_string(dir.join("out/report.md")).unwrap();
+    assert!(
+        md.contains("| tall |") && md.contains("By flow phase"),
+        "{md}"
+    );
+    assert!(dir.join("out/residuals-series.svg").exists());
     // Bad data.
     std::fs::write(&data, "[[test]]\nid = \"x\"\nscenario = \"pipe-3\"\n[test.measured]\nspread_mm = { value = 1.0, sigma = 0.0 }\n").unwrap();
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_scmflow"))

@@ -12,7 +12,7 @@ use super::gap_which::job;
 use clap::Args;
 use scmflow::gap::candidates::least_squares;
 use scmflow::gap::lab::{LabData, LabTest};
-use scmflow::gap::residuals::{correlations, residuals, Residual};
+use scmflow::gap::residuals::{by_phase, correlations, residuals, Residual};
 use scmflow::report::svg::{Chart, Series};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -78,7 +78,12 @@ fn mean_z(tests: &[&LabTest], runs: &[Cached]) -> anyhow::Result<f64> {
     let mut s = 0.0;
     let mut n = 0.0;
     for (t, c) in tests.iter().zip(runs) {
-        for r in residuals(t, &outcome(c, &t.id)?) {
+        // The paper's procedure matches end values (a time series, if any, is left to the
+        // diagnosis).
+        for r in residuals(t, &outcome(c, &t.id)?)
+            .into_iter()
+            .filter(|r| r.phase == "final")
+        {
             s += r.z;
             n += 1.0;
         }
@@ -97,7 +102,9 @@ pub fn run(a: GapArgs) -> anyhow::Result<ExitCode> {
         } else {
             a.runs.clone()
         };
-        let b = super::gap_bench::benchmark(a.cases, a.seed, a.quick, a.jobs, &dir)?;
+        // The synthetic lab files go with the report (or with the runs without --out).
+        let cases_dir = a.out.as_ref().unwrap_or(&dir).join("cases");
+        let b = super::gap_bench::benchmark(a.cases, a.seed, a.quick, a.jobs, &dir, &cases_dir)?;
         let text = serde_json::to_string_pretty(&b)?;
         if let Some(out) = &a.out {
             std::fs::create_dir_all(out)?;
@@ -183,6 +190,7 @@ pub fn run(a: GapArgs) -> anyhow::Result<ExitCode> {
         res.extend(residuals(t, &o));
     }
     let corr = correlations(&all, &res, &durations);
+    let phases = by_phase(&res);
     let cands = if a.candidates.is_empty() {
         super::gap_which::default_candidates(&all)
     } else {
@@ -214,7 +222,7 @@ pub fn run(a: GapArgs) -> anyhow::Result<ExitCode> {
         |v: &[&Residual]| (v.iter().map(|r| r.z * r.z).sum::<f64>() / v.len().max(1) as f64).sqrt();
     let report = serde_json::json!({
         "data": a.data, "f_s_pa": f_s, "h": a.h, "calibration_trials": trials,
-        "where": {"residuals": res, "correlations": corr, "rms_z_withheld": rms(&withheld)},
+        "where": {"residuals": res, "phases": phases, "correlations": corr, "rms_z_withheld": rms(&withheld)},
         "fidelity": a.fidelity, "sets": a.set,
         "candidates": which.as_ref().map(|w| serde_json::json!({
             "base": w.base, "candidates": w.candidates, "model_noise": w.model_noise,
@@ -233,6 +241,7 @@ pub fn run(a: GapArgs) -> anyhow::Result<ExitCode> {
             dir.join("report.json"),
             serde_json::to_string_pretty(&report)?,
         )?;
+        let finals: Vec<&Residual> = res.iter().filter(|r| r.phase == "final").collect();
         let chart = Chart {
             title: format!("Residuals of the base model (f_s = {f_s:.1} Pa)"),
             x_label: "test (in file order)".into(),
@@ -240,7 +249,7 @@ pub fn run(a: GapArgs) -> anyhow::Result<ExitCode> {
             series: vec![
                 Series {
                     label: "calibration".into(),
-                    points: res
+                    points: finals
                         .iter()
                         .enumerate()
                         .filter(|(_, r)| r.calibration)
@@ -250,7 +259,7 @@ pub fn run(a: GapArgs) -> anyhow::Result<ExitCode> {
                 },
                 Series {
                     label: "withheld".into(),
-                    points: res
+                    points: finals
                         .iter()
                         .enumerate()
                         .filter(|(_, r)| !r.calibration)
@@ -262,6 +271,10 @@ pub fn run(a: GapArgs) -> anyhow::Result<ExitCode> {
             ..Default::default()
         };
         std::fs::write(dir.join("residuals.svg"), chart.to_svg())?;
+        let series_chart = series_chart(&res, f_s);
+        if let Some(c) = &series_chart {
+            std::fs::write(dir.join("residuals-series.svg"), c.to_svg())?;
+        }
         let mut md = format!(
             "# Gap report: {}\n\nBase model f_s = {f_s:.4} Pa, h = {} (calibrated on {}).\n\n![residuals](residuals.svg)\n\n| test | quantity | measured | sigma | simulated | z | relative |\n|---|---|---|---|---|---|---|\n",
             lab.name,
@@ -270,16 +283,27 @@ pub fn run(a: GapArgs) -> anyhow::Result<ExitCode> {
         );
         for r in &res {
             md.push_str(&format!(
-                "| {}{} | {} | {:.1} | {:.1} | {:.1} | {:+.1} | {:+.1} % |\n",
+                "| {}{} | {} | {} | {} | {:.1} | {:.1} | {:.1} | {:+.1} | {:+.1} % |\n",
                 r.test,
                 if r.calibration { " (cal.)" } else { "" },
                 r.quantity,
+                r.t_s.map_or("end".to_string(), |t| format!("{t:.2}")),
+                r.phase,
                 r.measured,
                 r.sigma,
                 r.simulated,
                 r.z,
                 100.0 * r.relative
             ));
+        }
+        if series_chart.is_some() {
+            md.push_str("\nBy flow phase (series points: `release` while the mould is lifted or the gate opens in the simulation, `flow` until the simulated test ends, `at_rest` after; `final` = end values):\n\n![series residuals](residuals-series.svg)\n\n| test | quantity | phase | n | mean z | RMS z |\n|---|---|---|---|---|---|\n");
+            for p in &phases {
+                md.push_str(&format!(
+                    "| {} | {} | {} | {} | {:+.1} | {:.1} |\n",
+                    p.test, p.quantity, p.phase, p.n, p.mean_z, p.rms_z
+                ));
+            }
         }
         md.push_str("\nCorrelation of the spread residuals (z) with the tests' descriptors:\n\n| descriptor | Pearson r |\n|---|---|\n");
         for c in &corr {
@@ -305,7 +329,7 @@ pub fn run(a: GapArgs) -> anyhow::Result<ExitCode> {
         println!("{}", serde_json::to_string_pretty(&report)?);
     } else {
         println!("base model: f_s = {f_s:.4} Pa, h = {}", a.h);
-        for r in &res {
+        for r in res.iter().filter(|r| r.phase == "final") {
             println!(
                 "  {:<14} {:<10} measured {:8.1} ± {:6.1}  simulated {:8.1}  z = {:+6.1}{}",
                 r.test,
@@ -315,6 +339,12 @@ pub fn run(a: GapArgs) -> anyhow::Result<ExitCode> {
                 r.simulated,
                 r.z,
                 if r.calibration { "  (calibration)" } else { "" }
+            );
+        }
+        for p in phases.iter().filter(|p| p.phase != "final") {
+            println!(
+                "  {:<14} {:<10} {:<8} {:>3} series points: mean z = {:+6.1}, RMS z = {:5.1}",
+                p.test, p.quantity, p.phase, p.n, p.mean_z, p.rms_z
             );
         }
         for c in &corr {
@@ -353,6 +383,34 @@ pub fn run(a: GapArgs) -> anyhow::Result<ExitCode> {
         }
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// Residuals of the series points against time, one line per test and quantity; None when the
+/// data has no series (or the runs no history).
+fn series_chart(res: &[Residual], f_s: f64) -> Option<Chart> {
+    let mut series: Vec<Series> = Vec::new();
+    for r in res.iter().filter(|r| r.t_s.is_some()) {
+        let label = format!("{} {}", r.test, r.quantity);
+        let k = match series.iter().position(|s| s.label == label) {
+            Some(k) => k,
+            None => {
+                series.push(Series {
+                    label,
+                    points: vec![],
+                    markers: true,
+                });
+                series.len() - 1
+            }
+        };
+        series[k].points.push((r.t_s.unwrap_or(0.0), r.z));
+    }
+    (!series.is_empty()).then(|| Chart {
+        title: format!("Series residuals of the base model (f_s = {f_s:.1} Pa)"),
+        x_label: "time after release [s]".into(),
+        y_label: "(simulated - measured) / sigma".into(),
+        series,
+        ..Default::default()
+    })
 }
 
 fn which_markdown(w: &super::gap_which::Which) -> String {

@@ -18,7 +18,9 @@
 //! few cases: a smoke version that runs in the test suite in a couple of minutes.
 
 use super::batch::{run_all, Job};
-use scmflow::gap::candidates::{base_from_fills, candidate_grid, score, verdict, Score};
+use scmflow::gap::candidates::{base_from_fills, candidate_grid, score_grouped, verdict, Score};
+use scmflow::gap::lab::LabData;
+use scmflow::gap::observe::observations;
 use scmflow::gap::residuals::simulated;
 use serde::Serialize;
 use std::path::Path;
@@ -26,12 +28,20 @@ use std::path::Path;
 /// A synthetic test: name, bottom and top diameter, height [m].
 type TestDef = (&'static str, f64, f64, f64);
 
-const TESTS: [TestDef; 4] = [
+const TESTS: [TestDef; 5] = [
     ("cone 100/70 x 60", 0.10, 0.07, 0.06),
     ("cylinder 60 x 120", 0.06, 0.06, 0.12),
     ("cylinder 100 x 50", 0.10, 0.10, 0.05),
     ("cylinder 50 x 150", 0.05, 0.05, 0.15),
+    ("cylinder 40 x 160", 0.04, 0.04, 0.16),
 ];
+
+/// What the synthetic lab reads off every test: the spread (mean diameter) at these times
+/// after the lift starts [s] — the course of the flow, as a video gives it — and the final
+/// spread. An effect that moves every final spread alike is confounded with f_s; how fast the
+/// mortar gets there tells many of them apart (a slow lift, adhesion to the mould and slip on
+/// the plate each change the course differently from a weaker mortar).
+const TIMES: [f64; 2] = [0.3, 0.6];
 
 /// The base model's lift speed [m/s] (the "lift_speed" candidate is a slower lab).
 const BASE_LIFT: f64 = 0.3;
@@ -50,7 +60,7 @@ const CANDS: [CandDef; 4] = [
     (
         "mould_adhesion",
         "effects.mould_adhesion",
-        [0.0, 25.0, 50.0],
+        [0.0, 50.0, 100.0],
         0.0,
     ),
     (
@@ -82,23 +92,25 @@ impl Plan {
             base_seeds: 3,
             cands: &CANDS,
             extra: vec![],
-            prefix: "b2",
+            prefix: "b3",
         }
     }
 
     /// Coarse elements, three f_s values, two candidates.
     fn quick() -> Plan {
         Plan {
-            tests: &TESTS,
+            tests: &TESTS[..4],
             fs: vec![60.0, 120.0, 240.0],
             base_seeds: 2,
             cands: &CANDS[..2],
             extra: vec!["material.radius=0.005".into()],
-            prefix: "b2q",
+            prefix: "b3q",
         }
     }
 
-    fn job(&self, t: usize, fs: f64, seed: u64, effect: Option<(&str, f64)>) -> Job {
+    /// What the lab knows of test `t`: its apparatus, geometry and procedure (as `--set`s on
+    /// the `pipe-3` scenario).
+    fn lab_sets(&self, t: usize) -> Vec<String> {
         let (_, db, dt, h) = self.tests[t];
         let mut s = vec![
             format!("apparatus.bottom_diameter={db}"),
@@ -109,10 +121,15 @@ impl Plan {
             format!("procedure.lift_speed={BASE_LIFT}"),
             "procedure.max_time=5.0".into(),
             "h=0.5".into(),
-            format!("procedure.seed={seed}"),
-            format!("f_s={fs}"),
         ];
         s.extend(self.extra.iter().cloned());
+        s
+    }
+
+    fn job(&self, t: usize, fs: f64, seed: u64, effect: Option<(&str, f64)>) -> Job {
+        let mut s = self.lab_sets(t);
+        s.push(format!("procedure.seed={seed}"));
+        s.push(format!("f_s={fs}"));
         let mut key = format!("{}-t{t}-fs-{fs:.3}-s{seed}", self.prefix);
         if let Some((path, v)) = effect {
             s.push(format!("{path}={v}"));
@@ -124,6 +141,71 @@ impl Plan {
             sets: s,
         }
     }
+}
+
+/// A run's observations, in the order the lab data lists them (`gap::observe`): the final
+/// mean spread diameter, then the one at each of [`TIMES`] after the lift starts [mm].
+fn observe(o: &serde_json::Value) -> Option<Vec<f64>> {
+    let h: scmflow::sim::History = serde_json::from_value(o.get("history")?.clone()).ok()?;
+    let mut v = vec![simulated(o, "mean_diameter_mm")?];
+    for t in TIMES {
+        v.push(h.at(t)?);
+    }
+    Some(v)
+}
+
+/// Write case `k`'s synthetic lab data (what a lab would hand over: tests, procedure, measured
+/// values with σ; not the hidden effect, its strength or the true f_s) and read it back as
+/// the diagnosis does. `meas` and `sigma` are laid out as [`observe`] gives them, test by test.
+fn write_and_read_case(
+    plan: &Plan,
+    path: &Path,
+    k: usize,
+    meas: &[f64],
+    sigma: &[f64],
+) -> anyhow::Result<(Vec<f64>, Vec<f64>)> {
+    let nm = TIMES.len() + 1;
+    let list = |v: &[f64]| {
+        v.iter()
+            .map(|x| format!("{x:?}"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let mut text = format!(
+        "name = \"gap benchmark, case {k}\"\ndescription = \"synthetic lab data (scmflow gap benchmark): the spread at {TIMES:?} s after the lift starts and the final spread, sigma = 5 % of each value\"\n"
+    );
+    for t in 0..plan.tests.len() {
+        let (m, sg) = (&meas[t * nm..(t + 1) * nm], &sigma[t * nm..(t + 1) * nm]);
+        text.push_str(&format!(
+            "\n[[test]]\nid = \"{}\"\nscenario = \"pipe-3\"\nset = [{}]\ncalibration = true\n[test.measured]\nspread_mm = {{ value = {:?}, sigma = {:?} }}\n[[test.series]]\nquantity = \"spread_mm\"\nt_s = [{}]\nvalue = [{}]\nsigma = [{}]\n",
+            plan.tests[t].0.replace(' ', "_").replace('/', "-"),
+            plan.lab_sets(t)
+                .iter()
+                .map(|s| format!("\"{s}\""))
+                .collect::<Vec<_>>()
+                .join(", "),
+            m[0],
+            sg[0],
+            list(&TIMES),
+            list(&m[1..]),
+            list(&sg[1..]),
+        ));
+    }
+    std::fs::write(path, text)?;
+    let lab = LabData::load(path)?;
+    let tests: Vec<&scmflow::gap::lab::LabTest> = lab.tests.iter().collect();
+    let obs = observations(&tests).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+    anyhow::ensure!(
+        obs.len() == meas.len(),
+        "{}: {} observations, expected {}",
+        path.display(),
+        obs.len(),
+        meas.len()
+    );
+    Ok((
+        obs.iter().map(|o| o.value).collect(),
+        obs.iter().map(|o| o.sigma).collect(),
+    ))
 }
 
 /// splitmix64 → uniform [0, 1).
@@ -167,6 +249,9 @@ struct Case {
 #[derive(Serialize, Debug)]
 pub struct Benchmark {
     tests: Vec<&'static str>,
+    /// What each test gives, in the order of every per-observation array: the final spread,
+    /// then the spread at these times after the lift starts.
+    observations: Vec<String>,
     cases: Vec<Case>,
     counted: usize,
     correct_rate: f64,
@@ -195,7 +280,9 @@ pub fn benchmark(
     quick: bool,
     workers: usize,
     dir: &Path,
+    cases_dir: &Path,
 ) -> anyhow::Result<Benchmark> {
+    std::fs::create_dir_all(cases_dir)?;
     let plan = if quick { Plan::quick() } else { Plan::full() };
     let nt = plan.tests.len();
     let nf = plan.fs.len();
@@ -215,7 +302,7 @@ pub fn benchmark(
                 let far = if off == th[0] { th[2] } else { th[0] };
                 off + (far - off) * (0.5 + 0.5 * rng.next())
             };
-            let noise = (0..nt).map(|_| rng.normal()).collect();
+            let noise = (0..nt * (TIMES.len() + 1)).map(|_| rng.normal()).collect();
             Drawn {
                 hidden,
                 true_fs,
@@ -257,31 +344,50 @@ pub fn benchmark(
         n_grid - n_base,
         jobs.len() - n_grid
     );
-    let spreads: Vec<f64> = run_all(&jobs, workers, dir)?
+    // Every run gives `nm` observations: the final spread, then the spread at each of TIMES.
+    let nm = TIMES.len() + 1;
+    let obs: Vec<Vec<f64>> = run_all(&jobs, workers, dir)?
         .iter()
         .map(|c| {
             c.outcome
                 .as_ref()
-                .and_then(|o| simulated(o, "mean_diameter_mm"))
+                .and_then(observe)
                 .ok_or_else(|| anyhow::anyhow!("run {} failed: {:?}", c.key, c.error))
         })
         .collect::<anyhow::Result<_>>()?;
+    // Grid rows are observations, test by test (row r is test r / nm, observation r % nm).
+    let nr = nt * nm;
+    let group: Vec<usize> = (0..nr).map(|r| r / nm).collect();
+    let fills = plan.base_seeds as usize;
+    let mut flat = Vec::with_capacity(n_base);
+    for t in 0..nt {
+        let runs = &obs[t * nf * fills..(t + 1) * nf * fills];
+        for m in 0..nm {
+            flat.extend(runs.iter().map(|o| o[m]));
+        }
+    }
     // Base grid: the mean over fills; the replicates give the model's own noise.
-    let (raw_base, model_noise) =
-        base_from_fills(&plan.fs, plan.base_seeds as usize, &spreads[..n_base]);
+    let (raw_base, model_noise) = base_from_fills(&plan.fs, fills, &flat);
     let (base_grid, _) = raw_base.smoothed(1, 33);
     let mut grids = Vec::new();
     let mut scatter = Vec::new();
     let mut at = n_base;
     for (_, _, th, off) in plan.cands {
-        let n = nt * (th.len() - 1) * nf;
-        let (g, s) = candidate_grid(th, *off, &raw_base, &spreads[at..at + n]).smoothed(9, 33);
-        at += n;
+        let nv = th.len() - 1;
+        let mut flat = Vec::with_capacity(nr * nv * nf);
+        for t in 0..nt {
+            let runs = &obs[at + t * nv * nf..at + (t + 1) * nv * nf];
+            for m in 0..nm {
+                flat.extend(runs.iter().map(|o| o[m]));
+            }
+        }
+        at += nt * nv * nf;
+        let (g, s) = candidate_grid(th, *off, &raw_base, &flat).smoothed(9, 33);
         grids.push(g);
         scatter.push(s);
     }
     eprintln!(
-        "gap benchmark: one run's scatter (replicate fills of the base grid): {:?} mm",
+        "gap benchmark: one run's scatter (replicate fills of the base grid), per test, final and at {TIMES:?} s: {:?} mm",
         model_noise
             .iter()
             .map(|m| (m * 10.0).round() / 10.0)
@@ -291,7 +397,9 @@ pub fn benchmark(
     let mut out = Vec::new();
     let rms = |z: &[f64]| (z.iter().map(|x| x * x).sum::<f64>() / z.len().max(1) as f64).sqrt();
     for (k, d) in drawn.iter().enumerate() {
-        let truth = &spreads[n_grid + k * nt..n_grid + (k + 1) * nt];
+        let truth: Vec<f64> = (0..nt)
+            .flat_map(|t| obs[n_grid + k * nt + t].clone())
+            .collect();
         let sigma: Vec<f64> = truth.iter().map(|s| 0.05 * s).collect();
         let meas: Vec<f64> = truth
             .iter()
@@ -299,15 +407,23 @@ pub fn benchmark(
             .zip(&d.noise)
             .map(|((t, s), e)| t + s * e)
             .collect();
+        // The diagnosis sees only what the lab file says.
+        let (meas, sigma) = write_and_read_case(
+            &plan,
+            &cases_dir.join(format!("case-{k:02}.toml")),
+            k,
+            &meas,
+            &sigma,
+        )?;
         let max_effect = if d.hidden == 0 {
             0.0
         } else {
             let g = &grids[d.hidden - 1];
             let off = plan.cands[d.hidden - 1].3;
-            (0..nt)
-                .map(|t| {
-                    ((g.predict(t, d.strength, d.true_fs) - g.predict(t, off, d.true_fs))
-                        / sigma[t])
+            (0..nr)
+                .map(|r| {
+                    ((g.predict(r, d.strength, d.true_fs) - g.predict(r, off, d.true_fs))
+                        / sigma[r])
                         .abs()
                 })
                 .fold(0.0, f64::max)
@@ -320,12 +436,12 @@ pub fn benchmark(
             .zip(&model_noise)
             .map(|(s, m)| (s * s + 1.5 * m * m).sqrt())
             .collect();
-        let base_score = score("none", &base_grid, &meas, &s_eff, 0);
+        let base_score = score_grouped("none", &base_grid, &meas, &s_eff, 0, &group);
         let scores: Vec<Score> = plan
             .cands
             .iter()
             .zip(&grids)
-            .map(|(c, g)| score(c.0, g, &meas, &s_eff, 1))
+            .map(|(c, g)| score_grouped(c.0, g, &meas, &s_eff, 1, &group))
             .collect();
         let v = verdict(&base_score, &scores).map_or(0, |i| i + 1);
         let counted = d.hidden == 0 || max_effect > 3.0;
@@ -374,6 +490,9 @@ pub fn benchmark(
     shrink.sort_by(f64::total_cmp);
     Ok(Benchmark {
         tests: plan.tests.iter().map(|t| t.0).collect(),
+        observations: std::iter::once("final spread [mm]".to_string())
+            .chain(TIMES.iter().map(|t| format!("spread at {t} s [mm]")))
+            .collect(),
         counted: counted.len(),
         correct_rate: correct as f64 / counted.len().max(1) as f64,
         none_named_in_none_cases: out

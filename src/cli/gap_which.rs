@@ -13,25 +13,13 @@
 use super::batch::{run_all, Job};
 use scmflow::effects::Candidate;
 use scmflow::gap::candidates::{
-    base_from_fills, candidate_grid, least_squares, noise_gate, score, verdict, Score,
+    base_from_fills, candidate_grid, least_squares, noise_gate, score_grouped, verdict, Score,
 };
 use scmflow::gap::lab::LabTest;
+use scmflow::gap::observe::{observations, primary};
 use scmflow::gap::residuals::simulated;
 use serde::Serialize;
 use std::path::Path;
-
-/// The quantity each test is scored on: its spread, else its funnel time.
-pub fn primary(t: &LabTest) -> Option<(&'static str, f64, f64)> {
-    [
-        "spread_mm",
-        "mean_diameter_mm",
-        "d1_mm",
-        "funnel_time_s",
-        "r_m",
-    ]
-    .into_iter()
-    .find_map(|q| t.measured.get(q).map(|m| (q, m.value, m.sigma)))
-}
 
 /// The default candidates for lab data: the physical effects (thixotropy only when some test
 /// rests before the lift; without rest it does nothing).
@@ -62,6 +50,8 @@ pub struct CandidateReport {
 pub struct Which {
     /// `grid` or `recalibrate`.
     pub method: String,
+    /// What each row of the per-row arrays below is: a test's id (its end value), or the
+    /// test, quantity and time of a series point (grid method).
     pub tests: Vec<String>,
     pub quantities: Vec<String>,
     pub measured: Vec<f64>,
@@ -125,14 +115,7 @@ pub fn which(
     workers: usize,
     dir: &Path,
 ) -> anyhow::Result<Which> {
-    let prim: Vec<(&str, f64, f64)> = tests
-        .iter()
-        .map(|t| {
-            primary(t).ok_or_else(|| {
-                anyhow::anyhow!("test `{}` has no measured spread or funnel time", t.id)
-            })
-        })
-        .collect::<anyhow::Result<_>>()?;
+    let obs = observations(tests).map_err(|e| anyhow::anyhow!(e))?;
     anyhow::ensure!(
         tests.len() >= 3,
         "the candidate stage needs at least 3 tests (leave-one-out fits 2 parameters), got {}",
@@ -168,57 +151,73 @@ pub fn which(
         cands.len()
     );
     let runs = run_all(&jobs, workers, dir)?;
-    let vals: Vec<f64> = runs
-        .iter()
-        .zip(&jobs)
-        .enumerate()
-        .map(|(k, (c, j))| {
-            let t = if k < n_base {
-                k / (2 * nf)
-            } else {
-                ((k - n_base) / (2 * nf)) % nt
-            };
-            c.outcome
-                .as_ref()
-                .and_then(|o| simulated(o, prim[t].0))
-                .ok_or_else(|| anyhow::anyhow!("run {} failed: {:?}", j.key, c.error))
-        })
-        .collect::<anyhow::Result<_>>()?;
-    let (raw_base, model_noise) = base_from_fills(&fs, 2, &vals[..n_base]);
+    // Grid rows are the observations (a test's end value and its series points); `value(j, r)`
+    // is row r's simulated value in run j (a run of row r's test).
+    let value = |j: usize, r: usize| -> anyhow::Result<f64> {
+        runs[j]
+            .outcome
+            .as_ref()
+            .and_then(|o| obs[r].simulate(o))
+            .ok_or_else(|| {
+                anyhow::anyhow!(
+                    "run {} gives no {}: {:?}",
+                    jobs[j].key,
+                    obs[r].label(tests),
+                    runs[j].error
+                )
+            })
+    };
+    let group: Vec<usize> = obs.iter().map(|o| o.test).collect();
+    let mut flat = Vec::new();
+    for (r, o) in obs.iter().enumerate() {
+        for k in 0..nf {
+            for s in 0..2 {
+                flat.push(value((o.test * nf + k) * 2 + s, r)?);
+            }
+        }
+    }
+    let (raw_base, model_noise) = base_from_fills(&fs, 2, &flat);
     let (base_grid, _) = raw_base.smoothed(1, 33);
-    let meas: Vec<f64> = prim.iter().map(|p| p.1).collect();
-    let sigma: Vec<f64> = prim.iter().map(|p| p.2).collect();
+    let meas: Vec<f64> = obs.iter().map(|o| o.value).collect();
+    let sigma: Vec<f64> = obs.iter().map(|o| o.sigma).collect();
     let s_eff: Vec<f64> = sigma
         .iter()
         .zip(&model_noise)
         .map(|(s, m)| (s * s + 1.5 * m * m).sqrt())
         .collect();
-    let base = score("none", &base_grid, &meas, &s_eff, 0);
+    let base = score_grouped("none", &base_grid, &meas, &s_eff, 0, &group);
     let mut at = n_base;
     let mut reports = Vec::new();
     for c in cands {
-        let n = nt * 2 * nf;
-        let (g, scatter) =
-            candidate_grid(&c.grid, c.off, &raw_base, &vals[at..at + n]).smoothed(9, 33);
-        at += n;
+        let nv = c.grid.len() - 1;
+        let mut flat = Vec::new();
+        for (r, o) in obs.iter().enumerate() {
+            for vi in 0..nv {
+                for k in 0..nf {
+                    flat.push(value(at + (o.test * nv + vi) * nf + k, r)?);
+                }
+            }
+        }
+        at += nt * nv * nf;
+        let (g, scatter) = candidate_grid(&c.grid, c.off, &raw_base, &flat).smoothed(9, 33);
         reports.push(CandidateReport {
             name: c.name.into(),
             path: c.path.into(),
             unit: c.unit.into(),
             grid: c.grid.to_vec(),
-            score: score(c.name, &g, &meas, &s_eff, 1),
+            score: score_grouped(c.name, &g, &meas, &s_eff, 1, &group),
             surface_scatter: scatter,
         });
     }
     let scores: Vec<Score> = reports.iter().map(|r| r.score.clone()).collect();
     let v = verdict(&base, &scores);
-    let verdict_text = verdict_text(&base, &reports, v, nt);
+    let verdict_text = verdict_text(&base, &reports, v, obs.len());
     let before = base.loo_z.clone();
     let after = v.map_or(before.clone(), |k| scores[k].loo_z.clone());
     Ok(Which {
         method: "grid".into(),
-        tests: tests.iter().map(|t| t.id.clone()).collect(),
-        quantities: prim.iter().map(|p| p.0.to_string()).collect(),
+        tests: obs.iter().map(|o| o.label(tests)).collect(),
+        quantities: obs.iter().map(|o| o.quantity.clone()).collect(),
         measured: meas,
         sigma,
         model_noise,
@@ -227,7 +226,7 @@ pub fn which(
         base,
         candidates: reports,
         verdict: v.map(|k| scores[k].name.clone()),
-        explains: v.is_some_and(|k| scores[k].loo_chi2 <= noise_gate(tests.len())),
+        explains: v.is_some_and(|k| scores[k].loo_chi2 <= noise_gate(obs.len())),
         verdict_text,
         before,
         after,
@@ -481,7 +480,7 @@ fn verdict_text(base: &Score, reports: &[CandidateReport], v: Option<usize>, nt:
             )
         }
         None if base.loo_chi2 <= gate => format!(
-            "none: the re-calibrated base model predicts the left-out tests within noise (Σz² {:.1} ≤ {gate:.1}, the 95 % point for {nt} tests)",
+            "none: the re-calibrated base model predicts the left-out tests within noise (Σz² {:.1} ≤ {gate:.1}, the 95 % point for {nt} left-out values)",
             base.loo_chi2
         ),
         None => {

@@ -360,14 +360,27 @@ pub fn fit(g: &Grid, tests: &[usize], meas: &[f64], sigma: &[f64]) -> Fit {
 
 /// Leave-one-test-out: the z of each test predicted from a fit on the others.
 pub fn loo(g: &Grid, meas: &[f64], sigma: &[f64]) -> Vec<f64> {
+    let each: Vec<usize> = (0..meas.len()).collect();
+    loo_grouped(g, meas, sigma, &each)
+}
+
+/// Leave-one-test-out when a test gives several observations (the grid's rows; `group[r]` is
+/// the test of row r): all of a test's rows are left out together and predicted from a fit on
+/// the other tests. The z of every row.
+pub fn loo_grouped(g: &Grid, meas: &[f64], sigma: &[f64], group: &[usize]) -> Vec<f64> {
     let n = meas.len();
-    (0..n)
-        .map(|left| {
-            let others: Vec<usize> = (0..n).filter(|&t| t != left).collect();
-            let f = fit(g, &others, meas, sigma);
-            (g.predict(left, f.theta, f.fs) - meas[left]) / sigma[left]
-        })
-        .collect()
+    let mut z = vec![0.0; n];
+    let mut tests: Vec<usize> = group.to_vec();
+    tests.sort_unstable();
+    tests.dedup();
+    for left in tests {
+        let others: Vec<usize> = (0..n).filter(|&r| group[r] != left).collect();
+        let f = fit(g, &others, meas, sigma);
+        for r in (0..n).filter(|&r| group[r] == left) {
+            z[r] = (g.predict(r, f.theta, f.fs) - meas[r]) / sigma[r];
+        }
+    }
+    z
 }
 
 /// A candidate's score.
@@ -389,7 +402,21 @@ pub struct Score {
 
 /// Score a candidate (`extra` parameters beyond f_s).
 pub fn score(name: &str, g: &Grid, meas: &[f64], sigma: &[f64], extra: usize) -> Score {
-    let z = loo(g, meas, sigma);
+    let each: Vec<usize> = (0..meas.len()).collect();
+    score_grouped(name, g, meas, sigma, extra, &each)
+}
+
+/// As [`score`] with several observations per test ([`loo_grouped`]); the penalty counts
+/// observations (ln n_obs per extra parameter, as BIC).
+pub fn score_grouped(
+    name: &str,
+    g: &Grid,
+    meas: &[f64],
+    sigma: &[f64],
+    extra: usize,
+    group: &[usize],
+) -> Score {
+    let z = loo_grouped(g, meas, sigma, group);
     let chi2: f64 = z.iter().map(|x| x * x).sum();
     let n = meas.len() as f64;
     let penalty = extra as f64 * n.ln();
@@ -460,6 +487,54 @@ mod tests {
             .zip(c)
             .map(|(a, c)| a * fs.powf(-0.4) * (1.0 + c * th))
             .collect()
+    }
+
+    #[test]
+    fn grouped_leave_one_out_leaves_a_whole_test_out() {
+        // Six rows: three tests with two observations each.
+        let c = [0.0, 0.3, 0.6, 0.9, 1.2, 0.2];
+        let a6 = [1000.0, 1500.0, 2000.0, 1200.0, 1800.0, 900.0];
+        let g = Grid {
+            values: a6
+                .iter()
+                .zip(&c)
+                .map(|(a, c)| {
+                    [0.0, 1.0]
+                        .iter()
+                        .map(|th| {
+                            [20.0, 80.0, 320.0]
+                                .iter()
+                                .map(|f: &f64| a * f.powf(-0.4) * (1.0 + c * th))
+                                .collect()
+                        })
+                        .collect()
+                })
+                .collect(),
+            theta: vec![0.0, 1.0],
+            fs: vec![20.0, 80.0, 320.0],
+        };
+        let meas: Vec<f64> = (0..6)
+            .map(|r| g.predict(r, 0.4, 60.0) * (1.0 + 0.03 * r as f64))
+            .collect();
+        let sigma: Vec<f64> = meas.iter().map(|m| 0.05 * m).collect();
+        let group = [0, 0, 1, 1, 2, 2];
+        let z = loo_grouped(&g, &meas, &sigma, &group);
+        for left in 0..3 {
+            let others: Vec<usize> = (0..6).filter(|r| group[*r] != left).collect();
+            let f = fit(&g, &others, &meas, &sigma);
+            for r in (0..6).filter(|r| group[*r] == left) {
+                let want = (g.predict(r, f.theta, f.fs) - meas[r]) / sigma[r];
+                assert!((z[r] - want).abs() < 1e-12, "row {r}: {} vs {want}", z[r]);
+            }
+        }
+        // One observation per test is plain leave-one-out; the penalty counts observations.
+        let each: Vec<usize> = (0..6).collect();
+        assert_eq!(
+            loo_grouped(&g, &meas, &sigma, &each),
+            loo(&g, &meas, &sigma)
+        );
+        let s = score_grouped("c", &g, &meas, &sigma, 1, &group);
+        assert!((s.penalty - 6f64.ln()).abs() < 1e-12 && s.loo_z == z);
     }
 
     #[test]

@@ -16,7 +16,7 @@
 //! quantity = "spread_mm"                # spread_mm | discharged_mass_kg
 //! t_s = [0.5, 1.0, 2.0]
 //! value = [300.0, 420.0, 540.0]
-//! sigma = 15.0
+//! sigma = 15.0                          # or one per value: [15.0, 21.0, 27.0]
 //! ```
 
 use crate::scenario::{ApparatusConfig, Scenario};
@@ -44,8 +44,35 @@ pub struct Series {
     pub t_s: Vec<f64>,
     /// Values.
     pub value: Vec<f64>,
-    /// 1σ of each value.
-    pub sigma: f64,
+    /// 1σ: one for every value, or one per value.
+    pub sigma: SeriesSigma,
+}
+
+/// The 1σ of a series: one number for all its values, or a list with one per value.
+#[derive(Clone, Debug, PartialEq, Deserialize, serde::Serialize)]
+#[serde(untagged)]
+pub enum SeriesSigma {
+    /// The same σ for every value.
+    One(f64),
+    /// One σ per value.
+    Each(Vec<f64>),
+}
+
+impl SeriesSigma {
+    /// σ of value `k`.
+    pub fn at(&self, k: usize) -> f64 {
+        match self {
+            SeriesSigma::One(s) => *s,
+            SeriesSigma::Each(v) => v.get(k).copied().unwrap_or(f64::NAN),
+        }
+    }
+
+    fn all(&self) -> &[f64] {
+        match self {
+            SeriesSigma::One(s) => std::slice::from_ref(s),
+            SeriesSigma::Each(v) => v,
+        }
+    }
 }
 
 /// One test as written in the file.
@@ -280,10 +307,18 @@ impl LabData {
                         s.value.len()
                     )));
                 }
-                if !(s.sigma.is_finite() && s.sigma > 0.0) {
+                if let SeriesSigma::Each(v) = &s.sigma {
+                    if v.len() != s.value.len() {
+                        return Err(err(format!(
+                            "test `{id}`: series {k}: {} sigmas for {} values (give one sigma, or one per value)",
+                            v.len(),
+                            s.value.len()
+                        )));
+                    }
+                }
+                if let Some(bad) = s.sigma.all().iter().find(|x| !(x.is_finite() && **x > 0.0)) {
                     return Err(err(format!(
-                        "test `{id}`: series {k}: sigma must be > 0, got {}",
-                        s.sigma
+                        "test `{id}`: series {k}: sigma must be > 0, got {bad}"
                     )));
                 }
                 if s.t_s

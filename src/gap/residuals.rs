@@ -2,6 +2,7 @@
 //! the tests' descriptors.
 
 use super::lab::{LabTest, Measured};
+use crate::sim::History;
 use serde::Serialize;
 
 /// One residual.
@@ -23,6 +24,67 @@ pub struct Residual {
     pub relative: f64,
     /// The test was used for calibration.
     pub calibration: bool,
+    /// Time after release \[s\] of a series point; None for a test's end value.
+    pub t_s: Option<f64>,
+    /// Flow phase: `final` for an end value; for a series point `release` (the mould being
+    /// lifted or the gate opening, in the simulation), `flow` (free flow until the simulated
+    /// test ended) or `at_rest` (after it ended).
+    pub phase: &'static str,
+}
+
+/// Residuals of one test, quantity and flow phase taken together.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct PhaseSummary {
+    /// Test id.
+    pub test: String,
+    /// Quantity.
+    pub quantity: String,
+    /// Flow phase (as [`Residual::phase`]).
+    pub phase: &'static str,
+    /// Number of residuals.
+    pub n: usize,
+    /// Their mean z.
+    pub mean_z: f64,
+    /// Their RMS z.
+    pub rms_z: f64,
+}
+
+/// The residuals grouped by test, quantity and flow phase, in the order they first appear.
+pub fn by_phase(res: &[Residual]) -> Vec<PhaseSummary> {
+    let mut out: Vec<(PhaseSummary, f64)> = Vec::new();
+    for r in res {
+        let k = match out
+            .iter()
+            .position(|(p, _)| p.test == r.test && p.quantity == r.quantity && p.phase == r.phase)
+        {
+            Some(k) => k,
+            None => {
+                out.push((
+                    PhaseSummary {
+                        test: r.test.clone(),
+                        quantity: r.quantity.clone(),
+                        phase: r.phase,
+                        n: 0,
+                        mean_z: 0.0,
+                        rms_z: 0.0,
+                    },
+                    0.0,
+                ));
+                out.len() - 1
+            }
+        };
+        let (p, ss) = &mut out[k];
+        p.n += 1;
+        p.mean_z += r.z;
+        *ss += r.z * r.z;
+    }
+    out.into_iter()
+        .map(|(mut p, ss)| {
+            p.mean_z /= p.n as f64;
+            p.rms_z = (ss / p.n as f64).sqrt();
+            p
+        })
+        .collect()
 }
 
 /// The simulated value of `quantity` from a run's outcome (JSON as `scmflow run --json`).
@@ -46,24 +108,55 @@ pub fn simulated(outcome: &serde_json::Value, quantity: &str) -> Option<f64> {
     }
 }
 
-/// Residuals of one test.
+/// Residuals of one test: its end values, then the points of its time series that the run's
+/// history covers (a spread series is compared with the mean diameter; runs without a history,
+/// cached by older versions, give end values only).
 pub fn residuals(t: &LabTest, outcome: &serde_json::Value) -> Vec<Residual> {
-    t.measured
+    let one = |quantity: &str, value: f64, sigma: f64, s: f64, t_s, phase| Residual {
+        test: t.id.clone(),
+        quantity: quantity.into(),
+        measured: value,
+        sigma,
+        simulated: s,
+        z: (s - value) / sigma,
+        relative: s / value - 1.0,
+        calibration: t.calibration,
+        t_s,
+        phase,
+    };
+    let mut out: Vec<Residual> = t
+        .measured
         .iter()
         .filter_map(|(q, &Measured { value, sigma })| {
-            let s = simulated(outcome, q)?;
-            Some(Residual {
-                test: t.id.clone(),
-                quantity: q.clone(),
-                measured: value,
-                sigma,
-                simulated: s,
-                z: (s - value) / sigma,
-                relative: s / value - 1.0,
-                calibration: t.calibration,
-            })
+            Some(one(q, value, sigma, simulated(outcome, q)?, None, "final"))
         })
-        .collect()
+        .collect();
+    let history: Option<History> = outcome
+        .get("history")
+        .and_then(|h| serde_json::from_value(h.clone()).ok());
+    if let Some(h) = history {
+        for s in &t.series {
+            let wanted = match s.quantity.as_str() {
+                "spread_mm" => "mean_diameter_mm",
+                q => q,
+            };
+            if h.quantity != wanted {
+                continue;
+            }
+            for (k, (&ts, &v)) in s.t_s.iter().zip(&s.value).enumerate() {
+                let Some(sim) = h.at(ts) else { continue };
+                let phase = if ts < h.free_at_s.unwrap_or(f64::INFINITY) {
+                    "release"
+                } else if ts <= h.end_at_s {
+                    "flow"
+                } else {
+                    "at_rest"
+                };
+                out.push(one(&s.quantity, v, s.sigma.at(k), sim, Some(ts), phase));
+            }
+        }
+    }
+    out
 }
 
 /// Pearson correlation; None for fewer than 3 points or no spread.
@@ -99,7 +192,7 @@ pub fn correlations(tests: &[&LabTest], res: &[Residual], durations: &[f64]) -> 
     for (t, d) in tests.iter().zip(durations) {
         if let Some(r) = res
             .iter()
-            .find(|r| r.test == t.id && r.quantity == "spread_mm")
+            .find(|r| r.test == t.id && r.quantity == "spread_mm" && r.phase == "final")
         {
             let dd = &t.descriptors;
             let radius = 0.5 * r.measured / 1000.0;
