@@ -416,7 +416,7 @@ fn series_chart(res: &[Residual], f_s: f64) -> Option<Chart> {
 fn which_markdown(w: &super::gap_which::Which) -> String {
     let method = if w.method == "grid" {
         format!(
-            "Every candidate fitted with f_s by leave-one-test-out on a grid of {} DEM runs (f_s {} Pa; the base row with two fills, whose scatter is the model's own noise: {} per test). Score = Σ of the left-out z² + ln(n) per extra parameter; σ_eff = √(σ² + 1.5 σ_model²).",
+            "Every candidate fitted with f_s by leave-one-test-out (a test's observations left out together) on a grid of {} DEM runs (f_s {} Pa; the base row with two fills, whose scatter is the model's own noise: {} mm per observation), each observation's runs smoothed by a least-squares surface (the basis of least leave-one-run-out error). Score = Σ of the left-out z² + noise term + ln(n) per extra parameter (n observations); σ_eff = √(σ² + 1.5 σ_noise²), where a candidate's noise is the larger of the model's and its runs' scatter about its surface, and the noise term Σ ln(σ_c²/σ_eff²) is what that vagueness costs.",
             w.dem_runs,
             w.f_s_grid.iter().map(|f| format!("{f:.1}")).collect::<Vec<_>>().join(", "),
             w.model_noise.iter().map(|m| format!("{m:.1}")).collect::<Vec<_>>().join(", ")
@@ -429,14 +429,15 @@ fn which_markdown(w: &super::gap_which::Which) -> String {
         )
     };
     let mut md = format!(
-        "\n## Which effect\n\n{method}\n\n| model | left-out Σz² | penalty | score | fit |\n|---|---|---|---|---|\n| base (f_s only) | {:.1} | 0 | {:.1} | f_s = {:.1} Pa |\n",
+        "\n## Which effect\n\n{method}\n\n| model | left-out Σz² | noise term | penalty | score | fit |\n|---|---|---|---|---|---|\n| base (f_s only) | {:.1} | 0 | 0 | {:.1} | f_s = {:.1} Pa |\n",
         w.base.loo_chi2, w.base.score, w.base.fit.fs
     );
     for c in &w.candidates {
         md.push_str(&format!(
-            "| {} | {:.1} | {:.1} | {:.1} | {} = {:.4} {}, f_s = {:.1} Pa |\n",
+            "| {} | {:.1} | {:.1} | {:.1} | {:.1} | {} = {:.4} {}, f_s = {:.1} Pa |\n",
             c.name,
             c.score.loo_chi2,
+            c.score.noise_term,
             c.score.penalty,
             c.score.score,
             c.path,

@@ -1,24 +1,30 @@
 //! `scmflow gap benchmark [--cases N] [--seed S] [--quick] [--json]`: the diagnosis checked
 //! blind on synthetic lab data.
 //!
-//! Four small apparatus (a cone and three cylinders of H/D 0.5–3, quarter models of 600–950
+//! Five small apparatus (a cone and four cylinders of H/D 0.5–4, quarter models of 400–950
 //! elements) stand in for a lab programme. Each case draws a hidden effect (or none), a random
 //! strength and a random true f_s, runs the DEM with it on a fresh fill (its own seed, as a new
-//! batch in the lab), adds measurement noise at σ = 5 % of each spread, and hands the
-//! diagnosis only the noisy numbers. The synthetic lab measures the mean spread diameter over
-//! all directions (`mean_diameter_mm`; two axis rays of a quarter model scatter several times
-//! more). The diagnosis knows the candidates, not the truth: it fits
-//! each on a grid of DEM runs (parameter × f_s, shared by all cases and cached in `--runs`),
-//! smoothed by least squares, by leave-one-test-out, and names an effect or none. The model's
-//! own noise (the scatter of one run about the response) is measured from replicate fills of
-//! the base grid and weighed together with the measurement σ. Reported: the confusion matrix,
-//! the rate of correct verdicts and the shrink of the left-out residuals with the chosen effect.
+//! batch in the lab), adds measurement noise at σ = 5 % of each value, writes the lab file a
+//! lab would hand over (`cases/case-NN.toml`: tests, procedure, measured values with σ — not
+//! the effect, its strength or f_s) and diagnoses what it reads back. The synthetic lab reads
+//! off every test its final spread and the spread at [`TIMES`] after the lift starts (as from
+//! a video), each as the mean diameter over all directions (`mean_diameter_mm`; two axis rays
+//! of a quarter model scatter several times more). The diagnosis knows the candidates, not the
+//! truth: it fits each on a grid of DEM runs (parameter × f_s, shared by all cases and cached
+//! in `--runs`), smoothed by least squares, by leave-one-test-out (all of a test's
+//! observations left out together), and names an effect or none. The model's own noise (the
+//! scatter of one run about the response) is measured from replicate fills of the base grid
+//! and weighed together with the measurement σ. Reported: the confusion matrix, the rate of
+//! correct verdicts and the shrink of the left-out residuals with the chosen effect.
 //!
-//! `--quick` is the same with coarse elements (10 mm), three f_s values, two candidates and
-//! few cases: a smoke version that runs in the test suite in a couple of minutes.
+//! `--quick` is the same with coarse elements (10 mm), four tests, three f_s values, two
+//! candidates and few cases: a smoke version that runs in the test suite in a couple of minutes.
 
 use super::batch::{run_all, Job};
-use scmflow::gap::candidates::{base_from_fills, candidate_grid, score_grouped, verdict, Score};
+use scmflow::gap::candidates::{
+    base_from_fills, candidate_grid, candidate_noise, effective_sigma, score_grouped, score_noisy,
+    verdict, Score,
+};
 use scmflow::gap::lab::LabData;
 use scmflow::gap::observe::observations;
 use scmflow::gap::residuals::simulated;
@@ -36,12 +42,15 @@ const TESTS: [TestDef; 5] = [
     ("cylinder 40 x 160", 0.04, 0.04, 0.16),
 ];
 
-/// What the synthetic lab reads off every test: the spread (mean diameter) at these times
-/// after the lift starts [s] — the course of the flow, as a video gives it — and the final
-/// spread. An effect that moves every final spread alike is confounded with f_s; how fast the
-/// mortar gets there tells many of them apart (a slow lift, adhesion to the mould and slip on
-/// the plate each change the course differently from a weaker mortar).
-const TIMES: [f64; 2] = [0.3, 0.6];
+/// What the synthetic lab reads off every test: the final spread, and the spread (mean
+/// diameter) at these times after the lift starts [s] — the course of the flow, as a video
+/// gives it. An effect that moves every final spread alike is confounded with f_s; how fast
+/// the mortar gets there tells many of them apart (a slow lift, adhesion to the mould and
+/// slip on the plate each change the course differently from a weaker mortar). The times were
+/// chosen on the candidate grids alone (not on the cases): the part of each effect's
+/// signature that a change of f_s cannot mimic is largest for early times — by 0.6 s most
+/// spreads have arrested and the spread then is the final one (docs/gap.md).
+const TIMES: [f64; 3] = [0.1, 0.2, 0.3];
 
 /// The base model's lift speed [m/s] (the "lift_speed" candidate is a slower lab).
 const BASE_LIFT: f64 = 0.3;
@@ -226,6 +235,8 @@ impl Rng {
 
 #[derive(Serialize, Debug)]
 struct Case {
+    /// The lab file the diagnosis read (the hidden effect is not in it).
+    lab_file: String,
     hidden: String,
     strength: f64,
     true_f_s: f64,
@@ -290,8 +301,8 @@ pub fn benchmark(
     labels.extend(plan.cands.iter().map(|c| c.0.to_string()));
     // Draw the cases first, so every DEM run is known and one batch keeps the cores busy.
     let mut rng = Rng(seed ^ 0x5eed);
-    let drawn: Vec<Drawn> = (0..cases)
-        .map(|_| {
+    let drawn: Vec<Drawn> = (0..cases as u64)
+        .map(|k| {
             let hidden = (rng.next() * labels.len() as f64) as usize % labels.len();
             let true_fs = 70.0 + 100.0 * rng.next();
             let strength = if hidden == 0 {
@@ -302,7 +313,10 @@ pub fn benchmark(
                 let far = if off == th[0] { th[2] } else { th[0] };
                 off + (far - off) * (0.5 + 0.5 * rng.next())
             };
-            let noise = (0..nt * (TIMES.len() + 1)).map(|_| rng.normal()).collect();
+            // The measurement noise from the case's own stream: what the lab reads off a test
+            // (TIMES) does not change which cases are drawn.
+            let mut own = Rng((seed ^ 0x0b5e).wrapping_add(k.wrapping_mul(0x9e37_79b9_7f4a_7c15)));
+            let noise = (0..nt * (TIMES.len() + 1)).map(|_| own.normal()).collect();
             Drawn {
                 hidden,
                 true_fs,
@@ -408,13 +422,8 @@ pub fn benchmark(
             .map(|((t, s), e)| t + s * e)
             .collect();
         // The diagnosis sees only what the lab file says.
-        let (meas, sigma) = write_and_read_case(
-            &plan,
-            &cases_dir.join(format!("case-{k:02}.toml")),
-            k,
-            &meas,
-            &sigma,
-        )?;
+        let lab_file = cases_dir.join(format!("case-{k:02}.toml"));
+        let (meas, sigma) = write_and_read_case(&plan, &lab_file, k, &meas, &sigma)?;
         let max_effect = if d.hidden == 0 {
             0.0
         } else {
@@ -428,20 +437,18 @@ pub fn benchmark(
                 })
                 .fold(0.0, f64::max)
         };
-        // Measurement σ and the model's noise together: the measured value carries one run's
-        // scatter (the lab's "truth" is one fill) and the smoothed surface a fraction of it
-        // (taken as half: 1.5 σ_model² in all).
-        let s_eff: Vec<f64> = sigma
-            .iter()
-            .zip(&model_noise)
-            .map(|(s, m)| (s * s + 1.5 * m * m).sqrt())
-            .collect();
+        // Measurement σ and the model's noise together (`effective_sigma`); a candidate's own
+        // noise includes its runs' scatter about its surface.
+        let s_eff = effective_sigma(&sigma, &model_noise);
         let base_score = score_grouped("none", &base_grid, &meas, &s_eff, 0, &group);
         let scores: Vec<Score> = plan
             .cands
             .iter()
-            .zip(&grids)
-            .map(|(c, g)| score_grouped(c.0, g, &meas, &s_eff, 1, &group))
+            .zip(grids.iter().zip(&scatter))
+            .map(|(c, (g, sc))| {
+                let s_c = effective_sigma(&sigma, &candidate_noise(&model_noise, sc));
+                score_noisy(c.0, g, &meas, &s_c, &s_eff, 1, &group)
+            })
             .collect();
         let v = verdict(&base_score, &scores).map_or(0, |i| i + 1);
         let counted = d.hidden == 0 || max_effect > 3.0;
@@ -460,6 +467,7 @@ pub fn benchmark(
             if !counted { "not counted" } else if v == d.hidden { "correct" } else { "wrong" }
         );
         out.push(Case {
+            lab_file: lab_file.display().to_string(),
             hidden: labels[d.hidden].clone(),
             strength: d.strength,
             true_f_s: d.true_fs,

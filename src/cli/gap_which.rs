@@ -13,7 +13,8 @@
 use super::batch::{run_all, Job};
 use scmflow::effects::Candidate;
 use scmflow::gap::candidates::{
-    base_from_fills, candidate_grid, least_squares, noise_gate, score_grouped, verdict, Score,
+    base_from_fills, candidate_grid, candidate_noise, effective_sigma, least_squares, noise_gate,
+    score_grouped, score_noisy, verdict, Score,
 };
 use scmflow::gap::lab::LabTest;
 use scmflow::gap::observe::{observations, primary};
@@ -180,11 +181,7 @@ pub fn which(
     let (base_grid, _) = raw_base.smoothed(1, 33);
     let meas: Vec<f64> = obs.iter().map(|o| o.value).collect();
     let sigma: Vec<f64> = obs.iter().map(|o| o.sigma).collect();
-    let s_eff: Vec<f64> = sigma
-        .iter()
-        .zip(&model_noise)
-        .map(|(s, m)| (s * s + 1.5 * m * m).sqrt())
-        .collect();
+    let s_eff = effective_sigma(&sigma, &model_noise);
     let base = score_grouped("none", &base_grid, &meas, &s_eff, 0, &group);
     let mut at = n_base;
     let mut reports = Vec::new();
@@ -205,7 +202,15 @@ pub fn which(
             path: c.path.into(),
             unit: c.unit.into(),
             grid: c.grid.to_vec(),
-            score: score_grouped(c.name, &g, &meas, &s_eff, 1, &group),
+            score: score_noisy(
+                c.name,
+                &g,
+                &meas,
+                &effective_sigma(&sigma, &candidate_noise(&model_noise, &scatter)),
+                &s_eff,
+                1,
+                &group,
+            ),
             surface_scatter: scatter,
         });
     }
@@ -381,6 +386,7 @@ pub fn which_recalibrated(
         loo_z: z[0].clone(),
         loo_chi2: chi(&z[0]),
         penalty: 0.0,
+        noise_term: 0.0,
         score: chi(&z[0]),
         fit: zero_fit(f_cal[0], chi(&z[0])),
     };
@@ -412,6 +418,7 @@ pub fn which_recalibrated(
             name: c.name.into(),
             loo_chi2: chi(&loo),
             penalty,
+            noise_term: 0.0,
             score: chi(&loo) + penalty,
             loo_z: loo,
             fit: scmflow::gap::candidates::Fit {

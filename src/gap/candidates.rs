@@ -109,22 +109,44 @@ pub fn least_squares(rows: &[Vec<f64>], y: &[f64]) -> Option<Vec<f64>> {
 }
 
 impl Grid {
-    /// The regression basis at (θ, f_s): quadratic in ln f_s, and for a grid with several θ also
-    /// linear and quadratic in θ with a θ·ln f_s interaction. θ and ln f_s are mapped to
-    /// [0, 1] over the grid for conditioning.
-    fn basis(&self, theta: f64, fs: f64) -> Vec<f64> {
+    /// The regression basis at (θ, f_s), its first `terms` of 1, x, x², u, u·x, u², u²·x, u·x²,
+    /// u²·x² (x = ln f_s and u = θ mapped to [0, 1] over the grid, for conditioning): quadratic
+    /// in ln f_s (3 terms) for the base model; for a grid with several θ also quadratic in θ
+    /// with one interaction (6), with the two next interactions (8), or biquadratic (9).
+    fn basis(&self, theta: f64, fs: f64, terms: usize) -> Vec<f64> {
         let (l0, l1) = (self.fs[0].ln(), self.fs[self.fs.len() - 1].ln());
         let x = if l1 > l0 {
             (fs.ln() - l0) / (l1 - l0)
         } else {
             0.0
         };
+        let u = if self.theta.len() == 1 {
+            0.0
+        } else {
+            let (t0, t1) = (self.theta[0], self.theta[self.theta.len() - 1]);
+            (theta - t0) / (t1 - t0)
+        };
+        let all = [
+            1.0,
+            x,
+            x * x,
+            u,
+            u * x,
+            u * u,
+            u * u * x,
+            u * x * x,
+            u * u * x * x,
+        ];
+        all[..terms.min(all.len())].to_vec()
+    }
+
+    /// The bases [`Grid::smoothed`] chooses from (numbers of terms of [`Grid::basis`]).
+    fn bases(&self) -> &'static [usize] {
         if self.theta.len() == 1 {
-            return vec![1.0, x, x * x];
+            &[3]
+        } else {
+            &[6, 8, 9]
         }
-        let (t0, t1) = (self.theta[0], self.theta[self.theta.len() - 1]);
-        let u = (theta - t0) / (t1 - t0);
-        vec![1.0, x, x * x, u, u * x, u * u]
     }
 
     /// The grid with each test's response replaced by its least-squares surface (see
@@ -161,14 +183,55 @@ impl Grid {
             .values
             .iter()
             .map(|v| {
-                let mut rows = Vec::new();
+                let mut points = Vec::new();
                 let mut y = Vec::new();
                 for (i, th) in self.theta.iter().enumerate() {
                     for (k, f) in self.fs.iter().enumerate() {
-                        rows.push(self.basis(*th, *f));
+                        points.push((*th, *f));
                         y.push(v[i][k]);
                     }
                 }
+                // The basis with the smallest leave-one-run-out prediction error (PRESS) on
+                // these runs: a richer surface only where the runs ask for it.
+                let press = |terms: usize| -> Option<f64> {
+                    if y.len() < terms + 2 {
+                        return None;
+                    }
+                    let mut e = 0.0;
+                    for left in 0..y.len() {
+                        let (rows, ys): (Vec<Vec<f64>>, Vec<f64>) = points
+                            .iter()
+                            .zip(&y)
+                            .enumerate()
+                            .filter(|(i, _)| *i != left)
+                            .map(|(_, ((th, f), yi))| (self.basis(*th, *f, terms), *yi))
+                            .unzip();
+                        let c = least_squares(&rows, &ys)?;
+                        let (th, f) = points[left];
+                        let p: f64 = self
+                            .basis(th, f, terms)
+                            .iter()
+                            .zip(&c)
+                            .map(|(b, c)| b * c)
+                            .sum();
+                        e += (y[left] - p).powi(2);
+                    }
+                    Some(e)
+                };
+                let bases = self.bases();
+                let terms = if bases.len() == 1 {
+                    bases[0]
+                } else {
+                    bases
+                        .iter()
+                        .filter_map(|&t| press(t).map(|e| (t, e)))
+                        .min_by(|a, b| a.1.total_cmp(&b.1))
+                        .map_or(bases[0], |(t, _)| t)
+                };
+                let rows: Vec<Vec<f64>> = points
+                    .iter()
+                    .map(|(th, f)| self.basis(*th, *f, terms))
+                    .collect();
                 let p = rows[0].len();
                 let Some(c) = least_squares(&rows, &y) else {
                     // Too few runs for the surface: keep the runs themselves.
@@ -184,7 +247,11 @@ impl Grid {
                         .collect();
                 };
                 let eval = |th: f64, f: f64| -> f64 {
-                    self.basis(th, f).iter().zip(&c).map(|(b, c)| b * c).sum()
+                    self.basis(th, f, terms)
+                        .iter()
+                        .zip(&c)
+                        .map(|(b, c)| b * c)
+                        .sum()
                 };
                 let ss: f64 = rows
                     .iter()
@@ -394,7 +461,11 @@ pub struct Score {
     pub loo_chi2: f64,
     /// Penalty for its extra parameters (ln n per parameter, as BIC).
     pub penalty: f64,
-    /// loo_chi2 + penalty.
+    /// Σ ln(σ_c² / σ_ref²) over the observations: what a candidate whose own predictions
+    /// scatter more than the base model's (σ_c > σ_ref) pays for that vagueness (the rest of
+    /// −2 ln L of Gaussian residuals; 0 for the base model).
+    pub noise_term: f64,
+    /// loo_chi2 + noise_term + penalty.
     pub score: f64,
     /// The fit on all tests.
     pub fit: Fit,
@@ -425,10 +496,54 @@ pub fn score_grouped(
         name: name.into(),
         loo_chi2: chi2,
         penalty,
+        noise_term: 0.0,
         score: chi2 + penalty,
         fit: fit(g, &all, meas, sigma),
         loo_z: z,
     }
+}
+
+/// As [`score_grouped`] for a candidate whose predictions carry their own noise: z with
+/// `sigma` (≥ `reference`, the base model's σ), and the score with the noise term, so that
+/// scores stay comparable as −2 ln L of the left-out residuals (+ penalty).
+pub fn score_noisy(
+    name: &str,
+    g: &Grid,
+    meas: &[f64],
+    sigma: &[f64],
+    reference: &[f64],
+    extra: usize,
+    group: &[usize],
+) -> Score {
+    let mut s = score_grouped(name, g, meas, sigma, extra, group);
+    s.noise_term = sigma
+        .iter()
+        .zip(reference)
+        .map(|(a, b)| (a * a / (b * b)).ln())
+        .sum();
+    s.score += s.noise_term;
+    s
+}
+
+/// The σ a model's left-out residuals are weighed with: the measurement's σ and the model's
+/// own noise per observation, √(σ² + 1.5 noise²) — one run's scatter is in the measured value
+/// (a lab "truth" is one fill) and half as much again in the smoothed surface it is compared
+/// with. For the base model the noise is the scatter between replicate fills; for a candidate
+/// the larger of that and the scatter of its runs about its surface (an effect can make the
+/// flow itself more erratic — plate slip near its far end does — and then a lab value and the
+/// candidate's prediction are both less certain).
+pub fn effective_sigma(sigma: &[f64], noise: &[f64]) -> Vec<f64> {
+    sigma
+        .iter()
+        .zip(noise)
+        .map(|(s, m)| (s * s + 1.5 * m * m).sqrt())
+        .collect()
+}
+
+/// A candidate's noise per observation: the larger of the base model's (`model`) and the
+/// scatter of the candidate's runs about its surface (`surface`).
+pub fn candidate_noise(model: &[f64], surface: &[f64]) -> Vec<f64> {
+    model.iter().zip(surface).map(|(m, s)| m.max(*s)).collect()
 }
 
 /// The 95 % point of χ² with n degrees of freedom, ≈ n + 2√(2n): left-out residuals with a
@@ -535,6 +650,17 @@ mod tests {
         );
         let s = score_grouped("c", &g, &meas, &sigma, 1, &group);
         assert!((s.penalty - 6f64.ln()).abs() < 1e-12 && s.loo_z == z);
+        // A vaguer candidate (σ doubled) pays ln 4 per observation and has a quarter of the χ².
+        let wide: Vec<f64> = sigma.iter().map(|x| 2.0 * x).collect();
+        let v = score_noisy("c", &g, &meas, &wide, &sigma, 1, &group);
+        assert!((v.noise_term - 6.0 * 4f64.ln()).abs() < 1e-9);
+        assert!((v.loo_chi2 - 0.25 * s.loo_chi2).abs() < 1e-9 * s.loo_chi2.max(1.0));
+        assert!((v.score - (v.loo_chi2 + v.noise_term + v.penalty)).abs() < 1e-9);
+        assert_eq!(
+            effective_sigma(&[3.0], &[(16.0f64 / 1.5).sqrt()]),
+            vec![5.0]
+        );
+        assert_eq!(candidate_noise(&[1.0, 4.0], &[2.0, 3.0]), vec![2.0, 4.0]);
     }
 
     #[test]
@@ -637,6 +763,32 @@ mod noise_tests {
             least_squares(&[vec![1.0, 1.0], vec![1.0, 1.0]], &[1.0, 2.0]),
             None
         );
+    }
+
+    #[test]
+    fn the_surface_basis_is_chosen_by_leave_one_run_out_error() {
+        // A response whose effect grows with f_s as θ² (a u²·x term): the 6-term basis cannot
+        // follow it, the 8-term one can, and leave-one-run-out picks it.
+        let fs = vec![50.0, 70.0, 100.0, 140.0, 200.0];
+        let theta = vec![0.0, 0.5, 1.0];
+        let (l0, l1) = (f64::ln(50.0), f64::ln(200.0));
+        let truth = |th: f64, f: f64| {
+            let x = (f64::ln(f) - l0) / (l1 - l0);
+            300.0 - 60.0 * x + 5.0 * x * x + th * (-40.0 + 10.0 * x) + 90.0 * th * th * x
+        };
+        let values = vec![theta
+            .iter()
+            .map(|th| fs.iter().map(|f| truth(*th, *f)).collect())
+            .collect()];
+        let g = Grid { theta, fs, values };
+        let (s, scatter) = g.smoothed(9, 33);
+        assert!(scatter[0] < 1e-6, "{scatter:?}");
+        for (th, f) in [(0.25, 60.0), (0.75, 150.0), (1.0, 80.0)] {
+            assert!(
+                (s.predict(0, th, f) - truth(th, f)).abs() < 0.5,
+                "at {th}, {f}"
+            );
+        }
     }
 
     #[test]
