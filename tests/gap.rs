@@ -160,8 +160,8 @@ fn the_quick_benchmark_runs_blind_and_is_reproducible() {
     assert!((rate - correct as f64 / counted.max(1) as f64).abs() < 1e-12);
     for c in cases {
         assert!(labels.contains(&c["verdict"].as_str().unwrap()));
-        // Four tests, each with its final spread and the spread at two times.
-        assert_eq!(c["measured_mm"].as_array().unwrap().len(), 12);
+        // Four tests, each with its final spread and the spread at three times.
+        assert_eq!(c["measured_mm"].as_array().unwrap().len(), 16);
     }
     // The diagnosis read each case from a lab file that does not name the hidden effect.
     for k in 0..3 {
@@ -172,7 +172,7 @@ fn the_quick_benchmark_runs_blind_and_is_reproducible() {
         }
         let lab = scmflow::gap::lab::LabData::load(&p).unwrap();
         assert_eq!(lab.tests.len(), 4);
-        assert_eq!(lab.tests[0].series[0].t_s.len(), 2);
+        assert_eq!(lab.tests[0].series[0].t_s.len(), 3);
     }
     for m in v["model_noise_mm"].as_array().unwrap() {
         let m = m.as_f64().unwrap();
