@@ -14,7 +14,7 @@ use super::batch::{run_all, Job};
 use scmflow::effects::Candidate;
 use scmflow::gap::candidates::{
     base_from_fills, candidate_grid, candidate_noise, effective_sigma, least_squares, noise_gate,
-    score_grouped, score_noisy, verdict, Score,
+    score_grouped, score_noisy, verdict, Score, MARGIN_POSITIVE, MARGIN_STRONG,
 };
 use scmflow::gap::lab::LabTest;
 use scmflow::gap::observe::{observations, primary};
@@ -57,9 +57,10 @@ pub struct Which {
     pub quantities: Vec<String>,
     pub measured: Vec<f64>,
     pub sigma: Vec<f64>,
-    /// One run's scatter per test (two fills of the base grid).
+    /// One run's scatter per observation (two fills of the base grid).
     pub model_noise: Vec<f64>,
-    /// σ used in the scores: √(σ² + 1.5 σ_model²).
+    /// σ of the base model's score: √(σ² + 1.5 σ_model²) (a candidate's also counts its
+    /// runs' scatter about its surface, `effective_sigma`, `candidate_noise`).
     pub sigma_effective: Vec<f64>,
     pub f_s_grid: Vec<f64>,
     pub base: Score,
@@ -471,14 +472,21 @@ fn verdict_text(base: &Score, reports: &[CandidateReport], v: Option<usize>, nt:
         Some(k) if reports[k].score.loo_chi2 <= gate => {
             let s = &reports[k].score;
             format!(
-                "{} explains the gap: its left-out score {:.1} (Σz² {:.1} + penalty {:.1}) beats the re-calibrated base model's {:.1} by more than 4, and its left-out residuals are within noise (Σz² ≤ {gate:.1}); fitted {} = {:.4} {} with f_s = {:.1} Pa",
-                reports[k].name, s.score, s.loo_chi2, s.penalty, base.score,
+                "{} explains the gap: its left-out score {:.1} (Σz² {:.1} + noise term {:.1} + penalty {:.1}) beats the re-calibrated base model's {:.1} by {:.1} ({}), and its left-out residuals are within noise (Σz² ≤ {gate:.1}); fitted {} = {:.4} {} with f_s = {:.1} Pa",
+                reports[k].name, s.score, s.loo_chi2, s.noise_term, s.penalty, base.score,
+                base.score - s.score,
+                if base.loo_chi2 > gate {
+                    format!("more than {MARGIN_POSITIVE}, with the base model's left-out Σz² {:.1} beyond noise", base.loo_chi2)
+                } else {
+                    format!("more than {MARGIN_STRONG}, strong evidence although the base model's left-out Σz² {:.1} alone would pass as noise", base.loo_chi2)
+                },
                 reports[k].path, s.fit.theta, reports[k].unit, s.fit.fs
             )
         }
         Some(k) => {
             let s = &reports[k].score;
-            let rms = |v: &[f64]| (v.iter().map(|x| x * x).sum::<f64>() / v.len().max(1) as f64).sqrt();
+            let rms =
+                |v: &[f64]| (v.iter().map(|x| x * x).sum::<f64>() / v.len().max(1) as f64).sqrt();
             format!(
                 "no candidate explains the gap. The best, {}, improves the left-out score from {:.1} to {:.1} (left-out RMS z {:.1} -> {:.1}, {:.0} % smaller; fitted {} = {:.4} {} with f_s = {:.1} Pa), but its left-out residuals stay far beyond noise (Σz² {:.1} > {gate:.1}): it acts in the right direction, and the gap is mostly something else",
                 reports[k].name, base.score, s.score, rms(&base.loo_z), rms(&s.loo_z),
@@ -486,14 +494,23 @@ fn verdict_text(base: &Score, reports: &[CandidateReport], v: Option<usize>, nt:
                 reports[k].path, s.fit.theta, reports[k].unit, s.fit.fs, s.loo_chi2
             )
         }
-        None if base.loo_chi2 <= gate => format!(
-            "none: the re-calibrated base model predicts the left-out tests within noise (Σz² {:.1} ≤ {gate:.1}, the 95 % point for {nt} left-out values)",
-            base.loo_chi2
-        ),
-        None => {
-            let best = reports.iter().min_by(|a, b| a.score.score.total_cmp(&b.score.score));
+        None if base.loo_chi2 <= gate => {
+            let best = reports
+                .iter()
+                .min_by(|a, b| a.score.score.total_cmp(&b.score.score));
             format!(
-                "none of the candidates: the base model misses beyond noise (Σz² {:.1} > {gate:.1}) but no candidate's penalised left-out score beats its {:.1} by more than 4 (best: {})",
+                "none: the re-calibrated base model predicts the left-out tests within noise (Σz² {:.1} ≤ {gate:.1}, the 95 % point for {nt} left-out values) and no candidate beats its score {:.1} by more than {MARGIN_STRONG} (best: {})",
+                base.loo_chi2,
+                base.score,
+                best.map_or("-".into(), |b| format!("{} {:.1}", b.name, b.score.score))
+            )
+        }
+        None => {
+            let best = reports
+                .iter()
+                .min_by(|a, b| a.score.score.total_cmp(&b.score.score));
+            format!(
+                "none of the candidates: the base model misses beyond noise (Σz² {:.1} > {gate:.1}) but no candidate's penalised left-out score beats its {:.1} by more than {MARGIN_POSITIVE} (best: {})",
                 base.loo_chi2,
                 base.score,
                 best.map_or("-".into(), |b| format!("{} {:.1}", b.name, b.score.score))

@@ -553,19 +553,30 @@ pub fn noise_gate(n: usize) -> f64 {
     n + 2.0 * (2.0 * n).sqrt()
 }
 
-/// The verdict: the best candidate if the base model's left-out residuals exceed noise
-/// (Σ z² above the 95 % point of χ² with n degrees of freedom, ≈ n + 2√(2n)) and the
-/// candidate's penalised score beats the base model's by more than 4 (a clear improvement);
+/// Score margins of the verdict, on the scale of 2 ln(Bayes factor) that the scores'
+/// differences approximate (−2 ln L of the left-out residuals + a BIC penalty; Kass & Raftery,
+/// JASA 1995: 2–6 "positive", 6–10 "strong" evidence).
+pub const MARGIN_POSITIVE: f64 = 4.0;
+/// See [`MARGIN_POSITIVE`].
+pub const MARGIN_STRONG: f64 = 6.0;
+
+/// The verdict: the best candidate when its penalised score beats the base model's
+/// - by more than [`MARGIN_POSITIVE`] and the base model's left-out residuals exceed noise
+///   (Σ z² above the 95 % point of χ² with n degrees of freedom, ≈ n + 2√(2n)), or
+/// - by more than [`MARGIN_STRONG`], even when the base model passes that test: a χ² test of
+///   the fit is an omnibus test and weak against one specific alternative with many
+///   observations (a candidate that predicts the left-out tests e³ times more likely is
+///   evidence of its effect even when the base model's misfit looks like noise);
+///
 /// otherwise none.
 pub fn verdict(base: &Score, candidates: &[Score]) -> Option<usize> {
-    if base.loo_chi2 <= noise_gate(base.loo_z.len()) {
-        return None;
-    }
     let (k, best) = candidates
         .iter()
         .enumerate()
         .min_by(|a, b| a.1.score.total_cmp(&b.1.score))?;
-    (best.score + 4.0 < base.score).then_some(k)
+    let gain = base.score - best.score;
+    let misfit = base.loo_chi2 > noise_gate(base.loo_z.len());
+    ((misfit && gain > MARGIN_POSITIVE) || gain > MARGIN_STRONG).then_some(k)
 }
 
 #[cfg(test)]
@@ -602,6 +613,45 @@ mod tests {
             .zip(c)
             .map(|(a, c)| a * fs.powf(-0.4) * (1.0 + c * th))
             .collect()
+    }
+
+    #[test]
+    fn the_verdict_needs_positive_evidence_and_a_misfit_or_strong_evidence() {
+        let sc = |name: &str, chi2: f64, n: usize, penalty: f64| Score {
+            name: name.into(),
+            loo_z: vec![(chi2 / n as f64).sqrt(); n],
+            loo_chi2: chi2,
+            penalty,
+            noise_term: 0.0,
+            score: chi2 + penalty,
+            fit: Fit {
+                theta: 0.0,
+                fs: 100.0,
+                chi2,
+            },
+        };
+        let gate = noise_gate(20);
+        // Base beyond noise: a gain of 5 (> 4) names the candidate, 3 does not.
+        let base = sc("none", gate + 10.0, 20, 0.0);
+        assert_eq!(verdict(&base, &[sc("a", gate + 2.0, 20, 3.0)]), Some(0));
+        assert_eq!(verdict(&base, &[sc("a", gate + 4.0, 20, 3.0)]), None);
+        // Base within noise: only strong evidence (gain > 6) names it.
+        let base = sc("none", gate - 1.0, 20, 0.0);
+        assert_eq!(verdict(&base, &[sc("a", gate - 6.0, 20, 0.0)]), None);
+        assert_eq!(
+            verdict(
+                &base,
+                &[sc("a", gate - 10.0, 20, 3.0), sc("b", gate - 9.0, 20, 3.0)]
+            ),
+            None
+        );
+        assert_eq!(
+            verdict(
+                &base,
+                &[sc("a", gate - 9.0, 20, 1.0), sc("b", gate - 12.0, 20, 3.0)]
+            ),
+            Some(1)
+        );
     }
 
     #[test]
