@@ -390,7 +390,12 @@ pub fn run(a: GapArgs) -> anyhow::Result<ExitCode> {
 fn series_chart(res: &[Residual], f_s: f64) -> Option<Chart> {
     let mut series: Vec<Series> = Vec::new();
     for r in res.iter().filter(|r| r.t_s.is_some()) {
-        let label = format!("{} {}", r.test, r.quantity);
+        // The test alone for a spread (the common case; the legend stays short).
+        let label = if r.quantity == "spread_mm" {
+            r.test.clone()
+        } else {
+            format!("{} {}", r.test, r.quantity)
+        };
         let k = match series.iter().position(|s| s.label == label) {
             Some(k) => k,
             None => {
