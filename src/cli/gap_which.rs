@@ -468,6 +468,10 @@ pub fn which_recalibrated(
 
 fn verdict_text(base: &Score, reports: &[CandidateReport], v: Option<usize>, nt: usize) -> String {
     let gate = noise_gate(nt);
+    let best = reports
+        .iter()
+        .min_by(|a, b| a.score.score.total_cmp(&b.score.score))
+        .map_or("-".into(), |b| format!("{} {:.1}", b.name, b.score.score));
     match v {
         Some(k) if reports[k].score.loo_chi2 <= gate => {
             let s = &reports[k].score;
@@ -495,25 +499,19 @@ fn verdict_text(base: &Score, reports: &[CandidateReport], v: Option<usize>, nt:
             )
         }
         None if base.loo_chi2 <= gate => {
-            let best = reports
-                .iter()
-                .min_by(|a, b| a.score.score.total_cmp(&b.score.score));
             format!(
                 "none: the re-calibrated base model predicts the left-out tests within noise (Σz² {:.1} ≤ {gate:.1}, the 95 % point for {nt} left-out values) and no candidate beats its score {:.1} by more than {MARGIN_STRONG} (best: {})",
                 base.loo_chi2,
                 base.score,
-                best.map_or("-".into(), |b| format!("{} {:.1}", b.name, b.score.score))
+                best
             )
         }
         None => {
-            let best = reports
-                .iter()
-                .min_by(|a, b| a.score.score.total_cmp(&b.score.score));
             format!(
                 "none of the candidates: the base model misses beyond noise (Σz² {:.1} > {gate:.1}) but no candidate's penalised left-out score beats its {:.1} by more than {MARGIN_POSITIVE} (best: {})",
                 base.loo_chi2,
                 base.score,
-                best.map_or("-".into(), |b| format!("{} {:.1}", b.name, b.score.score))
+                best
             )
         }
     }
