@@ -183,6 +183,14 @@ fn gap_reports_residuals_and_refuses_bad_data() {
         "{md}"
     );
     assert!(dir.join("out/residuals-series.svg").exists());
+    // The residual table's header has as many columns as its rows.
+    let cols = |l: &str| l.matches('|').count();
+    let header = md
+        .lines()
+        .find(|l| l.starts_with("| test | quantity |"))
+        .unwrap();
+    let row = md.lines().find(|l| l.starts_with("| tall |")).unwrap();
+    assert_eq!(cols(header), cols(row), "{header}\n{row}");
     // Bad data.
     std::fs::write(&data, "[[test]]\nid = \"x\"\nscenario = \"pipe-3\"\n[test.measured]\nspread_mm = { value = 1.0, sigma = 0.0 }\n").unwrap();
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_scmflow"))

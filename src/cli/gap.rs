@@ -276,7 +276,7 @@ pub fn run(a: GapArgs) -> anyhow::Result<ExitCode> {
             std::fs::write(dir.join("residuals-series.svg"), c.to_svg())?;
         }
         let mut md = format!(
-            "# Gap report: {}\n\nBase model f_s = {f_s:.4} Pa, h = {} (calibrated on {}).\n\n![residuals](residuals.svg)\n\n| test | quantity | measured | sigma | simulated | z | relative |\n|---|---|---|---|---|---|---|\n",
+            "# Gap report: {}\n\nBase model f_s = {f_s:.4} Pa, h = {} (calibrated on {}).\n\n![residuals](residuals.svg)\n\n| test | quantity | t after release [s] | phase | measured | sigma | simulated | z | relative |\n|---|---|---|---|---|---|---|---|---|\n",
             lab.name,
             a.h,
             cal.iter().map(|t| t.id.as_str()).collect::<Vec<_>>().join(", ")
