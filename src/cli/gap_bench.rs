@@ -27,7 +27,7 @@ use scmflow::gap::candidates::{
 };
 use scmflow::gap::lab::LabData;
 use scmflow::gap::observe::observations;
-use scmflow::gap::residuals::simulated;
+use scmflow::gap::residuals::{history, series_at, simulated};
 use serde::Serialize;
 use std::path::Path;
 
@@ -51,6 +51,9 @@ const TESTS: [TestDef; 5] = [
 /// signature that a change of f_s cannot mimic is largest for early times — by 0.6 s most
 /// spreads have arrested and the spread then is the final one (docs/gap.md).
 const TIMES: [f64; 3] = [0.1, 0.2, 0.3];
+
+/// Observations per test: the final spread and the spread at each of [`TIMES`].
+const PER_TEST: usize = TIMES.len() + 1;
 
 /// The base model's lift speed [m/s] (the "lift_speed" candidate is a slower lab).
 const BASE_LIFT: f64 = 0.3;
@@ -155,10 +158,10 @@ impl Plan {
 /// A run's observations, in the order the lab data lists them (`gap::observe`): the final
 /// mean spread diameter, then the one at each of [`TIMES`] after the lift starts [mm].
 fn observe(o: &serde_json::Value) -> Option<Vec<f64>> {
-    let h: scmflow::sim::History = serde_json::from_value(o.get("history")?.clone()).ok()?;
+    let h = history(o)?;
     let mut v = vec![simulated(o, "mean_diameter_mm")?];
     for t in TIMES {
-        v.push(h.at(t)?);
+        v.push(series_at(&h, "spread_mm", t)?);
     }
     Some(v)
 }
@@ -173,7 +176,7 @@ fn write_and_read_case(
     meas: &[f64],
     sigma: &[f64],
 ) -> anyhow::Result<(Vec<f64>, Vec<f64>)> {
-    let nm = TIMES.len() + 1;
+    let nm = PER_TEST;
     let list = |v: &[f64]| {
         v.iter()
             .map(|x| format!("{x:?}"))
@@ -316,7 +319,7 @@ pub fn benchmark(
             // The measurement noise from the case's own stream: what the lab reads off a test
             // (TIMES) does not change which cases are drawn.
             let mut own = Rng((seed ^ 0x0b5e).wrapping_add(k.wrapping_mul(0x9e37_79b9_7f4a_7c15)));
-            let noise = (0..nt * (TIMES.len() + 1)).map(|_| own.normal()).collect();
+            let noise = (0..nt * PER_TEST).map(|_| own.normal()).collect();
             Drawn {
                 hidden,
                 true_fs,
@@ -359,7 +362,7 @@ pub fn benchmark(
         jobs.len() - n_grid
     );
     // Every run gives `nm` observations: the final spread, then the spread at each of TIMES.
-    let nm = TIMES.len() + 1;
+    let nm = PER_TEST;
     let obs: Vec<Vec<f64>> = run_all(&jobs, workers, dir)?
         .iter()
         .map(|c| {

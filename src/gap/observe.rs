@@ -8,8 +8,7 @@
 //! leave-one-test-out fits ([`crate::gap::candidates::loo_grouped`]).
 
 use super::lab::LabTest;
-use super::residuals::simulated;
-use crate::sim::History;
+use super::residuals::{history, series_at, simulated};
 
 /// One observation.
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
@@ -75,12 +74,7 @@ impl Observation {
         let Some(t) = self.t_s else {
             return simulated(outcome, &self.quantity);
         };
-        let h: History = serde_json::from_value(outcome.get("history")?.clone()).ok()?;
-        let wanted = match self.quantity.as_str() {
-            "spread_mm" => "mean_diameter_mm",
-            q => q,
-        };
-        (h.quantity == wanted).then(|| h.at(t)).flatten()
+        series_at(&history(outcome)?, &self.quantity, t)
     }
 
     /// A short label: the test's id, with the time for a series point.

@@ -108,6 +108,27 @@ pub fn simulated(outcome: &serde_json::Value, quantity: &str) -> Option<f64> {
     }
 }
 
+/// A run's history from its outcome (JSON as `scmflow run --json`); None for runs cached
+/// before histories were kept.
+pub fn history(outcome: &serde_json::Value) -> Option<History> {
+    serde_json::from_value(outcome.get("history")?.clone()).ok()
+}
+
+/// The simulated value of a measured series of `quantity` at `t` after release: a spread
+/// series is compared with the mean diameter, as a measured spread is. None when the history
+/// holds another quantity or does not reach back to `t`.
+pub fn series_at(h: &History, quantity: &str, t: f64) -> Option<f64> {
+    let wanted = match quantity {
+        "spread_mm" => "mean_diameter_mm",
+        q => q,
+    };
+    if h.quantity == wanted {
+        h.at(t)
+    } else {
+        None
+    }
+}
+
 /// Residuals of one test: its end values, then the points of its time series that the run's
 /// history covers (a spread series is compared with the mean diameter; runs without a history,
 /// cached by older versions, give end values only).
@@ -131,20 +152,12 @@ pub fn residuals(t: &LabTest, outcome: &serde_json::Value) -> Vec<Residual> {
             Some(one(q, value, sigma, simulated(outcome, q)?, None, "final"))
         })
         .collect();
-    let history: Option<History> = outcome
-        .get("history")
-        .and_then(|h| serde_json::from_value(h.clone()).ok());
-    if let Some(h) = history {
+    if let Some(h) = history(outcome) {
         for s in &t.series {
-            let wanted = match s.quantity.as_str() {
-                "spread_mm" => "mean_diameter_mm",
-                q => q,
-            };
-            if h.quantity != wanted {
-                continue;
-            }
             for (k, (&ts, &v)) in s.t_s.iter().zip(&s.value).enumerate() {
-                let Some(sim) = h.at(ts) else { continue };
+                let Some(sim) = series_at(&h, &s.quantity, ts) else {
+                    continue;
+                };
                 let phase = if ts < h.free_at_s.unwrap_or(f64::INFINITY) {
                     "release"
                 } else if ts <= h.end_at_s {
