@@ -32,4 +32,5 @@ pub mod report;
 pub mod scenario;
 pub mod service;
 pub mod sim;
+pub mod study;
 pub mod units;

@@ -699,25 +699,25 @@ impl Scenario {
     /// Apply `KEY=VALUE`: KEY is a dotted scenario path (`material.f_s`) or a catalogue name
     /// (`f_s`, `h`, `lift_speed`, `symmetry`, …); VALUE is a TOML value (a bare word is a string).
     pub fn apply_set(&mut self, assignment: &str) -> Result<(), ScenarioError> {
-        let (key, value) = assignment
-            .split_once('=')
-            .ok_or_else(|| ScenarioError::BadSet(format!("`{assignment}`: expected KEY=VALUE")))?;
-        let key = key.trim();
-        let value = value.trim();
+        let (key, value) = parse_assignment(assignment)?;
+        self.set(&key, value)
+    }
+
+    /// Set one value by dotted scenario path or catalogue name, and re-validate (the typed form
+    /// of [`Scenario::apply_set`]; a study's overrides use it). On error the scenario is left
+    /// as it was.
+    pub fn set(&mut self, key: &str, value: toml::Value) -> Result<(), ScenarioError> {
+        let shown = display_value(&value);
         let path = resolve_key(key).ok_or_else(|| {
             ScenarioError::BadSet(format!(
                 "`{key}`: unknown name; use a dotted scenario path or one of: {}",
                 short_names().join(", ")
             ))
         })?;
-        let parsed: toml::Value = match format!("v = {value}").parse::<toml::Table>() {
-            Ok(t) => t["v"].clone(),
-            Err(_) => toml::Value::String(value.to_string()),
-        };
-        if let toml::Value::Float(f) = parsed {
+        if let toml::Value::Float(f) = value {
             if !f.is_finite() {
                 return Err(ScenarioError::BadSet(format!(
-                    "{key}={value}: the value must be finite"
+                    "{key}={shown}: the value must be finite"
                 )));
             }
         }
@@ -733,7 +733,7 @@ impl Scenario {
         }
         // Integers where floats are expected are fine; serde converts.
         let last = parts[parts.len() - 1];
-        let old = t.insert(last.to_string(), parsed.clone());
+        let old = t.insert(last.to_string(), value);
         if let Err(e) = self.reparse(None) {
             // Restore, so the scenario stays usable.
             match old {
@@ -741,7 +741,7 @@ impl Scenario {
                 None => t_remove(&mut self.table, &parts),
             }
             let _ = self.reparse(None);
-            return Err(ScenarioError::BadSet(format!("{key}={value}: {e}")));
+            return Err(ScenarioError::BadSet(format!("{key}={shown}: {e}")));
         }
         Ok(())
     }
@@ -759,6 +759,36 @@ impl Scenario {
     /// The full scenario as TOML (after `--set`), every field explicit.
     pub fn to_toml(&self) -> String {
         toml::to_string(&self.config).expect("a config serialises")
+    }
+}
+
+/// Split `KEY=VALUE` into the key and its TOML value (a bare word is a string). User text
+/// (`--set`, a lab file's `set` list) is read once, here.
+pub fn parse_assignment(assignment: &str) -> Result<(String, toml::Value), ScenarioError> {
+    let (key, value) = assignment
+        .split_once('=')
+        .ok_or_else(|| ScenarioError::BadSet(format!("`{assignment}`: expected KEY=VALUE")))?;
+    let value = value.trim();
+    let parsed: toml::Value = match format!("v = {value}").parse::<toml::Table>() {
+        Ok(t) => t["v"].clone(),
+        Err(_) => toml::Value::String(value.to_string()),
+    };
+    Ok((key.trim().to_string(), parsed))
+}
+
+/// A value as a user would type it after `KEY=` (a plain word bare), for messages and
+/// manifests; [`parse_assignment`] reads it back.
+pub(crate) fn display_value(v: &toml::Value) -> String {
+    match v {
+        toml::Value::String(s)
+            if !s.is_empty()
+                && s.chars()
+                    .all(|c| c.is_ascii_alphanumeric() || "_-.".contains(c))
+                && format!("v = {s}").parse::<toml::Table>().is_err() =>
+        {
+            s.clone()
+        }
+        other => other.to_string(),
     }
 }
 

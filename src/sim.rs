@@ -101,8 +101,10 @@ pub enum EndReason {
     TimeLimit,
 }
 
-/// Summary of a finished run (the JSON of `scmflow run --json`).
-#[derive(Clone, Debug, PartialEq, Serialize)]
+/// Summary of a finished run (the JSON of `scmflow run --json`). It round-trips through serde:
+/// a study's cache stores it and the analyses read it back typed (fields added after a run was
+/// cached default to None).
+#[derive(Clone, Debug, PartialEq, Serialize, serde::Deserialize)]
 pub struct RunOutcome {
     /// Scenario name.
     pub scenario: String,
@@ -168,7 +170,7 @@ pub struct RunOutcome {
     /// Threads used.
     pub threads: usize,
     /// The run's course after release, decimated (none before release).
-    #[serde(skip_serializing_if = "Option::is_none")]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub history: Option<History>,
 }
 

@@ -1,9 +1,11 @@
 //! `scmflow calibrate --spread-mm D [--spread2-mm D2] [--funnel-time-s T] ...`: the paper's
 //! parameter selection (Fig. 11) on the DEM.
 
-use super::batch::{run_all_threads, Job};
+use super::progress::Log;
 use clap::Args;
 use scmflow::calibrate::{calibrate, gamma_of, CalibrationError, Targets};
+use scmflow::sim::RunOutcome;
+use scmflow::study::{Job, Override, Runner};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -110,39 +112,38 @@ pub fn run(a: CalibrateArgs) -> anyhow::Result<ExitCode> {
         "--ensemble must be >= 1, got {}",
         a.ensemble
     );
+    let extra = Override::parse_all(&a.set)?;
+    let (workers, per_run) = if a.ensemble > 1 {
+        (threads, 1)
+    } else {
+        (1, threads)
+    };
+    let runner = Runner::new(&dir, workers, &Log).with_threads(per_run);
     // One trial = `ensemble` runs differing by seed; returns each run's outcome and the wall time.
     let run_one = |scenario: &str,
                    kind: &str,
                    fs: f64,
                    h: f64|
-     -> Result<(Vec<serde_json::Value>, f64), CalibrationError> {
-        let jobs: Vec<Job> = (1..=a.ensemble)
+     -> Result<(Vec<RunOutcome>, f64), CalibrationError> {
+        let jobs: Vec<Job> = (1..=a.ensemble as u64)
             .map(|seed| {
-                let mut sets = a.set.clone();
-                sets.push(format!("f_s={fs}"));
-                sets.push(format!("h={h}"));
-                sets.push(format!("seed={seed}"));
-                Job {
-                    key: format!("{kind}-fs-{fs:.5}-h-{h:.5}-seed-{seed}"),
-                    scenario: scenario.to_string(),
-                    sets,
-                }
+                Job::new(format!("{kind}-fs-{fs:.5}-h-{h:.5}-seed-{seed}"), scenario)
+                    .with_all(extra.iter().cloned())
+                    .with(Override::Fs(fs))
+                    .with(Override::H(h))
+                    .with(Override::Seed(seed))
             })
             .collect();
-        let (workers, per_run) = if a.ensemble > 1 {
-            (threads, 1)
-        } else {
-            (1, threads)
-        };
         let t0 = std::time::Instant::now();
-        let r = run_all_threads(&jobs, workers, per_run, &dir)
+        let r = runner
+            .run(&jobs)
             .map_err(|e| CalibrationError::Run(e.to_string()))?;
         let mut outs = Vec::new();
-        for c in &r {
+        for c in r {
             if let Some(e) = &c.error {
                 return Err(CalibrationError::Run(e.clone()));
             }
-            outs.push(c.outcome.clone().unwrap_or_default());
+            outs.extend(c.outcome);
         }
         Ok((outs, t0.elapsed().as_secs_f64()))
     };
@@ -158,10 +159,7 @@ pub fn run(a: CalibrateArgs) -> anyhow::Result<ExitCode> {
     };
     let cone = |fs: f64, h: f64| {
         let (outs, w) = run_one(&a.cone, "cone", fs, h)?;
-        let g: Vec<f64> = outs
-            .iter()
-            .filter_map(|o| o.get("gamma_m").and_then(|v| v.as_f64()))
-            .collect();
+        let g: Vec<f64> = outs.iter().filter_map(|o| o.gamma_m).collect();
         if g.len() != outs.len() {
             return Err(CalibrationError::Run("a cone run gave no Γm".into()));
         }
@@ -180,20 +178,14 @@ pub fn run(a: CalibrateArgs) -> anyhow::Result<ExitCode> {
         let (outs, w) = run_one(&a.funnel, "funnel", fs, h)?;
         let mut t = Vec::new();
         for o in &outs {
-            if o.get("jammed").and_then(|v| v.as_bool()) == Some(true) {
+            if o.jammed == Some(true) {
                 return Err(CalibrationError::Run(format!(
                     "the funnel jammed at f_s = {fs}, h = {h}: no funnel time"
                 )));
             }
-            t.push(
-                o.get("funnel_time_s")
-                    .and_then(|v| v.as_f64())
-                    .ok_or_else(|| {
-                        CalibrationError::Run(format!(
-                            "the funnel did not empty at f_s = {fs}, h = {h}"
-                        ))
-                    })?,
-            );
+            t.push(o.funnel_time_s.ok_or_else(|| {
+                CalibrationError::Run(format!("the funnel did not empty at f_s = {fs}, h = {h}"))
+            })?);
         }
         let (m, sd) = mean_sd(&t);
         let spread = if t.len() > 1 {

@@ -1,13 +1,10 @@
 //! Command-line front end: one file per subcommand.
 
-mod batch;
 mod bench;
 mod bench_live;
 mod calibrate;
 mod fmu;
 mod gap;
-mod gap_bench;
-mod gap_which;
 mod progress;
 mod recording;
 mod reproduce;

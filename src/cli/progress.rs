@@ -49,3 +49,34 @@ impl Progress {
         }
     }
 }
+
+/// A study's progress as log lines on stderr (one per job started, cached or finished).
+pub struct Log;
+
+impl scmflow::study::Progress for Log {
+    fn cached(&self, done: usize, total: usize, key: &str) {
+        eprintln!("  [{:>3}/{total}] {key:<28} cached", done + 1);
+    }
+    fn started(&self, key: &str, elapsed: f64) {
+        eprintln!("  [start] {key:<28} ({elapsed:.0} s elapsed)");
+    }
+    fn finished(&self, done: usize, total: usize, c: &scmflow::study::Cached, seconds: f64) {
+        let what = match (&c.error, &c.outcome) {
+            (Some(e), _) => format!("FAILED: {e}"),
+            (_, Some(o)) => match (o.spread_mm, o.funnel_time_s) {
+                (Some([a, b]), _) => format!("spread {a:.0} x {b:.0} mm"),
+                (_, Some(t)) => format!("funnel t = {t:.2} s"),
+                _ => "done".into(),
+            },
+            _ => "done".into(),
+        };
+        eprintln!(
+            "  [{:>3}/{total}] {:<28} {what} in {seconds:.0} s",
+            done + 1,
+            c.key
+        );
+    }
+    fn note(&self, line: &str) {
+        eprintln!("{line}");
+    }
+}

@@ -9,9 +9,10 @@
 //! Every run is cached in `OUT/runs/` (resumable); `docs/reproduction.md`, `.json` and the
 //! figures are written at the end from whatever has been run.
 
-use super::batch::{run_all, Cached, Job};
+use super::progress::Log;
 use clap::Args;
 use scmflow::report::svg::{Chart, Series};
+use scmflow::study::{Cached, Job, Override, Runner};
 use serde_json::json;
 use std::fmt::Write as _;
 use std::path::PathBuf;
@@ -34,6 +35,9 @@ pub struct ReproduceArgs {
     /// Skip the f_s calibration on the mortar cone.
     #[arg(long)]
     pub no_calibration: bool,
+    /// Never run: every run must come from the cache (regenerate the report only).
+    #[arg(long)]
+    pub offline: bool,
     /// Extra `--set` applied to every run (e.g. lift_speed=0.3).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
@@ -53,38 +57,30 @@ fn gamma(d: f64) -> f64 {
 }
 
 struct Ctx<'a> {
-    dir: PathBuf,
-    jobs: usize,
-    extra: &'a [String],
+    runner: Runner<'a>,
+    extra: Vec<Override>,
 }
 
 impl Ctx<'_> {
-    fn job(&self, key: &str, scenario: &str, sets: &[String]) -> Job {
-        let mut all: Vec<String> = self.extra.to_vec();
-        all.extend(sets.iter().cloned());
-        Job {
-            key: key.to_string(),
-            scenario: scenario.to_string(),
-            sets: all,
-        }
+    fn job(&self, key: &str, scenario: &str, overrides: &[Override]) -> Job {
+        Job::new(key, scenario)
+            .with_all(self.extra.iter().cloned())
+            .with_all(overrides.iter().cloned())
     }
     fn run(&self, jobs: &[Job]) -> anyhow::Result<Vec<Cached>> {
-        run_all(jobs, self.jobs, &self.dir)
+        Ok(self.runner.run(jobs)?)
     }
+}
+
+/// A scenario value given by its text in this study's tables (`stiffness=area`).
+fn text(assignment: &str) -> Override {
+    Override::parse(assignment).expect("a valid assignment")
 }
 
 /// With f_s = 10 Pa the spread breaks up into elements that roll on without end; these runs stop
 /// at a fixed simulated time: 5 s for the cone, 8 s for the pipes (lifting a 600 mm pipe takes 4 s).
-fn paper_time(test: &str) -> String {
-    if test == "mortar-cone" {
-        "max_time=5".into()
-    } else {
-        "max_time=8".into()
-    }
-}
-
-fn fs_set(f: f64) -> String {
-    format!("f_s={f}")
+fn paper_time(test: &str) -> Override {
+    Override::number("max_time", if test == "mortar-cone" { 5.0 } else { 8.0 })
 }
 
 /// Calibrate f_s (h = 0.5) on the mortar cone: Γm falls with f_s; each round evaluates two
@@ -100,14 +96,20 @@ fn calibrate(
     let eval = |fs: &[f64], trials: &mut Vec<(f64, f64)>| -> anyhow::Result<Vec<Option<f64>>> {
         let jobs: Vec<Job> = fs
             .iter()
-            .map(|&f| ctx.job(&format!("calibrate-fs-{f:.4}"), "mortar-cone", &[fs_set(f)]))
+            .map(|&f| {
+                ctx.job(
+                    &format!("calibrate-fs-{f:.4}"),
+                    "mortar-cone",
+                    &[Override::Fs(f)],
+                )
+            })
             .collect();
         let r = ctx.run(&jobs)?;
         Ok(fs
             .iter()
             .zip(&r)
             .map(|(&f, c)| {
-                let g = c.f64("gamma_m");
+                let g = c.outcome.as_ref().and_then(|o| o.gamma_m);
                 if let Some(g) = g {
                     trials.push((f, g));
                 }
@@ -156,10 +158,11 @@ fn calibrate(
 }
 
 pub fn reproduce(a: ReproduceArgs) -> anyhow::Result<ExitCode> {
+    let mut runner = Runner::new(&a.out.join("runs"), a.jobs, &Log);
+    runner.offline = a.offline;
     let ctx = Ctx {
-        dir: a.out.join("runs"),
-        jobs: a.jobs,
-        extra: &a.set,
+        runner,
+        extra: Override::parse_all(&a.set)?,
     };
     let mut trials = Vec::new();
     let mut calibrated = None;
@@ -172,13 +175,17 @@ pub fn reproduce(a: ReproduceArgs) -> anyhow::Result<ExitCode> {
             let mut jobs: Vec<Job> = TABLE2
                 .iter()
                 .map(|(t, _, _)| {
-                    ctx.job(&format!("calibrated-{t}"), t, &[fs_set(fs), "h=0.5".into()])
+                    ctx.job(
+                        &format!("calibrated-{t}"),
+                        t,
+                        &[Override::Fs(fs), Override::H(0.5)],
+                    )
                 })
                 .collect();
             jobs.push(ctx.job(
                 "calibrated-mortar-funnel",
                 "mortar-funnel",
-                &[fs_set(fs), "h=0.5".into()],
+                &[Override::Fs(fs), Override::H(0.5)],
             ));
             predicted = ctx.run(&jobs)?;
         }
@@ -191,14 +198,14 @@ pub fn reproduce(a: ReproduceArgs) -> anyhow::Result<ExitCode> {
             ctx.job(
                 &format!("paper-{t}"),
                 t,
-                &[fs_set(10.0), "h=0.5".into(), paper_time(t)],
+                &[Override::Fs(10.0), Override::H(0.5), paper_time(t)],
             )
         })
         .collect();
     paper_jobs.push(ctx.job(
         "paper-mortar-funnel",
         "mortar-funnel",
-        &[fs_set(10.0), "h=0.5".into()],
+        &[Override::Fs(10.0), Override::H(0.5)],
     ));
     let paper = ctx.run(&paper_jobs)?;
 
@@ -211,7 +218,7 @@ pub fn reproduce(a: ReproduceArgs) -> anyhow::Result<ExitCode> {
                 jobs.push(ctx.job(
                     &format!("reading-{reading}-fs-{f}"),
                     "mortar-cone",
-                    &[format!("shear_dashpot={reading}"), fs_set(f)],
+                    &[text(&format!("shear_dashpot={reading}")), Override::Fs(f)],
                 ));
             }
         }
@@ -224,7 +231,7 @@ pub fn reproduce(a: ReproduceArgs) -> anyhow::Result<ExitCode> {
             ("symmetry-quarter", "symmetry=quarter"),
             ("dt-half", "dt_safety=0.05"),
         ] {
-            jobs.push(ctx.job(key, "mortar-cone", &[option.into(), fs_set(fs_c)]));
+            jobs.push(ctx.job(key, "mortar-cone", &[text(option), Override::Fs(fs_c)]));
         }
         let trend_fs = [fs_c / 2.0, fs_c, fs_c * 2.0];
         let trend_h = [0.2, 0.5, 0.8];
@@ -233,12 +240,12 @@ pub fn reproduce(a: ReproduceArgs) -> anyhow::Result<ExitCode> {
                 jobs.push(ctx.job(
                     &format!("trend-cone-fs-{f:.3}-h-{h}"),
                     "mortar-cone",
-                    &[fs_set(f), format!("h={h}")],
+                    &[Override::Fs(f), Override::H(h)],
                 ));
                 jobs.push(ctx.job(
                     &format!("trend-funnel-fs-{f:.3}-h-{h}"),
                     "mortar-funnel",
-                    &[fs_set(f), format!("h={h}")],
+                    &[Override::Fs(f), Override::H(h)],
                 ));
             }
         }
@@ -265,20 +272,21 @@ pub fn reproduce(a: ReproduceArgs) -> anyhow::Result<ExitCode> {
 
 fn test_row(c: &Cached, test: &str) -> serde_json::Value {
     let table = TABLE2.iter().find(|(t, _, _)| *t == test);
+    let o = c.outcome.as_ref();
     let mut v = json!({
         "test": test,
-        "elements": c.get("elements"),
-        "steps": c.get("steps"),
-        "wall_time_s": c.get("wall_time_s"),
-        "f_s_pa": c.get("f_s"),
-        "h": c.get("h"),
-        "end_reason": c.get("end_reason"),
-        "max_overlap_ratio": c.get("max_overlap_ratio"),
+        "elements": o.map(|o| o.elements),
+        "steps": o.map(|o| o.steps),
+        "wall_time_s": o.map(|o| o.wall_time_s),
+        "f_s_pa": o.map(|o| o.f_s),
+        "h": o.map(|o| o.h),
+        "end_reason": o.map(|o| o.end_reason),
+        "max_overlap_ratio": o.map(|o| o.max_overlap_ratio),
         "error": c.error,
     });
-    if let Some([d1, d2]) = c.spread() {
+    if let Some([d1, d2]) = o.and_then(|o| o.spread_mm) {
         v["spread_mm"] = json!([d1, d2]);
-        v["gamma_m"] = json!(c.f64("gamma_m"));
+        v["gamma_m"] = json!(o.and_then(|o| o.gamma_m));
         if let Some((_, meas, paper)) = table {
             let d = (d1 * d2).sqrt();
             v["measured_mm"] = json!(meas);
@@ -287,9 +295,9 @@ fn test_row(c: &Cached, test: &str) -> serde_json::Value {
         }
     }
     if test == "mortar-funnel" {
-        v["funnel_time_s"] = json!(c.f64("funnel_time_s"));
-        v["r_m"] = json!(c.f64("r_m"));
-        v["jammed"] = json!(c.get("jammed"));
+        v["funnel_time_s"] = json!(o.and_then(|o| o.funnel_time_s));
+        v["r_m"] = json!(o.and_then(|o| o.r_m));
+        v["jammed"] = json!(o.and_then(|o| o.jammed));
     }
     v
 }

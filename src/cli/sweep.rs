@@ -7,9 +7,10 @@
 //! builds the table and figures from whatever results are in `OUT/runs/`, from however many
 //! machines wrote them.
 
-use super::batch::{read_cached, run_all, Cached, Job};
+use super::progress::Log;
 use clap::Args;
 use scmflow::report::svg::{Chart, Series};
+use scmflow::study::{Cached, Job, Override, Runner};
 use std::fmt::Write as _;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -49,27 +50,26 @@ pub struct SweepArgs {
     pub merge: bool,
 }
 
-fn grid(a: &SweepArgs) -> Vec<Job> {
+/// The grid's jobs, with each one's (f_s, h).
+fn grid(a: &SweepArgs) -> anyhow::Result<Vec<(Job, f64, f64)>> {
+    let extra = Override::parse_all(&a.set)?;
     let mut jobs = Vec::new();
     for t in &a.tests {
         for &f in &a.fs {
             for &h in &a.h {
-                let mut sets = a.set.clone();
-                sets.push(format!("f_s={f}"));
-                sets.push(format!("h={h}"));
                 let name = std::path::Path::new(t)
                     .file_stem()
                     .and_then(|s| s.to_str())
                     .unwrap_or(t);
-                jobs.push(Job {
-                    key: format!("{name}-fs-{f}-h-{h}"),
-                    scenario: t.clone(),
-                    sets,
-                });
+                let job = Job::new(format!("{name}-fs-{f}-h-{h}"), t.clone())
+                    .with_all(extra.iter().cloned())
+                    .with(Override::Fs(f))
+                    .with(Override::H(h));
+                jobs.push((job, f, h));
             }
         }
     }
-    jobs
+    Ok(jobs)
 }
 
 pub fn run(a: SweepArgs) -> anyhow::Result<ExitCode> {
@@ -79,13 +79,15 @@ pub fn run(a: SweepArgs) -> anyhow::Result<ExitCode> {
     for &h in &a.h {
         scmflow::model::params::check_h("--h", h).map_err(anyhow::Error::msg)?;
     }
-    let jobs = grid(&a);
+    let points = grid(&a)?;
+    let jobs: Vec<Job> = points.iter().map(|p| p.0.clone()).collect();
     let dir = a.out.join("runs");
     std::fs::create_dir_all(&dir)?;
+    let runner = Runner::new(&dir, a.jobs, &Log);
     if a.manifest {
         let mut m = String::new();
         for (k, j) in jobs.iter().enumerate() {
-            let sets: Vec<String> = j.sets.iter().map(|s| format!("--set {s}")).collect();
+            let sets: Vec<String> = j.overrides.iter().map(|s| format!("--set {s}")).collect();
             let _ = writeln!(
                 m,
                 "{k}\t{}\tscmflow run {} {} --json",
@@ -118,52 +120,47 @@ pub fn run(a: SweepArgs) -> anyhow::Result<ExitCode> {
         return Ok(ExitCode::SUCCESS);
     }
     let results: Vec<Option<Cached>> = if a.merge {
-        jobs.iter().map(|j| read_cached(&dir, &j.key)).collect()
+        jobs.iter().map(|j| runner.cache().read(&j.key)).collect()
     } else if let Some(k) = a.index {
         anyhow::ensure!(
             k < jobs.len(),
             "--index {k} is beyond the grid's {} runs",
             jobs.len()
         );
-        run_all(&jobs[k..=k], 1, &dir)?;
+        Runner::new(&dir, 1, &Log).run(&jobs[k..=k])?;
         println!("ran grid point {k} ({})", jobs[k].key);
         return Ok(ExitCode::SUCCESS);
     } else {
-        run_all(&jobs, a.jobs, &dir)?
-            .into_iter()
-            .map(Some)
-            .collect()
+        runner.run(&jobs)?.into_iter().map(Some).collect()
     };
-    write_table(&a, &jobs, &results)?;
+    write_table(&a, &points, &results)?;
     Ok(ExitCode::SUCCESS)
 }
 
-/// The value of the last `KEY=VALUE` for `key` in a job's sets (NaN if absent).
-fn set_value(sets: &[String], key: &str) -> f64 {
-    sets.iter()
-        .rev()
-        .find_map(|s| s.strip_prefix(key).and_then(|r| r.strip_prefix('=')))
-        .and_then(|v| v.parse::<f64>().ok())
-        .unwrap_or(f64::NAN)
-}
-
-fn write_table(a: &SweepArgs, jobs: &[Job], results: &[Option<Cached>]) -> anyhow::Result<()> {
+fn write_table(
+    a: &SweepArgs,
+    points: &[(Job, f64, f64)],
+    results: &[Option<Cached>],
+) -> anyhow::Result<()> {
     let mut csv = String::from("test,f_s_pa,h,d1_mm,d2_mm,gamma_m,funnel_time_s,r_m,jammed,end_reason,elements,wall_time_s,error\n");
     let mut rows = Vec::new();
     let mut missing = 0;
-    for (j, r) in jobs.iter().zip(results) {
-        let f = set_value(&j.sets, "f_s");
-        let h = set_value(&j.sets, "h");
+    for ((j, f, h), r) in points.iter().zip(results) {
         let Some(c) = r else {
             missing += 1;
             continue;
         };
-        let sp = c.spread();
+        let out = c.outcome.as_ref();
+        let sp = out.and_then(|o| o.spread_mm);
+        let num = |pick: fn(&scmflow::sim::RunOutcome) -> Option<f64>| out.and_then(pick);
+        let (gamma, t_f, r_m) = (num(|o| o.gamma_m), num(|o| o.funnel_time_s), num(|o| o.r_m));
+        let wall = num(|o| Some(o.wall_time_s));
+        let end = out.map(|o| serde_json::to_value(o.end_reason).expect("serialises"));
         let row = serde_json::json!({
             "test": j.scenario, "f_s_pa": f, "h": h,
-            "spread_mm": sp, "gamma_m": c.f64("gamma_m"), "funnel_time_s": c.f64("funnel_time_s"),
-            "r_m": c.f64("r_m"), "jammed": c.get("jammed"), "end_reason": c.get("end_reason"),
-            "elements": c.get("elements"), "wall_time_s": c.f64("wall_time_s"), "error": c.error,
+            "spread_mm": sp, "gamma_m": gamma, "funnel_time_s": t_f,
+            "r_m": r_m, "jammed": out.map(|o| o.jammed), "end_reason": end,
+            "elements": out.map(|o| o.elements), "wall_time_s": wall, "error": c.error,
         });
         let o = |v: Option<f64>| v.map(|x| x.to_string()).unwrap_or_default();
         let _ = writeln!(
@@ -172,13 +169,15 @@ fn write_table(a: &SweepArgs, jobs: &[Job], results: &[Option<Cached>]) -> anyho
             j.scenario,
             o(sp.map(|s| s[0])),
             o(sp.map(|s| s[1])),
-            o(c.f64("gamma_m")),
-            o(c.f64("funnel_time_s")),
-            o(c.f64("r_m")),
-            c.get("jammed").map(|v| v.to_string()).unwrap_or_default(),
-            c.get("end_reason").and_then(|v| v.as_str()).unwrap_or(""),
-            c.get("elements").map(|v| v.to_string()).unwrap_or_default(),
-            o(c.f64("wall_time_s")),
+            o(gamma),
+            o(t_f),
+            o(r_m),
+            out.map_or(String::new(), |o| o
+                .jammed
+                .map_or("null".into(), |j| j.to_string())),
+            end.as_ref().and_then(|v| v.as_str()).unwrap_or(""),
+            out.map(|o| o.elements.to_string()).unwrap_or_default(),
+            o(wall),
             c.error.clone().unwrap_or_default().replace(',', ";"),
         );
         rows.push(row);

@@ -20,6 +20,7 @@
 //! ```
 
 use crate::scenario::{ApparatusConfig, Scenario};
+use crate::study::Override;
 use serde::Deserialize;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -135,8 +136,8 @@ pub struct LabTest {
     pub scenario: Scenario,
     /// The scenario as named (a built-in name or a file path).
     pub source: String,
-    /// The overrides, as `--set` assignments.
-    pub sets: Vec<String>,
+    /// The file's `set` list, read once into typed overrides (applied in order to `source`).
+    pub overrides: Vec<Override>,
     /// May be used for calibration.
     pub calibration: bool,
     /// Measured values by quantity.
@@ -252,9 +253,12 @@ impl LabData {
             };
             let mut sc =
                 Scenario::load(&name).map_err(|e| err(format!("test `{id}`: scenario: {e}")))?;
+            let mut overrides = Vec::with_capacity(t.set.len());
             for s in &t.set {
-                sc.apply_set(s)
+                let o = Override::parse(s)
+                    .and_then(|o| o.apply(&mut sc).map(|()| o))
                     .map_err(|e| err(format!("test `{id}`: set `{s}`: {e}")))?;
+                overrides.push(o);
             }
             if t.measured.is_empty() && t.series.is_empty() {
                 return Err(err(format!(
@@ -336,7 +340,7 @@ impl LabData {
                 id: t.id,
                 scenario: sc,
                 source: name,
-                sets: t.set,
+                overrides,
                 calibration: t.calibration,
                 measured: t.measured,
                 series: t.series,

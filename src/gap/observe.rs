@@ -8,7 +8,8 @@
 //! leave-one-test-out fits ([`crate::gap::candidates::loo_grouped`]).
 
 use super::lab::LabTest;
-use super::residuals::{history, series_at, simulated};
+use super::residuals::{series_at, simulated};
+use crate::sim::RunOutcome;
 
 /// One observation.
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
@@ -40,11 +41,11 @@ pub fn primary(t: &LabTest) -> Option<(&'static str, f64, f64)> {
 
 /// Every test's observations, test by test: the primary end value, then its series points in
 /// file order. A test without a measured end value is refused by name.
-pub fn observations(tests: &[&LabTest]) -> Result<Vec<Observation>, String> {
+pub fn observations(tests: &[&LabTest]) -> Result<Vec<Observation>, super::GapError> {
     let mut out = Vec::new();
     for (k, t) in tests.iter().enumerate() {
-        let (q, value, sigma) = primary(t)
-            .ok_or_else(|| format!("test `{}` has no measured spread or funnel time", t.id))?;
+        let (q, value, sigma) =
+            primary(t).ok_or_else(|| super::GapError::NoPrimary { test: t.id.clone() })?;
         out.push(Observation {
             test: k,
             quantity: q.into(),
@@ -68,13 +69,13 @@ pub fn observations(tests: &[&LabTest]) -> Result<Vec<Observation>, String> {
 }
 
 impl Observation {
-    /// The simulated counterpart from a run's outcome (JSON as `scmflow run --json`); None
-    /// when the run does not give it (a series point from a run without a history).
-    pub fn simulate(&self, outcome: &serde_json::Value) -> Option<f64> {
+    /// The simulated counterpart from a run's outcome; None when the run does not give it (a
+    /// series point from a run without a history).
+    pub fn simulate(&self, outcome: &RunOutcome) -> Option<f64> {
         let Some(t) = self.t_s else {
             return simulated(outcome, &self.quantity);
         };
-        series_at(&history(outcome)?, &self.quantity, t)
+        series_at(outcome.history.as_ref()?, &self.quantity, t)
     }
 
     /// A short label: the test's id, with the time for a series point.

@@ -2,7 +2,7 @@
 //! the tests' descriptors.
 
 use super::lab::{LabTest, Measured};
-use crate::sim::History;
+use crate::sim::{History, RunOutcome};
 use serde::Serialize;
 
 /// One residual.
@@ -87,31 +87,25 @@ pub fn by_phase(res: &[Residual]) -> Vec<PhaseSummary> {
         .collect()
 }
 
-/// The simulated value of `quantity` from a run's outcome (JSON as `scmflow run --json`).
+/// The simulated value of `quantity` from a run's outcome.
 ///
 /// A measured `spread_mm` (the operator's (d1 + d2) / 2) is compared with the run's mean
 /// diameter over all directions, the same quantity in expectation with far less scatter from
 /// run to run (a quarter model's d1 and d2 are two rays); runs cached before the mean
 /// diameter was reported fall back to (d1 + d2) / 2.
-pub fn simulated(outcome: &serde_json::Value, quantity: &str) -> Option<f64> {
-    let spread = |k: usize| outcome["spread_mm"].get(k).and_then(|v| v.as_f64());
+pub fn simulated(outcome: &RunOutcome, quantity: &str) -> Option<f64> {
+    let spread = outcome.spread_mm;
     match quantity {
-        "spread_mm" => outcome["mean_diameter_mm"]
-            .as_f64()
-            .or_else(|| Some(0.5 * (spread(0)? + spread(1)?))),
-        "d1_mm" => spread(0),
-        "d2_mm" => spread(1),
-        "mean_diameter_mm" => outcome["mean_diameter_mm"].as_f64(),
-        "funnel_time_s" => outcome["funnel_time_s"].as_f64(),
-        "r_m" => outcome["r_m"].as_f64(),
+        "spread_mm" => outcome
+            .mean_diameter_mm
+            .or_else(|| spread.map(|[a, b]| 0.5 * (a + b))),
+        "d1_mm" => spread.map(|s| s[0]),
+        "d2_mm" => spread.map(|s| s[1]),
+        "mean_diameter_mm" => outcome.mean_diameter_mm,
+        "funnel_time_s" => outcome.funnel_time_s,
+        "r_m" => outcome.r_m,
         _ => None,
     }
-}
-
-/// A run's history from its outcome (JSON as `scmflow run --json`); None for runs cached
-/// before histories were kept.
-pub fn history(outcome: &serde_json::Value) -> Option<History> {
-    serde_json::from_value(outcome.get("history")?.clone()).ok()
 }
 
 /// The simulated value of a measured series of `quantity` at `t` after release: a spread
@@ -132,7 +126,7 @@ pub fn series_at(h: &History, quantity: &str, t: f64) -> Option<f64> {
 /// Residuals of one test: its end values, then the points of its time series that the run's
 /// history covers (a spread series is compared with the mean diameter; runs without a history,
 /// cached by older versions, give end values only).
-pub fn residuals(t: &LabTest, outcome: &serde_json::Value) -> Vec<Residual> {
+pub fn residuals(t: &LabTest, outcome: &RunOutcome) -> Vec<Residual> {
     let one = |quantity: &str, value: f64, sigma: f64, s: f64, t_s, phase| Residual {
         test: t.id.clone(),
         quantity: quantity.into(),
@@ -152,10 +146,10 @@ pub fn residuals(t: &LabTest, outcome: &serde_json::Value) -> Vec<Residual> {
             Some(one(q, value, sigma, simulated(outcome, q)?, None, "final"))
         })
         .collect();
-    if let Some(h) = history(outcome) {
+    if let Some(h) = &outcome.history {
         for s in &t.series {
             for (k, (&ts, &v)) in s.t_s.iter().zip(&s.value).enumerate() {
-                let Some(sim) = series_at(&h, &s.quantity, ts) else {
+                let Some(sim) = series_at(h, &s.quantity, ts) else {
                     continue;
                 };
                 let phase = if ts < h.free_at_s.unwrap_or(f64::INFINITY) {
@@ -257,7 +251,15 @@ mod tests {
 
     #[test]
     fn simulated_values_come_from_the_outcome() {
-        let o = serde_json::json!({"spread_mm": [250.0, 240.0], "funnel_time_s": 1.6});
+        let o: RunOutcome = serde_json::from_value(serde_json::json!({
+            "scenario": "t", "symmetry": "quarter", "elements": 1, "steps": 1, "dt_s": 1e-5,
+            "sim_time_s": 1.0, "wall_time_s": 1.0, "steps_per_s": 1.0, "max_overlap_ratio": 0.0,
+            "max_overlap_ratio_before_release": 0.0, "end_reason": "arrested",
+            "fill_mass_kg": 1.0, "fill_ratio": 1.0, "removed": 0, "rebuilds": 0, "lost_bonds": 0,
+            "f_s": 10.0, "h": 0.5, "stiffness": "mm", "shear_dashpot": "inside_cap", "k_n": 1.0,
+            "threads": 1, "spread_mm": [250.0, 240.0], "funnel_time_s": 1.6
+        }))
+        .unwrap();
         assert_eq!(simulated(&o, "spread_mm"), Some(245.0));
         assert_eq!(simulated(&o, "d2_mm"), Some(240.0));
         assert_eq!(simulated(&o, "funnel_time_s"), Some(1.6));

@@ -10,17 +10,17 @@
 //! scored (`gap::candidates::score`, `verdict`). How far: the left-out residual of every test
 //! before (base model, re-calibrated without the effect) and after (the verdict's effect).
 
-use super::batch::{run_all, Job};
-use scmflow::effects::Candidate;
-use scmflow::gap::candidates::{
+use super::candidates::{
     base_from_fills, candidate_grid, candidate_noise, effective_sigma, least_squares, noise_gate,
-    score_grouped, score_noisy, verdict, Score, MARGIN_POSITIVE, MARGIN_STRONG,
+    score_grouped, score_noisy, verdict, Fit, Score, MARGIN_POSITIVE, MARGIN_STRONG,
 };
-use scmflow::gap::lab::LabTest;
-use scmflow::gap::observe::{observations, primary};
-use scmflow::gap::residuals::simulated;
+use super::lab::LabTest;
+use super::observe::{observations, primary};
+use super::residuals::simulated;
+use super::GapError;
+use crate::effects::Candidate;
+use crate::study::{Cached, Job, Override, Runner};
 use serde::Serialize;
-use std::path::Path;
 
 /// The default candidates for lab data: the physical effects (thixotropy only when some test
 /// rests before the lift; without rest it does nothing).
@@ -28,17 +28,22 @@ pub fn default_candidates(tests: &[&LabTest]) -> Vec<&'static Candidate> {
     let rest = tests
         .iter()
         .any(|t| t.scenario.config().procedure.rest_time > 0.0);
-    scmflow::effects::CANDIDATES
+    crate::effects::CANDIDATES
         .iter()
         .filter(|c| c.physical && (c.name != "thixotropy_buildup" || rest))
         .collect()
 }
 
+/// One candidate's result.
 #[derive(Serialize, Debug)]
 pub struct CandidateReport {
+    /// The effect's name.
     pub name: String,
+    /// Its parameter's scenario path.
     pub path: String,
+    /// The parameter's unit.
     pub unit: String,
+    /// The parameter values run (one of them "off").
     pub grid: Vec<f64>,
     /// Left-out score, penalty and fit on all tests.
     #[serde(flatten)]
@@ -47,6 +52,7 @@ pub struct CandidateReport {
     pub surface_scatter: Vec<f64>,
 }
 
+/// The which and how-far stages' result.
 #[derive(Serialize, Debug)]
 pub struct Which {
     /// `grid` or `recalibrate`.
@@ -54,57 +60,64 @@ pub struct Which {
     /// What each row of the per-row arrays below is: a test's id (its end value), or the
     /// test, quantity and time of a series point (grid method).
     pub tests: Vec<String>,
+    /// Each row's quantity.
     pub quantities: Vec<String>,
+    /// Each row's measured value.
     pub measured: Vec<f64>,
+    /// Each row's measurement σ.
     pub sigma: Vec<f64>,
     /// One run's scatter per observation (two fills of the base grid).
     pub model_noise: Vec<f64>,
     /// σ of the base model's score: √(σ² + 1.5 σ_model²) (a candidate's also counts its
     /// runs' scatter about its surface, `effective_sigma`, `candidate_noise`).
     pub sigma_effective: Vec<f64>,
+    /// The f_s values run \[Pa\] (grid), or each model's calibrated f_s (recalibrate).
     pub f_s_grid: Vec<f64>,
+    /// The base model's score (f_s alone).
     pub base: Score,
+    /// Every candidate's.
     pub candidates: Vec<CandidateReport>,
     /// The candidate named (the best, when it beats the base model clearly), or None.
     pub verdict: Option<String>,
     /// Whether the named candidate brings the left-out residuals within noise.
     pub explains: bool,
+    /// The verdict in words, with its margins.
     pub verdict_text: String,
-    /// Left-out z per test before (base model) and after (verdict's model; = before for none).
+    /// Left-out z per row before (base model) and after (verdict's model; = before for none).
     pub before: Vec<f64>,
+    /// See `before`.
     pub after: Vec<f64>,
+    /// DEM runs the stage used.
     pub dem_runs: usize,
 }
 
 /// The run of test `t` at f_s and h (with the file's `--set`s), on fill `seed`, with an effect
 /// set; the key names what differs from the test's own scenario (shared by every stage, so
 /// the cache serves them all).
-pub(super) fn job(
+pub fn job(
     t: &LabTest,
     fs: f64,
     h: f64,
     seed: u64,
-    extra: &[String],
+    extra: &[Override],
     eff: Option<(&str, f64)>,
 ) -> Job {
-    let mut sets: Vec<String> = t.sets.clone();
-    sets.extend(extra.iter().cloned());
-    sets.push(format!("f_s={fs}"));
-    sets.push(format!("h={h}"));
     let mut key = format!("gap-{}-fs-{fs:.6}-h-{h}", t.id);
+    let mut job = Job::new("", t.source.clone())
+        .with_all(t.overrides.iter().cloned())
+        .with_all(extra.iter().cloned())
+        .with(Override::Fs(fs))
+        .with(Override::H(h));
     if seed != 1 {
-        sets.push(format!("procedure.seed={seed}"));
+        job = job.with(Override::Seed(seed));
         key.push_str(&format!("-s{seed}"));
     }
     if let Some((p, v)) = eff {
-        sets.push(format!("{p}={v}"));
+        job = job.with(Override::number(p, v));
         key.push_str(&format!("-{p}-{v:.5}"));
     }
-    Job {
-        key,
-        scenario: t.source.clone(),
-        sets,
-    }
+    job.key = key;
+    job
 }
 
 /// Run the candidate stage around the calibrated `f_s`.
@@ -113,16 +126,16 @@ pub fn which(
     cands: &[&'static Candidate],
     f_s: f64,
     h: f64,
-    extra: &[String],
-    workers: usize,
-    dir: &Path,
-) -> anyhow::Result<Which> {
-    let obs = observations(tests).map_err(|e| anyhow::anyhow!(e))?;
-    anyhow::ensure!(
-        tests.len() >= 3,
-        "the candidate stage needs at least 3 tests (leave-one-out fits 2 parameters), got {}",
-        tests.len()
-    );
+    extra: &[Override],
+    runner: &Runner,
+) -> Result<Which, GapError> {
+    let obs = observations(tests)?;
+    if tests.len() < 3 {
+        return Err(GapError::Data(format!(
+            "the candidate stage needs at least 3 tests (leave-one-out fits 2 parameters), got {}",
+            tests.len()
+        )));
+    }
     let fs: Vec<f64> = [-2, -1, 0, 1, 2]
         .iter()
         .map(|k| f_s * 1.6f64.powi(*k))
@@ -147,26 +160,23 @@ pub fn which(
             }
         }
     }
-    eprintln!(
+    runner.progress.note(&format!(
         "gap: candidate stage, {} DEM runs ({} candidates x 2 strengths x {nf} f_s x {nt} tests, base with 2 fills)",
         jobs.len(),
         cands.len()
-    );
-    let runs = run_all(&jobs, workers, dir)?;
+    ));
+    let runs = runner.run(&jobs)?;
     // Grid rows are the observations (a test's end value and its series points); `value(j, r)`
     // is row r's simulated value in run j (a run of row r's test).
-    let value = |j: usize, r: usize| -> anyhow::Result<f64> {
+    let value = |j: usize, r: usize| -> Result<f64, GapError> {
         runs[j]
             .outcome
             .as_ref()
             .and_then(|o| obs[r].simulate(o))
-            .ok_or_else(|| {
-                anyhow::anyhow!(
-                    "run {} gives no {}: {:?}",
-                    jobs[j].key,
-                    obs[r].label(tests),
-                    runs[j].error
-                )
+            .ok_or_else(|| GapError::NoValue {
+                key: jobs[j].key.clone(),
+                what: obs[r].label(tests),
+                error: runs[j].error.clone(),
             })
     };
     let group: Vec<usize> = obs.iter().map(|o| o.test).collect();
@@ -256,22 +266,19 @@ pub fn which_recalibrated(
     cands: &[&'static Candidate],
     f0: f64,
     h: f64,
-    extra: &[String],
-    workers: usize,
-    dir: &Path,
-) -> anyhow::Result<Which> {
+    extra: &[Override],
+    runner: &Runner,
+) -> Result<Which, GapError> {
     let cal: Vec<&LabTest> = tests.iter().copied().filter(|t| t.calibration).collect();
     let pred: Vec<&LabTest> = tests.iter().copied().filter(|t| !t.calibration).collect();
-    anyhow::ensure!(
-        !cal.is_empty() && pred.len() >= 2,
-        "--which recalibrate needs calibration tests and at least 2 others, got {} and {}",
-        cal.len(),
-        pred.len()
-    );
-    let prim = |t: &LabTest| {
-        primary(t)
-            .ok_or_else(|| anyhow::anyhow!("test `{}` has no measured spread or funnel time", t.id))
-    };
+    if cal.is_empty() || pred.len() < 2 {
+        return Err(GapError::Data(format!(
+            "--which recalibrate needs calibration tests and at least 2 others, got {} and {}",
+            cal.len(),
+            pred.len()
+        )));
+    }
+    let prim = |t: &LabTest| primary(t).ok_or_else(|| GapError::NoPrimary { test: t.id.clone() });
     let far = |c: &Candidate| {
         if c.off == c.grid[0] {
             c.grid[2]
@@ -291,19 +298,23 @@ pub fn which_recalibrated(
             }
         }
     }
-    eprintln!(
+    runner.progress.note(&format!(
         "gap: candidate stage (recalibrate), {} calibration runs for {} models",
         jobs.len(),
         models.len()
-    );
-    let runs = run_all(&jobs, workers, dir)?;
-    let z_of = |t: &LabTest, c: &super::batch::Cached| -> anyhow::Result<f64> {
+    ));
+    let runs = runner.run(&jobs)?;
+    let z_of = |t: &LabTest, c: &Cached| -> Result<f64, GapError> {
         let (q, v, s) = prim(t)?;
         let y = c
             .outcome
             .as_ref()
             .and_then(|o| simulated(o, q))
-            .ok_or_else(|| anyhow::anyhow!("run {} failed: {:?}", c.key, c.error))?;
+            .ok_or_else(|| GapError::NoValue {
+                key: c.key.clone(),
+                what: q.to_string(),
+                error: c.error.clone(),
+            })?;
         Ok((y - v) / s)
     };
     let mut f_cal = Vec::new();
@@ -316,14 +327,14 @@ pub fn which_recalibrated(
                 .iter()
                 .zip(&runs[at..at + cal.len()])
                 .map(|(t, c)| z_of(t, c))
-                .sum::<anyhow::Result<f64>>()?
+                .sum::<Result<f64, GapError>>()?
                 / cal.len() as f64;
             let x = (f / f0).ln();
             rows.push(vec![1.0, x, x * x]);
             y.push(z);
         }
         let c = least_squares(&rows, &y)
-            .ok_or_else(|| anyhow::anyhow!("calibration: degenerate fit"))?;
+            .ok_or_else(|| GapError::Calibration("degenerate fit".into()))?;
         // The zero of the quadratic on the ladder (the first sign change from + to −), else
         // the ladder point closest to zero.
         let (x0, x1) = ((ladder[0] / f0).ln(), (ladder[4] / f0).ln());
@@ -339,23 +350,23 @@ pub fn which_recalibrated(
             let k = (0..y.len())
                 .min_by(|&a, &b| y[a].abs().total_cmp(&y[b].abs()))
                 .unwrap_or(2);
-            eprintln!(
+            runner.progress.note(&format!(
                 "gap: warning: the calibration of {} does not cross zero on {:.0}..{:.0} Pa; using the closest ladder point",
                 m.map_or("the base model", |m| m.0),
                 ladder[0],
                 ladder[4]
-            );
+            ));
             rows[k][1]
         });
         let f = f0 * x.exp();
-        eprintln!(
+        runner.progress.note(&format!(
             "gap: {} calibrated f_s = {f:.2} Pa (mean residuals on the ladder: {})",
             m.map_or("base model".to_string(), |m| format!("{} = {}", m.0, m.1)),
             y.iter()
                 .map(|z| format!("{z:+.1}"))
                 .collect::<Vec<_>>()
                 .join(", ")
-        );
+        ));
         f_cal.push(f);
     }
     let mut pjobs = Vec::new();
@@ -364,8 +375,10 @@ pub fn which_recalibrated(
             pjobs.push(job(t, *f, h, 1, extra, *m));
         }
     }
-    eprintln!("gap: {} prediction runs", pjobs.len());
-    let pruns = run_all(&pjobs, workers, dir)?;
+    runner
+        .progress
+        .note(&format!("gap: {} prediction runs", pjobs.len()));
+    let pruns = runner.run(&pjobs)?;
     let np = pred.len();
     // z[model][test]
     let z: Vec<Vec<f64>> = (0..models.len())
@@ -373,10 +386,10 @@ pub fn which_recalibrated(
             pred.iter()
                 .zip(&pruns[mi * np..(mi + 1) * np])
                 .map(|(t, c)| z_of(t, c))
-                .collect::<anyhow::Result<Vec<f64>>>()
+                .collect::<Result<Vec<f64>, GapError>>()
         })
-        .collect::<anyhow::Result<_>>()?;
-    let zero_fit = |fs: f64, chi2: f64| scmflow::gap::candidates::Fit {
+        .collect::<Result<_, GapError>>()?;
+    let zero_fit = |fs: f64, chi2: f64| Fit {
         theta: 0.0,
         fs,
         chi2,
@@ -422,7 +435,7 @@ pub fn which_recalibrated(
             noise_term: 0.0,
             score: chi(&loo) + penalty,
             loo_z: loo,
-            fit: scmflow::gap::candidates::Fit {
+            fit: Fit {
                 theta,
                 fs: (f_cal[0].ln() + u * (f_cal[ci + 1].ln() - f_cal[0].ln())).exp(),
                 chi2: c2,
@@ -445,7 +458,7 @@ pub fn which_recalibrated(
     let prim_all: Vec<(&str, f64, f64)> = pred
         .iter()
         .map(|t| prim(t))
-        .collect::<anyhow::Result<_>>()?;
+        .collect::<Result<_, GapError>>()?;
     Ok(Which {
         method: "recalibrate".into(),
         tests: pred.iter().map(|t| t.id.clone()).collect(),

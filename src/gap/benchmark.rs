@@ -20,14 +20,16 @@
 //! `--quick` is the same with coarse elements (10 mm), four tests, three f_s values, two
 //! candidates and few cases: a smoke version that runs in the test suite in a couple of minutes.
 
-use super::batch::{run_all, Job};
-use scmflow::gap::candidates::{
+use super::candidates::{
     base_from_fills, candidate_grid, candidate_noise, effective_sigma, score_grouped, score_noisy,
     verdict, Score,
 };
-use scmflow::gap::lab::LabData;
-use scmflow::gap::observe::observations;
-use scmflow::gap::residuals::{history, series_at, simulated};
+use super::lab::LabData;
+use super::observe::observations;
+use super::residuals::{series_at, simulated};
+use super::GapError;
+use crate::sim::RunOutcome;
+use crate::study::{Job, Override, Runner};
 use serde::Serialize;
 use std::path::Path;
 
@@ -91,7 +93,7 @@ struct Plan {
     base_seeds: u64,
     cands: &'static [CandDef],
     /// Extra settings (fidelity).
-    extra: Vec<String>,
+    extra: Vec<Override>,
     /// Cache-key prefix.
     prefix: &'static str,
 }
@@ -115,53 +117,51 @@ impl Plan {
             fs: vec![60.0, 120.0, 240.0],
             base_seeds: 2,
             cands: &CANDS[..2],
-            extra: vec!["material.radius=0.005".into()],
+            extra: vec![Override::number("material.radius", 0.005)],
             prefix: "b3q",
         }
     }
 
-    /// What the lab knows of test `t`: its apparatus, geometry and procedure (as `--set`s on
-    /// the `pipe-3` scenario).
-    fn lab_sets(&self, t: usize) -> Vec<String> {
+    /// What the lab knows of test `t`: its apparatus, geometry and procedure (overrides of
+    /// the `pipe-3` scenario; the lab file lists them as its `set`).
+    fn lab_overrides(&self, t: usize) -> Vec<Override> {
         let (_, db, dt, h) = self.tests[t];
         let mut s = vec![
-            format!("apparatus.bottom_diameter={db}"),
-            format!("apparatus.top_diameter={dt}"),
-            format!("apparatus.height={h}"),
-            "apparatus.plate_size=1.0".into(),
-            "procedure.settle_time=0.1".into(),
-            format!("procedure.lift_speed={BASE_LIFT}"),
-            "procedure.max_time=5.0".into(),
-            "h=0.5".into(),
+            Override::number("apparatus.bottom_diameter", db),
+            Override::number("apparatus.top_diameter", dt),
+            Override::number("apparatus.height", h),
+            Override::number("apparatus.plate_size", 1.0),
+            Override::number("procedure.settle_time", 0.1),
+            Override::number("procedure.lift_speed", BASE_LIFT),
+            Override::number("procedure.max_time", 5.0),
+            Override::H(0.5),
         ];
         s.extend(self.extra.iter().cloned());
         s
     }
 
     fn job(&self, t: usize, fs: f64, seed: u64, effect: Option<(&str, f64)>) -> Job {
-        let mut s = self.lab_sets(t);
-        s.push(format!("procedure.seed={seed}"));
-        s.push(format!("f_s={fs}"));
         let mut key = format!("{}-t{t}-fs-{fs:.3}-s{seed}", self.prefix);
+        let mut job = Job::new("", "pipe-3")
+            .with_all(self.lab_overrides(t))
+            .with(Override::Seed(seed))
+            .with(Override::Fs(fs));
         if let Some((path, v)) = effect {
-            s.push(format!("{path}={v}"));
+            job = job.with(Override::number(path, v));
             key.push_str(&format!("-{path}-{v:.4}"));
         }
-        Job {
-            key,
-            scenario: "pipe-3".into(),
-            sets: s,
-        }
+        job.key = key;
+        job
     }
 }
 
 /// A run's observations, in the order the lab data lists them (`gap::observe`): the final
 /// mean spread diameter, then the one at each of [`TIMES`] after the lift starts [mm].
-fn observe(o: &serde_json::Value) -> Option<Vec<f64>> {
-    let h = history(o)?;
+fn observe(o: &RunOutcome) -> Option<Vec<f64>> {
+    let h = o.history.as_ref()?;
     let mut v = vec![simulated(o, "mean_diameter_mm")?];
     for t in TIMES {
-        v.push(series_at(&h, "spread_mm", t)?);
+        v.push(series_at(h, "spread_mm", t)?);
     }
     Some(v)
 }
@@ -175,7 +175,7 @@ fn write_and_read_case(
     k: usize,
     meas: &[f64],
     sigma: &[f64],
-) -> anyhow::Result<(Vec<f64>, Vec<f64>)> {
+) -> Result<(Vec<f64>, Vec<f64>), GapError> {
     let nm = PER_TEST;
     let list = |v: &[f64]| {
         v.iter()
@@ -191,7 +191,7 @@ fn write_and_read_case(
         text.push_str(&format!(
             "\n[[test]]\nid = \"{}\"\nscenario = \"pipe-3\"\nset = [{}]\ncalibration = true\n[test.measured]\nspread_mm = {{ value = {:?}, sigma = {:?} }}\n[[test.series]]\nquantity = \"spread_mm\"\nt_s = [{}]\nvalue = [{}]\nsigma = [{}]\n",
             plan.tests[t].0.replace(' ', "_").replace('/', "-"),
-            plan.lab_sets(t)
+            plan.lab_overrides(t)
                 .iter()
                 .map(|s| format!("\"{s}\""))
                 .collect::<Vec<_>>()
@@ -203,17 +203,18 @@ fn write_and_read_case(
             list(&sg[1..]),
         ));
     }
-    std::fs::write(path, text)?;
+    std::fs::write(path, text).map_err(GapError::io(path))?;
     let lab = LabData::load(path)?;
-    let tests: Vec<&scmflow::gap::lab::LabTest> = lab.tests.iter().collect();
-    let obs = observations(&tests).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
-    anyhow::ensure!(
-        obs.len() == meas.len(),
-        "{}: {} observations, expected {}",
-        path.display(),
-        obs.len(),
-        meas.len()
-    );
+    let tests: Vec<&super::lab::LabTest> = lab.tests.iter().collect();
+    let obs = observations(&tests)?;
+    if obs.len() != meas.len() {
+        return Err(GapError::Data(format!(
+            "{}: {} observations, expected {}",
+            path.display(),
+            obs.len(),
+            meas.len()
+        )));
+    }
     Ok((
         obs.iter().map(|o| o.value).collect(),
         obs.iter().map(|o| o.sigma).collect(),
@@ -237,48 +238,69 @@ impl Rng {
 }
 
 #[derive(Serialize, Debug)]
-struct Case {
+/// One synthetic case and its verdict.
+pub struct Case {
     /// The lab file the diagnosis read (the hidden effect is not in it).
-    lab_file: String,
-    hidden: String,
-    strength: f64,
-    true_f_s: f64,
+    pub lab_file: String,
+    /// The hidden effect (`none` or a candidate's name).
+    pub hidden: String,
+    /// Its strength (the parameter's value).
+    pub strength: f64,
+    /// The true f_s \[Pa\].
+    pub true_f_s: f64,
     /// How far the hidden effect moves the most affected test, in measurement σ (from the
     /// smoothed response surfaces, so the model's own scatter does not inflate it).
-    max_effect_sigma: f64,
-    counted: bool,
-    verdict: String,
-    correct: bool,
-    measured_mm: Vec<f64>,
+    pub max_effect_sigma: f64,
+    /// Counted in the rate: a none-case, or an effect moving some observation by > 3σ.
+    pub counted: bool,
+    /// The diagnosis's verdict (a label).
+    pub verdict: String,
+    /// The verdict is the hidden effect.
+    pub correct: bool,
+    /// What the lab file says, test by test (final spread, then the series) \[mm\].
+    pub measured_mm: Vec<f64>,
     /// Left-out residuals (z) of the base model and of the verdict's model.
-    loo_z_before: Vec<f64>,
-    loo_z_after: Vec<f64>,
-    loo_rms_before: f64,
-    loo_rms_after: f64,
+    pub loo_z_before: Vec<f64>,
+    /// See `loo_z_before`.
+    pub loo_z_after: Vec<f64>,
+    /// RMS of `loo_z_before`.
+    pub loo_rms_before: f64,
+    /// RMS of `loo_z_after`.
+    pub loo_rms_after: f64,
     /// 1 − after / before of the left-out RMS (0 when the verdict is none).
-    shrink: f64,
-    scores: Vec<Score>,
+    pub shrink: f64,
+    /// The base model's score, then every candidate's.
+    pub scores: Vec<Score>,
 }
 
 #[derive(Serialize, Debug)]
+/// The benchmark's result (`benchmark.json`).
 pub struct Benchmark {
-    tests: Vec<&'static str>,
+    /// The synthetic tests.
+    pub tests: Vec<&'static str>,
     /// What each test gives, in the order of every per-observation array: the final spread,
     /// then the spread at these times after the lift starts.
-    observations: Vec<String>,
-    cases: Vec<Case>,
-    counted: usize,
-    correct_rate: f64,
-    none_named_in_none_cases: usize,
-    labels: Vec<String>,
+    pub observations: Vec<String>,
+    /// Every case.
+    pub cases: Vec<Case>,
+    /// Cases counted in the rate.
+    pub counted: usize,
+    /// Correct verdicts among the counted cases.
+    pub correct_rate: f64,
+    /// None-cases in which an effect was named (false alarms).
+    pub none_named_in_none_cases: usize,
+    /// `none`, then the candidates.
+    pub labels: Vec<String>,
     /// confusion[hidden][verdict] over the counted cases, in `labels` order.
-    confusion: Vec<Vec<usize>>,
-    median_shrink: f64,
+    pub confusion: Vec<Vec<usize>>,
+    /// Median shrink of the left-out RMS over the counted effect cases.
+    pub median_shrink: f64,
     /// One run's scatter about the response, per test, from the base grid's replicate fills.
-    model_noise_mm: Vec<f64>,
+    pub model_noise_mm: Vec<f64>,
     /// The runs' scatter about each candidate's smoothed surface, per candidate and test.
-    surface_scatter_mm: Vec<Vec<f64>>,
-    dem_runs: usize,
+    pub surface_scatter_mm: Vec<Vec<f64>>,
+    /// DEM runs of the whole benchmark.
+    pub dem_runs: usize,
 }
 
 struct Drawn {
@@ -288,15 +310,16 @@ struct Drawn {
     noise: Vec<f64>,
 }
 
+/// Run the benchmark: `cases` synthetic cases drawn from `seed` (`quick`: the small
+/// version), every DEM run through `runner`, each case's lab file written into `cases_dir`.
 pub fn benchmark(
     cases: usize,
     seed: u64,
     quick: bool,
-    workers: usize,
-    dir: &Path,
+    runner: &Runner,
     cases_dir: &Path,
-) -> anyhow::Result<Benchmark> {
-    std::fs::create_dir_all(cases_dir)?;
+) -> Result<Benchmark, GapError> {
+    std::fs::create_dir_all(cases_dir).map_err(GapError::io(cases_dir))?;
     let plan = if quick { Plan::quick() } else { Plan::full() };
     let nt = plan.tests.len();
     let nf = plan.fs.len();
@@ -353,25 +376,30 @@ pub fn benchmark(
             jobs.push(plan.job(t, d.true_fs, 1000 + k as u64, effect));
         }
     }
-    eprintln!(
+    runner.progress.note(&format!(
         "gap benchmark: {} DEM runs ({} base grid with {} fills per point, {} candidate grids, {} for {cases} cases)",
         jobs.len(),
         n_base,
         plan.base_seeds,
         n_grid - n_base,
         jobs.len() - n_grid
-    );
+    ));
     // Every run gives `nm` observations: the final spread, then the spread at each of TIMES.
     let nm = PER_TEST;
-    let obs: Vec<Vec<f64>> = run_all(&jobs, workers, dir)?
+    let obs: Vec<Vec<f64>> = runner
+        .run(&jobs)?
         .iter()
         .map(|c| {
             c.outcome
                 .as_ref()
                 .and_then(observe)
-                .ok_or_else(|| anyhow::anyhow!("run {} failed: {:?}", c.key, c.error))
+                .ok_or_else(|| GapError::NoValue {
+                    key: c.key.clone(),
+                    what: "final spread and spread series".into(),
+                    error: c.error.clone(),
+                })
         })
-        .collect::<anyhow::Result<_>>()?;
+        .collect::<Result<_, _>>()?;
     // Grid rows are observations, test by test (row r is test r / nm, observation r % nm).
     let nr = nt * nm;
     let group: Vec<usize> = (0..nr).map(|r| r / nm).collect();
@@ -403,13 +431,13 @@ pub fn benchmark(
         grids.push(g);
         scatter.push(s);
     }
-    eprintln!(
+    runner.progress.note(&format!(
         "gap benchmark: one run's scatter (replicate fills of the base grid), per test, final and at {TIMES:?} s: {:?} mm",
         model_noise
             .iter()
             .map(|m| (m * 10.0).round() / 10.0)
             .collect::<Vec<_>>()
-    );
+    ));
     let mut confusion = vec![vec![0usize; labels.len()]; labels.len()];
     let mut out = Vec::new();
     let rms = |z: &[f64]| (z.iter().map(|x| x * x).sum::<f64>() / z.len().max(1) as f64).sqrt();
@@ -464,11 +492,11 @@ pub fn benchmark(
             confusion[d.hidden][v] += 1;
         }
         let (before_rms, after_rms) = (rms(&base_score.loo_z), rms(&after));
-        eprintln!(
+        runner.progress.note(&format!(
             "  case {k:>2}: hidden {:<18} strength {:.3} f_s {:.1}: moves a test by {max_effect:.1} sigma; verdict {:<18} {} (left-out RMS {before_rms:.2} -> {after_rms:.2})",
             labels[d.hidden], d.strength, d.true_fs, labels[v],
             if !counted { "not counted" } else if v == d.hidden { "correct" } else { "wrong" }
-        );
+        ));
         out.push(Case {
             lab_file: lab_file.display().to_string(),
             hidden: labels[d.hidden].clone(),

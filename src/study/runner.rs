@@ -1,0 +1,154 @@
+//! Running a batch of jobs: parallel workers, threads per run, the cache, progress.
+
+use super::{Cache, Cached, Job, StudyError, RESULTS_REVISION};
+use crate::scenario::Scenario;
+use crate::sim::RunOutcome;
+use std::path::Path;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Mutex;
+use std::time::Instant;
+
+/// What a study reports as it goes; every method has a no-op default. `done` counts the jobs
+/// finished before this one (so the first is 0), `total` the batch.
+pub trait Progress: Sync {
+    /// A job's result came from the cache.
+    fn cached(&self, _done: usize, _total: usize, _key: &str) {}
+    /// A job started running, `elapsed` seconds after the batch began.
+    fn started(&self, _key: &str, _elapsed: f64) {}
+    /// A job finished running in `seconds`.
+    fn finished(&self, _done: usize, _total: usize, _result: &Cached, _seconds: f64) {}
+    /// A study's own line (a stage begins, a calibration trial, a warning).
+    fn note(&self, _line: &str) {}
+}
+
+/// Reports nothing.
+pub struct Quiet;
+impl Progress for Quiet {}
+
+/// Runs batches of jobs with results cached in one folder.
+pub struct Runner<'a> {
+    cache: Cache,
+    /// Runs at once.
+    pub workers: usize,
+    /// Threads per run (each run gets its own pool).
+    pub threads: usize,
+    /// Never run: a job not in the cache is an error (a re-analysis that must not compute).
+    pub offline: bool,
+    /// Where the batch reports.
+    pub progress: &'a dyn Progress,
+}
+
+impl<'a> Runner<'a> {
+    /// `workers` runs at once of one thread each, cached in `dir`.
+    pub fn new(dir: &Path, workers: usize, progress: &'a dyn Progress) -> Runner<'a> {
+        Runner {
+            cache: Cache::new(dir),
+            workers: workers.max(1),
+            threads: 1,
+            offline: false,
+            progress,
+        }
+    }
+
+    /// The same with `threads` threads per run (a sequential search uses every core).
+    pub fn with_threads(mut self, threads: usize) -> Runner<'a> {
+        self.threads = threads.max(1);
+        self
+    }
+
+    /// Its cache.
+    pub fn cache(&self) -> &Cache {
+        &self.cache
+    }
+
+    /// Run the jobs (those not cached) and return every result in job order. Every scenario
+    /// is loaded and validated first: a typo fails before hours of work. A run that fails is
+    /// a result too (its error is cached).
+    pub fn run(&self, jobs: &[Job]) -> Result<Vec<Cached>, StudyError> {
+        let scenarios: Vec<Scenario> = jobs
+            .iter()
+            .map(|j| {
+                j.scenario().map_err(|source| StudyError::Scenario {
+                    key: j.key.clone(),
+                    source,
+                })
+            })
+            .collect::<Result<_, _>>()?;
+        let next = AtomicUsize::new(0);
+        let done = AtomicUsize::new(0);
+        let results: Mutex<Vec<Option<Result<Cached, StudyError>>>> =
+            Mutex::new((0..jobs.len()).map(|_| None).collect());
+        let start = Instant::now();
+        let total = jobs.len();
+        std::thread::scope(|s| {
+            for _ in 0..self.workers.min(total.max(1)) {
+                s.spawn(|| loop {
+                    let k = next.fetch_add(1, Ordering::SeqCst);
+                    if k >= total {
+                        break;
+                    }
+                    let r = self.one(&jobs[k], &scenarios[k], &done, total, start);
+                    done.fetch_add(1, Ordering::SeqCst);
+                    results.lock().expect("not poisoned")[k] = Some(r);
+                });
+            }
+        });
+        results
+            .into_inner()
+            .expect("not poisoned")
+            .into_iter()
+            .map(|c| c.expect("every job ran"))
+            .collect()
+    }
+
+    fn one(
+        &self,
+        job: &Job,
+        sc: &Scenario,
+        done: &AtomicUsize,
+        total: usize,
+        start: Instant,
+    ) -> Result<Cached, StudyError> {
+        let toml = sc.to_toml();
+        if let Some(c) = self.cache.lookup(&job.key, &toml) {
+            self.progress
+                .cached(done.load(Ordering::SeqCst), total, &job.key);
+            return Ok(c);
+        }
+        if self.offline {
+            return Err(StudyError::NotCached {
+                key: job.key.clone(),
+                dir: self.cache.dir().to_path_buf(),
+            });
+        }
+        self.progress
+            .started(&job.key, start.elapsed().as_secs_f64());
+        let t0 = Instant::now();
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(self.threads)
+            .build()
+            .expect("a thread pool");
+        let r: Result<RunOutcome, String> =
+            pool.install(|| crate::cosim::run_scenario(sc).map_err(|e| e.to_string()));
+        let (outcome, error) = match r {
+            Ok(o) => (Some(o), None),
+            Err(e) => (None, Some(e)),
+        };
+        let c = Cached {
+            key: job.key.clone(),
+            revision: RESULTS_REVISION,
+            version: env!("CARGO_PKG_VERSION").to_string(),
+            scenario_toml: toml,
+            outcome,
+            error,
+        };
+        self.cache.write(&c)?;
+        self.progress.finished(
+            done.load(Ordering::SeqCst),
+            total,
+            &c,
+            t0.elapsed().as_secs_f64(),
+        );
+        Ok(c)
+    }
+}
