@@ -1,6 +1,11 @@
-//! The gap diagnosis end to end on small DEM models: the candidate and how-far stages of
-//! `scmflow gap DATA`, and the small (`--quick`) version of `scmflow gap benchmark`.
+//! The gap diagnosis end to end on small DEM models: the candidate and how-far stages driven
+//! from the library (`scmflow::gap::diagnose`) and checked against `scmflow gap DATA`, and the
+//! small (`--quick`) version of `scmflow gap benchmark`.
 
+use scmflow::gap::lab::LabData;
+use scmflow::gap::pipeline::{Candidates, Options};
+use scmflow::gap::{diagnose, report};
+use scmflow::study::{Quiet, Runner};
 use std::process::Command;
 
 fn gap(args: &[&str]) -> serde_json::Value {
@@ -48,18 +53,29 @@ fn the_candidate_stage_scores_every_candidate_and_reports_before_and_after() {
     std::fs::write(&data, text).unwrap();
     let runs = dir.join("runs");
     let out = dir.join("out");
-    let v = gap(&[
+    // The diagnosis from the library, as another program would call it.
+    let lab = LabData::load(&data).unwrap();
+    let options = Options {
+        f_s: Some(80.0),
+        candidates: Candidates::from_names(&["plate_slip".to_string()]).unwrap(),
+        ..Options::default()
+    };
+    let d = diagnose(&lab, &options, &Runner::new(&runs, 2, &Quiet)).unwrap();
+    report::write(&d, &out).unwrap();
+    let v = report::json(&d);
+    // The binary prints the same report, from the same (now cached) runs.
+    let cli = gap(&[
         data.to_str().unwrap(),
         "--f-s",
         "80",
         "--candidates",
         "plate_slip",
         "--json",
+        "--offline",
         "--runs",
         runs.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
     ]);
+    assert_eq!(cli, v, "the binary's report differs from the library's");
     let c = &v["candidates"];
     assert_eq!(
         c["dem_runs"], 60,
@@ -113,7 +129,8 @@ fn the_candidate_stage_scores_every_candidate_and_reports_before_and_after() {
     );
 }
 
-/// The small benchmark: blind diagnosis of synthetic cases on coarse models. The JSON is
+/// The small benchmark: blind diagnosis of synthetic cases on coarse models, each case's lab
+/// file read back and diagnosed by the same pipeline as `scmflow gap DATA`. The JSON is
 /// consistent (confusion matrix over the counted cases, the rate from it, every verdict a
 /// label), and analysing the cached runs again gives the same bytes.
 #[test]
@@ -138,10 +155,19 @@ fn the_quick_benchmark_runs_blind_and_is_reproducible() {
         .iter()
         .map(|l| l.as_str().unwrap())
         .collect();
-    assert_eq!(labels, ["none", "rolling_resistance", "plate_slip"]);
+    assert_eq!(
+        labels,
+        ["none", "rolling_resistance", "plate_slip", "viscous_shear"]
+    );
+    let verdicts: Vec<&str> = v["verdict_labels"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|l| l.as_str().unwrap())
+        .collect();
+    assert_eq!(verdicts.last(), Some(&"unexplained"));
     let cases = v["cases"].as_array().unwrap();
     assert_eq!(cases.len(), 3);
-    assert_eq!(v["dem_runs"], 24 + 48 + 12);
     let counted = cases.iter().filter(|c| c["counted"] == true).count();
     assert_eq!(v["counted"], counted);
     let total: u64 = v["confusion"]
@@ -154,29 +180,32 @@ fn the_quick_benchmark_runs_blind_and_is_reproducible() {
     assert_eq!(total as usize, counted);
     let correct = cases
         .iter()
-        .filter(|c| c["counted"] == true && c["hidden"] == c["verdict"])
+        .filter(|c| c["counted"] == true && c["correct"] == true)
         .count();
     let rate = v["correct_rate"].as_f64().unwrap();
     assert!((rate - correct as f64 / counted.max(1) as f64).abs() < 1e-12);
     for c in cases {
-        assert!(labels.contains(&c["verdict"].as_str().unwrap()));
-        // Four tests, each with its final spread and the spread at three times.
-        assert_eq!(c["measured_mm"].as_array().unwrap().len(), 16);
+        assert!(verdicts.contains(&c["verdict"].as_str().unwrap()));
+        // A library candidate is right only when it is named.
+        if c["correct"] == true && c["hidden"] != "viscous_shear" {
+            assert_eq!(c["hidden"], c["verdict"]);
+        }
+        // Three tests, each with its final spread and the spread at three times.
+        assert_eq!(c["measured_mm"].as_array().unwrap().len(), 12);
     }
-    // The diagnosis read each case from a lab file that does not name the hidden effect.
+    // The diagnosis read each case from a lab file that does not name the hidden class.
     for k in 0..3 {
         let p = runs.join("cases").join(format!("case-{k:02}.toml"));
         let text = std::fs::read_to_string(&p).unwrap();
-        for secret in ["rolling", "slip", "f_s", "seed"] {
+        for secret in ["rolling", "slip", "f_s", "seed", "dashpot"] {
             assert!(!text.contains(secret), "{} names `{secret}`", p.display());
         }
         let lab = scmflow::gap::lab::LabData::load(&p).unwrap();
-        assert_eq!(lab.tests.len(), 4);
+        assert_eq!(lab.tests.len(), 3);
         assert_eq!(lab.tests[0].series[0].t_s.len(), 3);
     }
-    for m in v["model_noise_mm"].as_array().unwrap() {
-        let m = m.as_f64().unwrap();
-        assert!(m.is_finite() && m >= 0.0);
-    }
-    assert_eq!(gap(&args), v, "re-analysis of the cached runs differs");
+    // Re-analysis from the cache alone (offline) gives the same bytes.
+    let mut again = args.to_vec();
+    again.push("--offline");
+    assert_eq!(gap(&again), v, "re-analysis of the cached runs differs");
 }

@@ -127,15 +127,16 @@ fn benchmark(a: &GapArgs) -> anyhow::Result<ExitCode> {
         println!("{text}");
     } else {
         println!(
-            "gap benchmark: {} counted cases, correct verdicts {:.0} %, effects named in none-cases: {}, median shrink of the left-out residuals {:.0} %",
+            "gap benchmark: {} counted cases, correct verdicts {:.0} %, effects named in none-cases: {}, median shrink of the left-out residuals where the effect was named rightly {:.0} % ({} DEM runs)",
             b.counted,
             100.0 * b.correct_rate,
             b.none_named_in_none_cases,
-            100.0 * b.median_shrink
+            100.0 * b.median_shrink_when_right,
+            b.dem_runs
         );
         println!(
-            "confusion (rows hidden, columns verdict): {}",
-            serde_json::to_string(&b.labels)?
+            "confusion (rows hidden, columns verdict {}):",
+            serde_json::to_string(&b.verdict_labels)?
         );
         for (l, row) in b.labels.iter().zip(&b.confusion) {
             println!("  {l:<20} {}", serde_json::to_string(row)?);

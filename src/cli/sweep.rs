@@ -30,9 +30,12 @@ pub struct SweepArgs {
         default_value = "mortar-cone,mortar-funnel"
     )]
     pub tests: Vec<String>,
-    /// Output folder (runs cached in OUT/runs/).
+    /// Output folder (table and figures).
     #[arg(long, default_value = "sweep")]
     pub out: PathBuf,
+    /// Run cache (default: OUT/runs/).
+    #[arg(long, value_name = "DIR")]
+    pub runs: Option<PathBuf>,
     /// Parallel runs (one thread each).
     #[arg(long, default_value_t = 2)]
     pub jobs: usize,
@@ -81,7 +84,7 @@ pub fn run(a: SweepArgs) -> anyhow::Result<ExitCode> {
     }
     let points = grid(&a)?;
     let jobs: Vec<Job> = points.iter().map(|p| p.0.clone()).collect();
-    let dir = a.out.join("runs");
+    let dir = a.runs.clone().unwrap_or_else(|| a.out.join("runs"));
     std::fs::create_dir_all(&dir)?;
     let runner = Runner::new(&dir, a.jobs, &Log);
     if a.manifest {
@@ -100,11 +103,12 @@ pub fn run(a: SweepArgs) -> anyhow::Result<ExitCode> {
         let fs: Vec<String> = a.fs.iter().map(|v| v.to_string()).collect();
         let hs: Vec<String> = a.h.iter().map(|v| v.to_string()).collect();
         let slurm = format!(
-            "#!/bin/bash\n# One grid point per array task; results land in {out}/runs/ (a shared folder).\n\
+            "#!/bin/bash\n# One grid point per array task; results land in {runs}/ (a shared folder).\n\
              #SBATCH --job-name=scmflow-sweep\n#SBATCH --array=0-{last}\n#SBATCH --cpus-per-task=2\n#SBATCH --time=02:00:00\n\
-             scmflow sweep --fs {fs} --h {h} --tests {tests} --out {out} --index $SLURM_ARRAY_TASK_ID\n\
-             # afterwards, on any machine: scmflow sweep --fs {fs} --h {h} --tests {tests} --out {out} --merge\n",
+             scmflow sweep --fs {fs} --h {h} --tests {tests} --out {out} --runs {runs} --index $SLURM_ARRAY_TASK_ID\n\
+             # afterwards, on any machine: scmflow sweep --fs {fs} --h {h} --tests {tests} --out {out} --runs {runs} --merge\n",
             out = a.out.display(),
+            runs = dir.display(),
             last = jobs.len().saturating_sub(1),
             fs = fs.join(","),
             h = hs.join(","),

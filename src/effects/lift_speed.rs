@@ -4,9 +4,12 @@
 //! that lifts at one speed compares against tests lifted by hand at another. A slow lift lets
 //! the column spread while the mould still holds part of it and drags on it; a fast one
 //! releases it at once (Tanigawa and Mori's and Roussel's slump studies show the lifting time
-//! matters for tall, fluid samples). The candidate's parameter is the lift speed itself.
+//! matters for tall, fluid samples). The candidate's parameter is the lift speed as a fraction
+//! of the lab's own (its procedure's `lift_speed`, so the base model lifts as the lab says it
+//! did and the candidate asks whether the lab really lifted slower).
 //!
-//! **Parameter.** `procedure.lift_speed` \[m/s\] (the base scenarios lift at 0.15 m/s).
+//! **Parameter.** `procedure.lift_speed` as a fraction \[-\] of each test's own lift speed
+//! (1 = off; the built-in scenarios lift at 0.15 m/s).
 //!
 //! **Expected direction.** Slower lift → a smaller spread for the tall pipes (the diagnosis
 //! fits it in either direction).
@@ -18,11 +21,17 @@
 pub const CANDIDATE: super::Candidate = super::Candidate {
     name: "lift_speed",
     path: "procedure.lift_speed",
-    unit: "m/s",
-    off: 0.15,
-    range: [0.02, 1.0],
-    grid: [0.03, 0.08, 0.15],
+    unit: "x the lab's lift speed",
+    off: 1.0,
+    range: [0.1, 1.0],
+    grid: [0.2, 0.5, 1.0],
     physical: true,
+    relative_to: Some(lab_lift_speed),
     direction: super::Direction::Wider,
     summary: "the mould's lift speed (the paper does not state it)",
 };
+
+/// A test's own lift speed \[m/s\].
+fn lab_lift_speed(c: &crate::scenario::ScenarioConfig) -> f64 {
+    c.procedure.lift_speed
+}

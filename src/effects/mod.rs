@@ -55,10 +55,24 @@ pub struct Candidate {
     pub grid: [f64; 3],
     /// Physical (true) or numerical (false).
     pub physical: bool,
+    /// For a parameter that is a fraction of each test's own procedure value (the lift
+    /// speed: 1 = as the lab lifts, which is then "off"): that value. The scenario gets
+    /// `fraction × relative_to(test)` ([`Candidate::value_for`]). None: the parameter is
+    /// the scenario value itself.
+    #[serde(skip)]
+    pub relative_to: Option<fn(&crate::scenario::ScenarioConfig) -> f64>,
     /// Expected direction on the spread.
     pub direction: Direction,
     /// One line.
     pub summary: &'static str,
+}
+
+impl Candidate {
+    /// The scenario value of the parameter for a test of configuration `test` at grid value
+    /// `v`: `v` itself, or `v` × the test's own value for a relative candidate.
+    pub fn value_for(&self, test: &crate::scenario::ScenarioConfig, v: f64) -> f64 {
+        self.relative_to.map_or(v, |own| v * own(test))
+    }
 }
 
 /// Every candidate, physical first.

@@ -26,6 +26,7 @@ pub const CANDIDATE: super::Candidate = super::Candidate {
     range: [0.0, 100.0],
     grid: [0.0, 25.0, 50.0],
     physical: true,
+    relative_to: None,
     direction: super::Direction::Narrower,
     summary: "stronger mould contact (1 + a) f_s while the mould is lifted",
 };

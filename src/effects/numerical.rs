@@ -21,6 +21,7 @@ pub const ELEMENT_SIZE: super::Candidate = super::Candidate {
     range: [0.0015, 0.004],
     grid: [0.0015, 0.0025, 0.004],
     physical: false,
+    relative_to: None,
     direction: super::Direction::Either,
     summary: "element radius (the paper's 2.5 mm)",
 };

@@ -24,6 +24,7 @@ pub const CANDIDATE: super::Candidate = super::Candidate {
     range: [0.0, 0.9],
     grid: [0.0, 0.4, 0.8],
     physical: true,
+    relative_to: None,
     direction: super::Direction::Wider,
     summary: "reduced shear strength (1 - s) f_s at the base plate (wall slip)",
 };

@@ -51,6 +51,7 @@ pub const CANDIDATE: super::Candidate = super::Candidate {
     range: [0.0, 0.5],
     grid: [0.0, 0.15, 0.3],
     physical: true,
+    relative_to: None,
     direction: super::Direction::Narrower,
     summary: "rolling-resistance moment mu_r R* |F_n| between elements (Ai et al. 2011, model A)",
 };

@@ -52,6 +52,7 @@ pub const CANDIDATE: super::Candidate = super::Candidate {
     range: [0.0, 0.5],
     grid: [0.0, 0.25, 0.5],
     physical: true,
+    relative_to: None,
     direction: super::Direction::Narrower,
     summary: "surface tension gamma pulling free-surface elements together (gamma 2r per contact, weighted by missing neighbours)",
 };

@@ -27,6 +27,7 @@ pub const CANDIDATE: super::Candidate = super::Candidate {
     range: [0.0, 2.0],
     grid: [0.0, 1.0, 2.0],
     physical: true,
+    relative_to: None,
     direction: super::Direction::Narrower,
     summary: "f_s built up by 1 + A t_rest at rest, broken down as the front travels",
 };

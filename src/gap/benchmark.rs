@@ -1,33 +1,38 @@
-//! `scmflow gap benchmark [--cases N] [--seed S] [--quick] [--json]`: the diagnosis checked
-//! blind on synthetic lab data.
+//! `scmflow gap benchmark`: the diagnosis checked blind on synthetic lab data, through the very
+//! pipeline users run ([`super::diagnose`], the effect library's candidates and grids).
 //!
 //! Five small apparatus (a cone and four cylinders of H/D 0.5–4, quarter models of 400–950
-//! elements) stand in for a lab programme. Each case draws a hidden effect (or none), a random
-//! strength and a random true f_s, runs the DEM with it on a fresh fill (its own seed, as a new
-//! batch in the lab), adds measurement noise at σ = 5 % of each value, writes the lab file a
-//! lab would hand over (`cases/case-NN.toml`: tests, procedure, measured values with σ — not
-//! the effect, its strength or f_s) and diagnoses what it reads back. The synthetic lab reads
-//! off every test its final spread and the spread at [`TIMES`] after the lift starts (as from
-//! a video), each as the mean diameter over all directions (`mean_diameter_mm`; two axis rays
-//! of a quarter model scatter several times more). The diagnosis knows the candidates, not the
-//! truth: it fits each on a grid of DEM runs (parameter × f_s, shared by all cases and cached
-//! in `--runs`), smoothed by least squares, by leave-one-test-out (all of a test's
-//! observations left out together), and names an effect or none. The model's own noise (the
-//! scatter of one run about the response) is measured from replicate fills of the base grid
-//! and weighed together with the measurement σ. Reported: the confusion matrix, the rate of
-//! correct verdicts and the shrink of the left-out residuals with the chosen effect.
+//! elements, rested 0.2 s before a 0.3 m/s lift) stand in for a lab programme. Each case draws
+//! a hidden class — none, one of the library's physical candidates (each at 50–100 % of the
+//! way from "off" to the far end of its grid), or an effect the library does not contain (a
+//! viscous shear dashpot, `model.shear_dashpot = parallel`: rate-dependent dissipation no
+//! candidate models) — and a true f_s, runs the DEM with it on a fresh fill (its own seed, as
+//! a new batch in the lab), adds measurement noise at σ = 5 % of each value, and writes the lab
+//! file a lab would hand over (`cases/case-NN.toml`: tests, procedure, the final spread and the
+//! spread at [`TIMES`] after the lift starts, with σ — not the class, its strength or f_s).
+//! The diagnosis then reads that file and runs [`super::diagnose`] with the default options:
+//! the calibration of f_s, the where stage, and the which stage over the default candidates
+//! of the library on the grid method. Runs are shared between cases through the cache (the
+//! calibration's ladder, the which stage's fixed f_s lattice, [`super::which::f_s_window`]).
 //!
-//! `--quick` is the same with coarse elements (10 mm), four tests, three f_s values, two
-//! candidates and few cases: a smoke version that runs in the test suite in a couple of minutes.
+//! A case is *counted* when it is a none- or an out-of-library case, or when its effect moves
+//! some observation by more than 3σ (measured on the diagnosis's own smoothed surface of that
+//! candidate at the true f_s). The verdict's label is the named candidate, `none` (nothing
+//! named, the base model within noise) or `unexplained` (nothing named, the base model beyond
+//! noise). Correct: the hidden candidate named; `none` for a none-case; for the out-of-library
+//! class, a gap that no candidate explains (`unexplained`, or a candidate named whose left-out
+//! residuals stay beyond noise, which the verdict words as "no candidate explains the gap").
+//!
+//! `--quick` is the same with coarse elements (10 mm), three tests, two candidates and few
+//! cases: a smoke version for the test suite.
 
-use super::candidates::{
-    base_from_fills, candidate_grid, candidate_noise, effective_sigma, score_grouped, score_noisy,
-    verdict, Score,
-};
+use super::candidates::noise_gate;
 use super::lab::LabData;
-use super::observe::observations;
+use super::pipeline::{Candidates, Options};
 use super::residuals::{series_at, simulated};
+use super::which::default_candidates;
 use super::GapError;
+use crate::effects::Candidate;
 use crate::sim::RunOutcome;
 use crate::study::{Job, Override, Runner};
 use serde::Serialize;
@@ -44,57 +49,32 @@ const TESTS: [TestDef; 5] = [
     ("cylinder 40 x 160", 0.04, 0.04, 0.16),
 ];
 
-/// What the synthetic lab reads off every test: the final spread, and the spread (mean
-/// diameter) at these times after the lift starts [s] — the course of the flow, as a video
-/// gives it. An effect that moves every final spread alike is confounded with f_s; how fast
-/// the mortar gets there tells many of them apart (a slow lift, adhesion to the mould and
-/// slip on the plate each change the course differently from a weaker mortar). The times were
-/// chosen on the candidate grids alone (not on the cases): the part of each effect's
-/// signature that a change of f_s cannot mimic is largest for early times — by 0.6 s most
-/// spreads have arrested and the spread then is the final one (docs/gap.md).
-const TIMES: [f64; 3] = [0.1, 0.2, 0.3];
+/// What the synthetic lab reads off every test besides the final spread: the spread (mean
+/// diameter) at these times after the lift starts [s], as a video gives it. An effect that
+/// moves every final spread alike is confounded with f_s; how fast the mortar gets there
+/// tells many of them apart. Chosen on the candidate grids of benchmark v3, before any case
+/// of it ran (docs/gap.md).
+pub const TIMES: [f64; 3] = [0.1, 0.2, 0.3];
 
-/// Observations per test: the final spread and the spread at each of [`TIMES`].
-const PER_TEST: usize = TIMES.len() + 1;
+/// The synthetic lab's lift speed [m/s].
+const LIFT: f64 = 0.3;
 
-/// The base model's lift speed [m/s] (the "lift_speed" candidate is a slower lab).
-const BASE_LIFT: f64 = 0.3;
+/// The synthetic lab's rest between levelling and the lift [s] (thixotropy acts on it).
+const REST: f64 = 0.2;
 
-/// (name, scenario path, grid values ascending, value that means "off").
-type CandDef = (&'static str, &'static str, [f64; 3], f64);
-
-const CANDS: [CandDef; 4] = [
-    (
-        "rolling_resistance",
-        "effects.rolling_resistance",
-        [0.0, 0.6, 1.2],
-        0.0,
-    ),
-    ("plate_slip", "effects.plate_slip", [0.0, 0.4, 0.8], 0.0),
-    (
-        "mould_adhesion",
-        "effects.mould_adhesion",
-        [0.0, 50.0, 100.0],
-        0.0,
-    ),
-    (
-        "lift_speed",
-        "procedure.lift_speed",
-        [0.05, 0.12, BASE_LIFT],
-        BASE_LIFT,
-    ),
-];
+/// The out-of-library class: its label and the scenario value that makes it.
+const UNEXPLAINED: (&str, &str, &str) = ("viscous_shear", "model.shear_dashpot", "parallel");
 
 /// What one benchmark runs.
 struct Plan {
     tests: &'static [TestDef],
-    fs: Vec<f64>,
-    /// Fill seeds per base grid point (replicates measure the model's own noise).
-    base_seeds: u64,
-    cands: &'static [CandDef],
-    /// Extra settings (fidelity).
+    /// The candidates the diagnosis tries (the hidden physical classes are these).
+    candidates: Vec<&'static Candidate>,
+    /// The diagnosis's candidate option (the default for the full benchmark).
+    option: Candidates,
+    /// Extra settings (fidelity), part of the lab's procedure.
     extra: Vec<Override>,
-    /// Cache-key prefix.
+    /// Cache-key prefix of the cases' own runs.
     prefix: &'static str,
 }
 
@@ -102,23 +82,26 @@ impl Plan {
     fn full() -> Plan {
         Plan {
             tests: &TESTS,
-            fs: vec![60.0, 84.0, 120.0, 170.0, 240.0],
-            base_seeds: 3,
-            cands: &CANDS,
+            candidates: vec![],
+            option: Candidates::Default,
             extra: vec![],
-            prefix: "b3",
+            prefix: "b4",
         }
     }
 
-    /// Coarse elements, three f_s values, two candidates.
+    /// Coarse elements, three tests, two candidates.
     fn quick() -> Plan {
+        let pick = ["rolling_resistance", "plate_slip"];
+        let c: Vec<&'static Candidate> = pick
+            .iter()
+            .map(|n| crate::effects::candidate(n).expect("a library candidate"))
+            .collect();
         Plan {
-            tests: &TESTS[..4],
-            fs: vec![60.0, 120.0, 240.0],
-            base_seeds: 2,
-            cands: &CANDS[..2],
+            tests: &TESTS[1..4],
+            candidates: c.clone(),
+            option: Candidates::List(c),
             extra: vec![Override::number("material.radius", 0.005)],
-            prefix: "b3q",
+            prefix: "b4q",
         }
     }
 
@@ -132,30 +115,17 @@ impl Plan {
             Override::number("apparatus.height", h),
             Override::number("apparatus.plate_size", 1.0),
             Override::number("procedure.settle_time", 0.1),
-            Override::number("procedure.lift_speed", BASE_LIFT),
+            Override::number("procedure.rest_time", REST),
+            Override::number("procedure.lift_speed", LIFT),
             Override::number("procedure.max_time", 5.0),
             Override::H(0.5),
         ];
         s.extend(self.extra.iter().cloned());
         s
     }
-
-    fn job(&self, t: usize, fs: f64, seed: u64, effect: Option<(&str, f64)>) -> Job {
-        let mut key = format!("{}-t{t}-fs-{fs:.3}-s{seed}", self.prefix);
-        let mut job = Job::new("", "pipe-3")
-            .with_all(self.lab_overrides(t))
-            .with(Override::Seed(seed))
-            .with(Override::Fs(fs));
-        if let Some((path, v)) = effect {
-            job = job.with(Override::number(path, v));
-            key.push_str(&format!("-{path}-{v:.4}"));
-        }
-        job.key = key;
-        job
-    }
 }
 
-/// A run's observations, in the order the lab data lists them (`gap::observe`): the final
+/// A run's observations, in the order the lab file lists them (`gap::observe`): the final
 /// mean spread diameter, then the one at each of [`TIMES`] after the lift starts [mm].
 fn observe(o: &RunOutcome) -> Option<Vec<f64>> {
     let h = o.history.as_ref()?;
@@ -166,17 +136,17 @@ fn observe(o: &RunOutcome) -> Option<Vec<f64>> {
     Some(v)
 }
 
-/// Write case `k`'s synthetic lab data (what a lab would hand over: tests, procedure, measured
-/// values with σ; not the hidden effect, its strength or the true f_s) and read it back as
-/// the diagnosis does. `meas` and `sigma` are laid out as [`observe`] gives them, test by test.
-fn write_and_read_case(
+/// Write case `k`'s synthetic lab file (what a lab would hand over: tests, procedure,
+/// measured values with σ; not the hidden class, its strength or the true f_s). `meas` and
+/// `sigma` are laid out as [`observe`] gives them, test by test.
+fn write_case(
     plan: &Plan,
     path: &Path,
     k: usize,
     meas: &[f64],
     sigma: &[f64],
-) -> Result<(Vec<f64>, Vec<f64>), GapError> {
-    let nm = PER_TEST;
+) -> Result<(), GapError> {
+    let nm = TIMES.len() + 1;
     let list = |v: &[f64]| {
         v.iter()
             .map(|x| format!("{x:?}"))
@@ -203,22 +173,7 @@ fn write_and_read_case(
             list(&sg[1..]),
         ));
     }
-    std::fs::write(path, text).map_err(GapError::io(path))?;
-    let lab = LabData::load(path)?;
-    let tests: Vec<&super::lab::LabTest> = lab.tests.iter().collect();
-    let obs = observations(&tests)?;
-    if obs.len() != meas.len() {
-        return Err(GapError::Data(format!(
-            "{}: {} observations, expected {}",
-            path.display(),
-            obs.len(),
-            meas.len()
-        )));
-    }
-    Ok((
-        obs.iter().map(|o| o.value).collect(),
-        obs.iter().map(|o| o.sigma).collect(),
-    ))
+    std::fs::write(path, text).map_err(GapError::io(path))
 }
 
 /// splitmix64 → uniform [0, 1).
@@ -237,50 +192,62 @@ impl Rng {
     }
 }
 
-#[derive(Serialize, Debug)]
 /// One synthetic case and its verdict.
+#[derive(Serialize, Debug)]
 pub struct Case {
-    /// The lab file the diagnosis read (the hidden effect is not in it).
+    /// The lab file the diagnosis read (the hidden class is not in it).
     pub lab_file: String,
-    /// The hidden effect (`none` or a candidate's name).
+    /// The hidden class: `none`, a candidate's name, or the out-of-library class.
     pub hidden: String,
-    /// Its strength (the parameter's value).
+    /// Its strength (the candidate's parameter; 0 for none and the out-of-library class).
     pub strength: f64,
     /// The true f_s \[Pa\].
     pub true_f_s: f64,
-    /// How far the hidden effect moves the most affected test, in measurement σ (from the
-    /// smoothed response surfaces, so the model's own scatter does not inflate it).
+    /// How far the hidden candidate moves the most affected observation, in measurement σ
+    /// (on the diagnosis's smoothed surface of that candidate at the true f_s, so the model's
+    /// own scatter does not inflate it); 0 for the other classes.
     pub max_effect_sigma: f64,
-    /// Counted in the rate: a none-case, or an effect moving some observation by > 3σ.
+    /// Counted in the rate (see the module's doc).
     pub counted: bool,
-    /// The diagnosis's verdict (a label).
+    /// The f_s the diagnosis calibrated \[Pa\].
+    pub calibrated_f_s: f64,
+    /// The verdict's label: a candidate's name, `none` or `unexplained`.
     pub verdict: String,
-    /// The verdict is the hidden effect.
+    /// The named candidate brings the left-out residuals within noise.
+    pub explains: bool,
+    /// The verdict in the diagnosis's words.
+    pub verdict_text: String,
+    /// The verdict is right for the hidden class.
     pub correct: bool,
     /// What the lab file says, test by test (final spread, then the series) \[mm\].
     pub measured_mm: Vec<f64>,
-    /// Left-out residuals (z) of the base model and of the verdict's model.
+    /// Left-out residuals (z) of the base model.
     pub loo_z_before: Vec<f64>,
-    /// See `loo_z_before`.
+    /// Left-out residuals (z) of the verdict's model (= before when nothing is named).
     pub loo_z_after: Vec<f64>,
     /// RMS of `loo_z_before`.
     pub loo_rms_before: f64,
     /// RMS of `loo_z_after`.
     pub loo_rms_after: f64,
-    /// 1 − after / before of the left-out RMS (0 when the verdict is none).
+    /// 1 − after / before of the left-out RMS (0 when nothing is named).
     pub shrink: f64,
-    /// The base model's score, then every candidate's.
-    pub scores: Vec<Score>,
+    /// The base model's left-out Σz², and the χ² gate it is compared with.
+    pub base_loo_chi2: f64,
+    /// See `base_loo_chi2`.
+    pub noise_gate: f64,
+    /// Every candidate's score, then the base model's.
+    pub scores: Vec<super::candidates::Score>,
 }
 
-#[derive(Serialize, Debug)]
 /// The benchmark's result (`benchmark.json`).
+#[derive(Serialize, Debug)]
 pub struct Benchmark {
     /// The synthetic tests.
     pub tests: Vec<&'static str>,
-    /// What each test gives, in the order of every per-observation array: the final spread,
-    /// then the spread at these times after the lift starts.
+    /// What each test gives, in the order of every per-observation array.
     pub observations: Vec<String>,
+    /// The candidates the diagnosis tried (the library's default for this lab).
+    pub candidates: Vec<&'static str>,
     /// Every case.
     pub cases: Vec<Case>,
     /// Cases counted in the rate.
@@ -289,21 +256,21 @@ pub struct Benchmark {
     pub correct_rate: f64,
     /// None-cases in which an effect was named (false alarms).
     pub none_named_in_none_cases: usize,
-    /// `none`, then the candidates.
+    /// Rows of the confusion matrix: `none`, the candidates, the out-of-library class.
     pub labels: Vec<String>,
-    /// confusion[hidden][verdict] over the counted cases, in `labels` order.
+    /// Its columns: `none`, the candidates, `unexplained`.
+    pub verdict_labels: Vec<String>,
+    /// confusion\[hidden\]\[verdict\] over the counted cases.
     pub confusion: Vec<Vec<usize>>,
-    /// Median shrink of the left-out RMS over the counted effect cases.
-    pub median_shrink: f64,
-    /// One run's scatter about the response, per test, from the base grid's replicate fills.
-    pub model_noise_mm: Vec<f64>,
-    /// The runs' scatter about each candidate's smoothed surface, per candidate and test.
-    pub surface_scatter_mm: Vec<Vec<f64>>,
-    /// DEM runs of the whole benchmark.
+    /// Median shrink of the left-out RMS over the counted cases whose hidden candidate was
+    /// named.
+    pub median_shrink_when_right: f64,
+    /// DEM runs the cases and their diagnoses used (shared runs counted once).
     pub dem_runs: usize,
 }
 
 struct Drawn {
+    /// 0 = none, 1..=n = candidate, n + 1 = out of library.
     hidden: usize,
     true_fs: f64,
     strength: f64,
@@ -311,7 +278,8 @@ struct Drawn {
 }
 
 /// Run the benchmark: `cases` synthetic cases drawn from `seed` (`quick`: the small
-/// version), every DEM run through `runner`, each case's lab file written into `cases_dir`.
+/// version), every DEM run through `runner`, each case's lab file written into `cases_dir`
+/// and diagnosed by [`super::diagnose`].
 pub fn benchmark(
     cases: usize,
     seed: u64,
@@ -320,29 +288,44 @@ pub fn benchmark(
     cases_dir: &Path,
 ) -> Result<Benchmark, GapError> {
     std::fs::create_dir_all(cases_dir).map_err(GapError::io(cases_dir))?;
-    let plan = if quick { Plan::quick() } else { Plan::full() };
+    let mut plan = if quick { Plan::quick() } else { Plan::full() };
     let nt = plan.tests.len();
-    let nf = plan.fs.len();
+    let nm = TIMES.len() + 1;
+    if plan.candidates.is_empty() {
+        // The library's default for a lab of these tests: write one lab file and ask.
+        let probe = cases_dir.join("probe.toml");
+        write_case(&plan, &probe, 0, &vec![300.0; nt * nm], &vec![15.0; nt * nm])?;
+        let lab = LabData::load(&probe)?;
+        plan.candidates = default_candidates(&lab.tests.iter().collect::<Vec<_>>());
+        std::fs::remove_file(&probe).map_err(GapError::io(&probe))?;
+    }
+    let nc = plan.candidates.len();
     let mut labels: Vec<String> = vec!["none".into()];
-    labels.extend(plan.cands.iter().map(|c| c.0.to_string()));
-    // Draw the cases first, so every DEM run is known and one batch keeps the cores busy.
-    let mut rng = Rng(seed ^ 0x5eed);
+    labels.extend(plan.candidates.iter().map(|c| c.name.to_string()));
+    labels.push(UNEXPLAINED.0.into());
+    let mut verdict_labels = labels.clone();
+    *verdict_labels.last_mut().expect("labels") = "unexplained".into();
+    // Draw the cases first, so their own runs go in one batch that keeps the cores busy.
+    let mut rng = Rng(seed ^ 0x5eed_0004);
     let drawn: Vec<Drawn> = (0..cases as u64)
         .map(|k| {
             let hidden = (rng.next() * labels.len() as f64) as usize % labels.len();
             let true_fs = 70.0 + 100.0 * rng.next();
-            let strength = if hidden == 0 {
-                0.0
-            } else {
-                let (_, _, th, off) = plan.cands[hidden - 1];
+            let strength = if (1..=nc).contains(&hidden) {
+                let c = plan.candidates[hidden - 1];
+                let far = if c.off == c.grid[0] {
+                    c.grid[2]
+                } else {
+                    c.grid[0]
+                };
                 // Between 50 % and 100 % of the way from "off" to the far end of the grid.
-                let far = if off == th[0] { th[2] } else { th[0] };
-                off + (far - off) * (0.5 + 0.5 * rng.next())
+                c.off + (far - c.off) * (0.5 + 0.5 * rng.next())
+            } else {
+                0.0
             };
-            // The measurement noise from the case's own stream: what the lab reads off a test
-            // (TIMES) does not change which cases are drawn.
+            // The measurement noise from the case's own stream.
             let mut own = Rng((seed ^ 0x0b5e).wrapping_add(k.wrapping_mul(0x9e37_79b9_7f4a_7c15)));
-            let noise = (0..nt * PER_TEST).map(|_| own.normal()).collect();
+            let noise = (0..nt * nm).map(|_| own.normal()).collect();
             Drawn {
                 hidden,
                 true_fs,
@@ -352,41 +335,38 @@ pub fn benchmark(
         })
         .collect();
     let mut jobs = Vec::new();
-    for t in 0..nt {
-        for &f in &plan.fs {
-            for s in 1..=plan.base_seeds {
-                jobs.push(plan.job(t, f, s, None));
-            }
-        }
-    }
-    let n_base = jobs.len();
-    for (_, path, th, off) in plan.cands {
-        for t in 0..nt {
-            for v in th.iter().filter(|v| **v != *off) {
-                for &f in &plan.fs {
-                    jobs.push(plan.job(t, f, 1, Some((path, *v))));
-                }
-            }
-        }
-    }
-    let n_grid = jobs.len();
     for (k, d) in drawn.iter().enumerate() {
-        let effect = (d.hidden > 0).then(|| (plan.cands[d.hidden - 1].1, d.strength));
         for t in 0..nt {
-            jobs.push(plan.job(t, d.true_fs, 1000 + k as u64, effect));
+            let mut job = Job::new(format!("{}-case{k:02}-t{t}", plan.prefix), "pipe-3")
+                .with_all(plan.lab_overrides(t))
+                .with(Override::Seed(1000 + k as u64))
+                .with(Override::Fs(d.true_fs));
+            if (1..=nc).contains(&d.hidden) {
+                let c = plan.candidates[d.hidden - 1];
+                let sc = job.scenario().map_err(|source| {
+                    GapError::Study(crate::study::StudyError::Scenario {
+                        key: job.key.clone(),
+                        source,
+                    })
+                })?;
+                job = job.with(Override::number(
+                    c.path,
+                    c.value_for(sc.config(), d.strength),
+                ));
+            } else if d.hidden == nc + 1 {
+                job = job.with(Override::parse(&format!("{}={}", UNEXPLAINED.1, UNEXPLAINED.2))
+                    .expect("a valid assignment"));
+            }
+            jobs.push(job);
         }
     }
     runner.progress.note(&format!(
-        "gap benchmark: {} DEM runs ({} base grid with {} fills per point, {} candidate grids, {} for {cases} cases)",
+        "gap benchmark: {} cases ({} DEM runs of their own), each diagnosed by the lab pipeline with {} candidates",
+        cases,
         jobs.len(),
-        n_base,
-        plan.base_seeds,
-        n_grid - n_base,
-        jobs.len() - n_grid
+        nc
     ));
-    // Every run gives `nm` observations: the final spread, then the spread at each of TIMES.
-    let nm = PER_TEST;
-    let obs: Vec<Vec<f64>> = runner
+    let truth: Vec<Vec<f64>> = runner
         .run(&jobs)?
         .iter()
         .map(|c| {
@@ -400,51 +380,15 @@ pub fn benchmark(
                 })
         })
         .collect::<Result<_, _>>()?;
-    // Grid rows are observations, test by test (row r is test r / nm, observation r % nm).
-    let nr = nt * nm;
-    let group: Vec<usize> = (0..nr).map(|r| r / nm).collect();
-    let fills = plan.base_seeds as usize;
-    let mut flat = Vec::with_capacity(n_base);
-    for t in 0..nt {
-        let runs = &obs[t * nf * fills..(t + 1) * nf * fills];
-        for m in 0..nm {
-            flat.extend(runs.iter().map(|o| o[m]));
-        }
-    }
-    // Base grid: the mean over fills; the replicates give the model's own noise.
-    let (raw_base, model_noise) = base_from_fills(&plan.fs, fills, &flat);
-    let (base_grid, _) = raw_base.smoothed(1, 33);
-    let mut grids = Vec::new();
-    let mut scatter = Vec::new();
-    let mut at = n_base;
-    for (_, _, th, off) in plan.cands {
-        let nv = th.len() - 1;
-        let mut flat = Vec::with_capacity(nr * nv * nf);
-        for t in 0..nt {
-            let runs = &obs[at + t * nv * nf..at + (t + 1) * nv * nf];
-            for m in 0..nm {
-                flat.extend(runs.iter().map(|o| o[m]));
-            }
-        }
-        at += nt * nv * nf;
-        let (g, s) = candidate_grid(th, *off, &raw_base, &flat).smoothed(9, 33);
-        grids.push(g);
-        scatter.push(s);
-    }
-    runner.progress.note(&format!(
-        "gap benchmark: one run's scatter (replicate fills of the base grid), per test, final and at {TIMES:?} s: {:?} mm",
-        model_noise
-            .iter()
-            .map(|m| (m * 10.0).round() / 10.0)
-            .collect::<Vec<_>>()
-    ));
+    let options = Options {
+        candidates: plan.option.clone(),
+        ..Options::default()
+    };
     let mut confusion = vec![vec![0usize; labels.len()]; labels.len()];
     let mut out = Vec::new();
     let rms = |z: &[f64]| (z.iter().map(|x| x * x).sum::<f64>() / z.len().max(1) as f64).sqrt();
     for (k, d) in drawn.iter().enumerate() {
-        let truth: Vec<f64> = (0..nt)
-            .flat_map(|t| obs[n_grid + k * nt + t].clone())
-            .collect();
+        let truth: Vec<f64> = (0..nt).flat_map(|t| truth[k * nt + t].clone()).collect();
         let sigma: Vec<f64> = truth.iter().map(|s| 0.05 * s).collect();
         let meas: Vec<f64> = truth
             .iter()
@@ -452,50 +396,96 @@ pub fn benchmark(
             .zip(&d.noise)
             .map(|((t, s), e)| t + s * e)
             .collect();
-        // The diagnosis sees only what the lab file says.
+        // The diagnosis sees only what the lab file says, and runs as a user's would.
         let lab_file = cases_dir.join(format!("case-{k:02}.toml"));
-        let (meas, sigma) = write_and_read_case(&plan, &lab_file, k, &meas, &sigma)?;
-        let max_effect = if d.hidden == 0 {
-            0.0
-        } else {
-            let g = &grids[d.hidden - 1];
-            let off = plan.cands[d.hidden - 1].3;
-            (0..nr)
+        write_case(&plan, &lab_file, k, &meas, &sigma)?;
+        let lab = LabData::load(&lab_file)?;
+        runner.progress.note(&format!("gap benchmark: case {k}"));
+        let diag = match super::diagnose(&lab, &options, runner) {
+            Ok(d) => d,
+            // The pipeline's answer that f_s alone cannot match the calibration tests: a gap
+            // that no candidate was asked to explain.
+            Err(GapError::Calibration(why)) => {
+                let column = labels.len() - 1;
+                let correct = d.hidden == nc + 1;
+                if !(1..=nc).contains(&d.hidden) {
+                    confusion[d.hidden][column] += 1;
+                }
+                runner.progress.note(&format!(
+                    "  case {k:>2}: hidden {:<20} f_s {:.1}: calibration failed ({why}); verdict unexplained{}",
+                    labels[d.hidden], d.true_fs,
+                    if (1..=nc).contains(&d.hidden) { ", not counted" } else if correct { ", correct" } else { ", wrong" }
+                ));
+                out.push(Case {
+                    lab_file: lab_file.display().to_string(),
+                    hidden: labels[d.hidden].clone(),
+                    strength: d.strength,
+                    true_f_s: d.true_fs,
+                    max_effect_sigma: 0.0,
+                    counted: !(1..=nc).contains(&d.hidden),
+                    calibrated_f_s: f64::NAN,
+                    verdict: "unexplained".into(),
+                    explains: false,
+                    verdict_text: format!("calibration failed: {why}"),
+                    correct,
+                    measured_mm: meas,
+                    loo_z_before: vec![],
+                    loo_z_after: vec![],
+                    loo_rms_before: f64::NAN,
+                    loo_rms_after: f64::NAN,
+                    shrink: 0.0,
+                    base_loo_chi2: f64::NAN,
+                    noise_gate: f64::NAN,
+                    scores: vec![],
+                });
+                continue;
+            }
+            Err(e) => return Err(e),
+        };
+        let w = diag.which.as_ref().ok_or_else(|| {
+            GapError::Data(format!(
+                "case {k}: the which stage did not run ({})",
+                diag.skipped.as_deref().unwrap_or("?")
+            ))
+        })?;
+        let sigma_obs: Vec<f64> = w.sigma.clone();
+        let max_effect = if (1..=nc).contains(&d.hidden) {
+            let g = &w.surfaces[d.hidden - 1];
+            let off = plan.candidates[d.hidden - 1].off;
+            (0..sigma_obs.len())
                 .map(|r| {
                     ((g.predict(r, d.strength, d.true_fs) - g.predict(r, off, d.true_fs))
-                        / sigma[r])
+                        / sigma_obs[r])
                         .abs()
                 })
                 .fold(0.0, f64::max)
-        };
-        // Measurement σ and the model's noise together (`effective_sigma`); a candidate's own
-        // noise includes its runs' scatter about its surface.
-        let s_eff = effective_sigma(&sigma, &model_noise);
-        let base_score = score_grouped("none", &base_grid, &meas, &s_eff, 0, &group);
-        let scores: Vec<Score> = plan
-            .cands
-            .iter()
-            .zip(grids.iter().zip(&scatter))
-            .map(|(c, (g, sc))| {
-                let s_c = effective_sigma(&sigma, &candidate_noise(&model_noise, sc));
-                score_noisy(c.0, g, &meas, &s_c, &s_eff, 1, &group)
-            })
-            .collect();
-        let v = verdict(&base_score, &scores).map_or(0, |i| i + 1);
-        let counted = d.hidden == 0 || max_effect > 3.0;
-        let after = if v == 0 {
-            base_score.loo_z.clone()
         } else {
-            scores[v - 1].loo_z.clone()
+            0.0
         };
+        let gate = noise_gate(w.tests.len());
+        let v = match &w.verdict {
+            Some(name) => labels.iter().position(|l| l == name).unwrap_or(0),
+            None if w.base.loo_chi2 > gate => nc + 1,
+            None => 0,
+        };
+        let counted = !(1..=nc).contains(&d.hidden) || max_effect > 3.0;
+        let correct = if d.hidden == nc + 1 {
+            !w.explains && v != 0
+        } else {
+            v == d.hidden
+        };
+        // The out-of-library class is right as "unexplained" whether or not a candidate was
+        // named as the best that does not explain it.
+        let column = if d.hidden == nc + 1 && correct { nc + 1 } else { v };
         if counted {
-            confusion[d.hidden][v] += 1;
+            confusion[d.hidden][column] += 1;
         }
-        let (before_rms, after_rms) = (rms(&base_score.loo_z), rms(&after));
+        let (before_rms, after_rms) = (rms(&w.before), rms(&w.after));
         runner.progress.note(&format!(
-            "  case {k:>2}: hidden {:<18} strength {:.3} f_s {:.1}: moves a test by {max_effect:.1} sigma; verdict {:<18} {} (left-out RMS {before_rms:.2} -> {after_rms:.2})",
-            labels[d.hidden], d.strength, d.true_fs, labels[v],
-            if !counted { "not counted" } else if v == d.hidden { "correct" } else { "wrong" }
+            "  case {k:>2}: hidden {:<20} strength {:.3} f_s {:.1} (calibrated {:.1}): moves an observation by {max_effect:.1} sigma; verdict {:<20}{} {} (left-out RMS {before_rms:.2} -> {after_rms:.2})",
+            labels[d.hidden], d.strength, d.true_fs, diag.f_s, verdict_labels[v],
+            if w.verdict.is_some() && !w.explains { " (does not explain)" } else { "" },
+            if !counted { "not counted" } else if correct { "correct" } else { "wrong" }
         ));
         out.push(Case {
             lab_file: lab_file.display().to_string(),
@@ -504,26 +494,36 @@ pub fn benchmark(
             true_f_s: d.true_fs,
             max_effect_sigma: max_effect,
             counted,
-            verdict: labels[v].clone(),
-            correct: v == d.hidden,
+            calibrated_f_s: diag.f_s,
+            verdict: verdict_labels[v].clone(),
+            explains: w.explains,
+            verdict_text: w.verdict_text.clone(),
+            correct,
             measured_mm: meas,
-            loo_z_before: base_score.loo_z.clone(),
-            loo_z_after: after,
+            loo_z_before: w.before.clone(),
+            loo_z_after: w.after.clone(),
             loo_rms_before: before_rms,
             loo_rms_after: after_rms,
-            shrink: if before_rms > 0.0 {
+            shrink: if before_rms > 0.0 && w.verdict.is_some() {
                 1.0 - after_rms / before_rms
             } else {
                 0.0
             },
-            scores: std::iter::once(base_score).chain(scores).collect(),
+            base_loo_chi2: w.base.loo_chi2,
+            noise_gate: gate,
+            scores: w
+                .candidates
+                .iter()
+                .map(|c| c.score.clone())
+                .chain(std::iter::once(w.base.clone()))
+                .collect(),
         });
     }
     let counted: Vec<&Case> = out.iter().filter(|c| c.counted).collect();
     let correct = counted.iter().filter(|c| c.correct).count();
     let mut shrink: Vec<f64> = counted
         .iter()
-        .filter(|c| c.hidden != "none")
+        .filter(|c| c.correct && c.hidden != "none" && c.hidden != UNEXPLAINED.0)
         .map(|c| c.shrink)
         .collect();
     shrink.sort_by(f64::total_cmp);
@@ -532,18 +532,18 @@ pub fn benchmark(
         observations: std::iter::once("final spread [mm]".to_string())
             .chain(TIMES.iter().map(|t| format!("spread at {t} s [mm]")))
             .collect(),
+        candidates: plan.candidates.iter().map(|c| c.name).collect(),
         counted: counted.len(),
         correct_rate: correct as f64 / counted.len().max(1) as f64,
         none_named_in_none_cases: out
             .iter()
-            .filter(|c| c.hidden == "none" && c.verdict != "none")
+            .filter(|c| c.hidden == "none" && c.verdict != "none" && c.verdict != "unexplained")
             .count(),
-        median_shrink: shrink.get(shrink.len() / 2).copied().unwrap_or(0.0),
+        median_shrink_when_right: shrink.get(shrink.len() / 2).copied().unwrap_or(0.0),
         labels,
+        verdict_labels,
         confusion,
         cases: out,
-        model_noise_mm: model_noise,
-        surface_scatter_mm: scatter,
-        dem_runs: jobs.len(),
+        dem_runs: runner.jobs_seen(),
     })
 }

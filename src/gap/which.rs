@@ -2,8 +2,9 @@
 //! the gap shrinks with it on tests withheld from the fit.
 //!
 //! For every candidate a grid of DEM runs is made over its parameter (the candidate's `grid`,
-//! one value of which is "off") and f_s (five values around the calibrated f_s, ratio 1.6, so
-//! the joint re-calibration can move f_s by a factor of four either way), for every test. The
+//! one value of which is "off") and f_s (five values of a fixed lattice around the calibrated
+//! f_s, ratio 1.6, [`f_s_window`], so the joint re-calibration can move f_s by a factor of 2.6
+//! or more either way), for every test. The
 //! base row is run with two fills (seeds), whose scatter is the model's own noise. Each test's
 //! responses are smoothed by least squares (`Grid::smoothed`); then the base model (f_s alone)
 //! and each candidate (its parameter and f_s together) are fitted by leave-one-test-out and
@@ -11,7 +12,7 @@
 //! before (base model, re-calibrated without the effect) and after (the verdict's effect).
 
 use super::candidates::{
-    base_from_fills, candidate_grid, candidate_noise, effective_sigma, least_squares, noise_gate,
+    base_from_fills, Grid, candidate_grid, candidate_noise, effective_sigma, least_squares, noise_gate,
     score_grouped, score_noisy, verdict, Fit, Score, MARGIN_POSITIVE, MARGIN_STRONG,
 };
 use super::lab::LabTest;
@@ -30,7 +31,7 @@ pub fn default_candidates(tests: &[&LabTest]) -> Vec<&'static Candidate> {
         .any(|t| t.scenario.config().procedure.rest_time > 0.0);
     crate::effects::CANDIDATES
         .iter()
-        .filter(|c| c.physical && (c.name != "thixotropy_buildup" || rest))
+        .filter(|c| c.physical && (c.name != "thixotropy" || rest))
         .collect()
 }
 
@@ -89,18 +90,23 @@ pub struct Which {
     pub after: Vec<f64>,
     /// DEM runs the stage used.
     pub dem_runs: usize,
+    /// Each candidate's smoothed response surface over (θ, f_s), per row (grid method;
+    /// empty for recalibrate): what the benchmark measures an effect's size on.
+    #[serde(skip)]
+    pub surfaces: Vec<Grid>,
 }
 
-/// The run of test `t` at f_s and h (with the file's `--set`s), on fill `seed`, with an effect
-/// set; the key names what differs from the test's own scenario (shared by every stage, so
-/// the cache serves them all).
+/// The run of test `t` at f_s and h (with the file's `set`s and `extra`), on fill `seed`,
+/// with a candidate at a grid value (for a relative candidate, a fraction of the test's own
+/// value); the key names what differs from the test's own scenario (shared by every stage,
+/// so the cache serves them all).
 pub fn job(
     t: &LabTest,
     fs: f64,
     h: f64,
     seed: u64,
     extra: &[Override],
-    eff: Option<(&str, f64)>,
+    eff: Option<(&Candidate, f64)>,
 ) -> Job {
     let mut key = format!("gap-{}-fs-{fs:.6}-h-{h}", t.id);
     let mut job = Job::new("", t.source.clone())
@@ -112,12 +118,24 @@ pub fn job(
         job = job.with(Override::Seed(seed));
         key.push_str(&format!("-s{seed}"));
     }
-    if let Some((p, v)) = eff {
-        job = job.with(Override::number(p, v));
-        key.push_str(&format!("-{p}-{v:.5}"));
+    if let Some((c, v)) = eff {
+        job = job.with(Override::number(c.path, c.value_for(t.scenario.config(), v)));
+        key.push_str(&format!("-{}-{v:.5}", c.path));
     }
     job.key = key;
     job
+}
+
+/// The f_s values of the grid method: the lattice point of 100 Pa × 1.6^k nearest `f_s`
+/// (within a factor 1.26) and two either side, so the joint fit can move f_s by a factor of
+/// 2.6 or more either way. A fixed lattice, not a grid centred on each calibration, so that
+/// diagnoses of labs with the same tests (another batch, a recalibration, the benchmark's
+/// cases) share their runs.
+pub fn f_s_window(f_s: f64) -> Vec<f64> {
+    let k0 = ((f_s / 100.0).ln() / 1.6f64.ln()).round() as i32;
+    (k0 - 2..=k0 + 2)
+        .map(|k| 100.0 * 1.6f64.powi(k))
+        .collect()
 }
 
 /// Run the candidate stage around the calibrated `f_s`.
@@ -136,10 +154,7 @@ pub fn which(
             tests.len()
         )));
     }
-    let fs: Vec<f64> = [-2, -1, 0, 1, 2]
-        .iter()
-        .map(|k| f_s * 1.6f64.powi(*k))
-        .collect();
+    let fs = f_s_window(f_s);
     let nt = tests.len();
     let nf = fs.len();
     let mut jobs = Vec::new();
@@ -155,7 +170,7 @@ pub fn which(
         for t in tests {
             for v in c.grid.iter().filter(|v| **v != c.off) {
                 for &f in &fs {
-                    jobs.push(job(t, f, h, 1, extra, Some((c.path, *v))));
+                    jobs.push(job(t, f, h, 1, extra, Some((c, *v))));
                 }
             }
         }
@@ -196,6 +211,7 @@ pub fn which(
     let base = score_grouped("none", &base_grid, &meas, &s_eff, 0, &group);
     let mut at = n_base;
     let mut reports = Vec::new();
+    let mut surfaces = Vec::new();
     for c in cands {
         let nv = c.grid.len() - 1;
         let mut flat = Vec::new();
@@ -224,6 +240,7 @@ pub fn which(
             ),
             surface_scatter: scatter,
         });
+        surfaces.push(g);
     }
     let scores: Vec<Score> = reports.iter().map(|r| r.score.clone()).collect();
     let v = verdict(&base, &scores);
@@ -247,6 +264,7 @@ pub fn which(
         before,
         after,
         dem_runs: jobs.len(),
+        surfaces,
     })
 }
 
@@ -286,8 +304,8 @@ pub fn which_recalibrated(
             c.grid[0]
         }
     };
-    let models: Vec<Option<(&str, f64)>> = std::iter::once(None)
-        .chain(cands.iter().map(|c| Some((c.path, far(c)))))
+    let models: Vec<Option<(&Candidate, f64)>> = std::iter::once(None)
+        .chain(cands.iter().map(|c| Some((*c, far(c)))))
         .collect();
     let ladder: Vec<f64> = (-2..=2).map(|k| f0 * 1.6f64.powi(k)).collect();
     let mut jobs = Vec::new();
@@ -352,7 +370,7 @@ pub fn which_recalibrated(
                 .unwrap_or(2);
             runner.progress.note(&format!(
                 "gap: warning: the calibration of {} does not cross zero on {:.0}..{:.0} Pa; using the closest ladder point",
-                m.map_or("the base model", |m| m.0),
+                m.map_or("the base model", |m| m.0.path),
                 ladder[0],
                 ladder[4]
             ));
@@ -361,7 +379,7 @@ pub fn which_recalibrated(
         let f = f0 * x.exp();
         runner.progress.note(&format!(
             "gap: {} calibrated f_s = {f:.2} Pa (mean residuals on the ladder: {})",
-            m.map_or("base model".to_string(), |m| format!("{} = {}", m.0, m.1)),
+            m.map_or("base model".to_string(), |m| format!("{} = {}", m.0.path, m.1)),
             y.iter()
                 .map(|z| format!("{z:+.1}"))
                 .collect::<Vec<_>>()
@@ -476,6 +494,7 @@ pub fn which_recalibrated(
         before,
         after,
         dem_runs: jobs.len() + pjobs.len(),
+        surfaces: vec![],
     })
 }
 

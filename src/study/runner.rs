@@ -36,6 +36,8 @@ pub struct Runner<'a> {
     pub offline: bool,
     /// Where the batch reports.
     pub progress: &'a dyn Progress,
+    /// Keys of every job asked of this runner (run or cached).
+    seen: Mutex<std::collections::BTreeSet<String>>,
 }
 
 impl<'a> Runner<'a> {
@@ -47,7 +49,14 @@ impl<'a> Runner<'a> {
             threads: 1,
             offline: false,
             progress,
+            seen: Mutex::default(),
         }
+    }
+
+    /// How many distinct jobs (by key) this runner has been asked for, run or from the cache:
+    /// the DEM runs a study used, shared ones counted once.
+    pub fn jobs_seen(&self) -> usize {
+        self.seen.lock().expect("not poisoned").len()
     }
 
     /// The same with `threads` threads per run (a sequential search uses every core).
@@ -65,6 +74,10 @@ impl<'a> Runner<'a> {
     /// is loaded and validated first: a typo fails before hours of work. A run that fails is
     /// a result too (its error is cached).
     pub fn run(&self, jobs: &[Job]) -> Result<Vec<Cached>, StudyError> {
+        self.seen
+            .lock()
+            .expect("not poisoned")
+            .extend(jobs.iter().map(|j| j.key.clone()));
         let scenarios: Vec<Scenario> = jobs
             .iter()
             .map(|j| {

@@ -6,11 +6,11 @@ value (the vector d), and the part of d that a change of f_s cannot mimic (d min
 least-squares projection on the f_s direction, from the neighbouring f_s grid points). The
 second number decides whether re-calibrating f_s can absorb the effect.
 
-    python3 docs/gap-bench-v3/signatures.py [RUNS_DIR]
+    python3 studies/gap-bench-v3/seed1/signatures.py [RUNS_DIR]
 """
 import collections, glob, json, math, re, sys
 
-runs_dir = sys.argv[1] if len(sys.argv) > 1 else "docs/gap-bench-runs"
+runs_dir = sys.argv[1] if len(sys.argv) > 1 else "studies/gap-bench-v3/runs"
 
 
 def at(h, t):
