@@ -262,10 +262,8 @@ fn out_of_range(
     }
 }
 
-/// Γm of a spread: (d1 d2 − d0²) / d0² (all in the same unit).
-pub fn gamma_of(d1: Real, d2: Real, d0: Real) -> Real {
-    (d1 * d2 - d0 * d0) / (d0 * d0)
-}
+/// Γm of a spread: (d1 d2 − d0²) / d0² (all in the same unit); the metric's own formula.
+pub use crate::metrics::gamma_m as gamma_of;
 
 #[cfg(test)]
 mod tests {

@@ -55,8 +55,9 @@ pub const TABLE2: &[(&str, f64, f64)] = &[
     ("pipe-4", 412.0, 432.0),
 ];
 
+/// Γm of a round spread of diameter `d` from the 100 mm cone \[mm\].
 fn gamma(d: f64) -> f64 {
-    (d * d - 100.0 * 100.0) / (100.0 * 100.0)
+    scmflow::metrics::gamma_m(d, d, 100.0)
 }
 
 struct Ctx<'a> {
@@ -265,13 +266,7 @@ pub fn reproduce(a: ReproduceArgs) -> anyhow::Result<ExitCode> {
     }
 
     let report = write_report(
-        &a.out,
-        &a.runs,
-        &paper,
-        calibrated,
-        &trials,
-        &predicted,
-        &studies,
+        &a.out, &a.runs, &paper, calibrated, &trials, &predicted, &studies,
     )?;
     if a.json {
         println!("{}", serde_json::to_string_pretty(&report)?);
@@ -411,7 +406,10 @@ fn write_report(
     };
     std::fs::write(out.join("reproduction-fig14.svg"), fig.to_svg())?;
     write_trend_figures(out, studies)?;
-    std::fs::write(out.join("reproduction.md"), markdown(&report, runs, studies))?;
+    std::fs::write(
+        out.join("reproduction.md"),
+        markdown(&report, runs, studies),
+    )?;
     Ok(report)
 }
 

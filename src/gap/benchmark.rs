@@ -136,16 +136,10 @@ fn observe(o: &RunOutcome) -> Option<Vec<f64>> {
     Some(v)
 }
 
-/// Write case `k`'s synthetic lab file (what a lab would hand over: tests, procedure,
-/// measured values with σ; not the hidden class, its strength or the true f_s). `meas` and
-/// `sigma` are laid out as [`observe`] gives them, test by test.
-fn write_case(
-    plan: &Plan,
-    path: &Path,
-    k: usize,
-    meas: &[f64],
-    sigma: &[f64],
-) -> Result<(), GapError> {
+/// Case `k`'s synthetic lab file (what a lab would hand over: tests, procedure, measured
+/// values with σ; not the hidden class, its strength or the true f_s). `meas` and `sigma` are
+/// laid out as [`observe`] gives them, test by test.
+fn case_text(plan: &Plan, k: usize, meas: &[f64], sigma: &[f64]) -> String {
     let nm = TIMES.len() + 1;
     let list = |v: &[f64]| {
         v.iter()
@@ -173,7 +167,7 @@ fn write_case(
             list(&sg[1..]),
         ));
     }
-    std::fs::write(path, text).map_err(GapError::io(path))
+    text
 }
 
 /// splitmix64 → uniform [0, 1).
@@ -292,12 +286,10 @@ pub fn benchmark(
     let nt = plan.tests.len();
     let nm = TIMES.len() + 1;
     if plan.candidates.is_empty() {
-        // The library's default for a lab of these tests: write one lab file and ask.
-        let probe = cases_dir.join("probe.toml");
-        write_case(&plan, &probe, 0, &vec![300.0; nt * nm], &vec![15.0; nt * nm])?;
-        let lab = LabData::load(&probe)?;
+        // The library's default for a lab of these tests (any values: only the tests count).
+        let text = case_text(&plan, 0, &vec![300.0; nt * nm], &vec![15.0; nt * nm]);
+        let lab = LabData::parse(Path::new("benchmark"), &text)?;
         plan.candidates = default_candidates(&lab.tests.iter().collect::<Vec<_>>());
-        std::fs::remove_file(&probe).map_err(GapError::io(&probe))?;
     }
     let nc = plan.candidates.len();
     let mut labels: Vec<String> = vec!["none".into()];
@@ -354,8 +346,10 @@ pub fn benchmark(
                     c.value_for(sc.config(), d.strength),
                 ));
             } else if d.hidden == nc + 1 {
-                job = job.with(Override::parse(&format!("{}={}", UNEXPLAINED.1, UNEXPLAINED.2))
-                    .expect("a valid assignment"));
+                job = job.with(
+                    Override::parse(&format!("{}={}", UNEXPLAINED.1, UNEXPLAINED.2))
+                        .expect("a valid assignment"),
+                );
             }
             jobs.push(job);
         }
@@ -398,7 +392,8 @@ pub fn benchmark(
             .collect();
         // The diagnosis sees only what the lab file says, and runs as a user's would.
         let lab_file = cases_dir.join(format!("case-{k:02}.toml"));
-        write_case(&plan, &lab_file, k, &meas, &sigma)?;
+        std::fs::write(&lab_file, case_text(&plan, k, &meas, &sigma))
+            .map_err(GapError::io(&lab_file))?;
         let lab = LabData::load(&lab_file)?;
         runner.progress.note(&format!("gap benchmark: case {k}"));
         let diag = match super::diagnose(&lab, &options, runner) {
@@ -476,7 +471,11 @@ pub fn benchmark(
         };
         // The out-of-library class is right as "unexplained" whether or not a candidate was
         // named as the best that does not explain it.
-        let column = if d.hidden == nc + 1 && correct { nc + 1 } else { v };
+        let column = if d.hidden == nc + 1 && correct {
+            nc + 1
+        } else {
+            v
+        };
         if counted {
             confusion[d.hidden][column] += 1;
         }

@@ -89,8 +89,14 @@ pub fn calibrate(
         )));
     };
     let (lo, hi) = (first[k].0, first[k + 1].0);
+    // The bracket's ends are the ladder's own values (exp(ln x) need not give x back, and a
+    // value that differs in its last bit is another run under the same cache key).
     let fine: Vec<f64> = (0..5)
-        .map(|i| (lo.ln() + (hi.ln() - lo.ln()) * i as f64 / 4.0).exp())
+        .map(|i| match i {
+            0 => lo,
+            4 => hi,
+            _ => (lo.ln() + (hi.ln() - lo.ln()) * i as f64 / 4.0).exp(),
+        })
         .collect();
     let second = eval(&fine, &[1, 2])?;
     let pts: Vec<(f64, f64)> = second

@@ -12,8 +12,8 @@
 //! before (base model, re-calibrated without the effect) and after (the verdict's effect).
 
 use super::candidates::{
-    base_from_fills, Grid, candidate_grid, candidate_noise, effective_sigma, least_squares, noise_gate,
-    score_grouped, score_noisy, verdict, Fit, Score, MARGIN_POSITIVE, MARGIN_STRONG,
+    base_from_fills, candidate_grid, candidate_noise, effective_sigma, least_squares, noise_gate,
+    score_grouped, score_noisy, verdict, Fit, Grid, Score, MARGIN_POSITIVE, MARGIN_STRONG,
 };
 use super::lab::LabTest;
 use super::observe::{observations, primary};
@@ -119,7 +119,10 @@ pub fn job(
         key.push_str(&format!("-s{seed}"));
     }
     if let Some((c, v)) = eff {
-        job = job.with(Override::number(c.path, c.value_for(t.scenario.config(), v)));
+        job = job.with(Override::number(
+            c.path,
+            c.value_for(t.scenario.config(), v),
+        ));
         key.push_str(&format!("-{}-{v:.5}", c.path));
     }
     job.key = key;
@@ -133,9 +136,7 @@ pub fn job(
 /// cases) share their runs.
 pub fn f_s_window(f_s: f64) -> Vec<f64> {
     let k0 = ((f_s / 100.0).ln() / 1.6f64.ln()).round() as i32;
-    (k0 - 2..=k0 + 2)
-        .map(|k| 100.0 * 1.6f64.powi(k))
-        .collect()
+    (k0 - 2..=k0 + 2).map(|k| 100.0 * 1.6f64.powi(k)).collect()
 }
 
 /// Run the candidate stage around the calibrated `f_s`.
@@ -379,7 +380,10 @@ pub fn which_recalibrated(
         let f = f0 * x.exp();
         runner.progress.note(&format!(
             "gap: {} calibrated f_s = {f:.2} Pa (mean residuals on the ladder: {})",
-            m.map_or("base model".to_string(), |m| format!("{} = {}", m.0.path, m.1)),
+            m.map_or("base model".to_string(), |m| format!(
+                "{} = {}",
+                m.0.path, m.1
+            )),
             y.iter()
                 .map(|z| format!("{z:+.1}"))
                 .collect::<Vec<_>>()

@@ -115,7 +115,9 @@ impl Cache {
         m
     }
 
-    /// Store a result under its key.
+    /// Store a result under its key; when that file holds another configuration (two jobs
+    /// whose keys round a value to the same digits), under `KEY~HASH.json` instead, so no
+    /// result is ever overwritten by another configuration's.
     pub fn write(&self, c: &Cached) -> Result<(), StudyError> {
         let io = |source| StudyError::Io {
             path: self.dir.clone(),
@@ -123,7 +125,15 @@ impl Cache {
         };
         std::fs::create_dir_all(&self.dir).map_err(io)?;
         let text = serde_json::to_string_pretty(c).expect("a result serialises");
-        let p = self.path_of(&c.key);
+        let mut p = self.path_of(&c.key);
+        if self
+            .read(&c.key)
+            .is_some_and(|old| old.scenario_toml != c.scenario_toml)
+        {
+            p = self
+                .dir
+                .join(format!("{}~{:016x}.json", c.key, fnv1a(&c.scenario_toml)));
+        }
         // Written whole, then renamed: a study stopped mid-write leaves no torn result.
         let tmp = p.with_extension("json.part");
         std::fs::write(&tmp, text).map_err(io)?;
@@ -132,5 +142,53 @@ impl Cache {
             m.entry(c.scenario_toml.clone()).or_insert(p);
         }
         Ok(())
+    }
+}
+
+/// FNV-1a, 64 bits: a stable name for a configuration.
+fn fnv1a(text: &str) -> u64 {
+    text.bytes().fold(0xcbf2_9ce4_8422_2325, |h, b| {
+        (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3)
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn result(key: &str, toml: &str) -> Cached {
+        Cached {
+            key: key.into(),
+            revision: RESULTS_REVISION,
+            version: String::new(),
+            scenario_toml: toml.into(),
+            outcome: None,
+            error: Some(format!("ran {toml}")),
+        }
+    }
+
+    /// Two configurations under one key (a key that rounds f_s) both stay cached, each found
+    /// by its own configuration.
+    #[test]
+    fn a_key_collision_overwrites_nothing() {
+        let dir = std::env::temp_dir().join(format!("scmflow-cache-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let cache = Cache::new(&dir);
+        cache.write(&result("k", "a = 1")).unwrap();
+        cache.write(&result("k", "a = 2")).unwrap();
+        let fresh = Cache::new(&dir);
+        assert_eq!(
+            fresh.lookup("k", "a = 1").unwrap().error.unwrap(),
+            "ran a = 1"
+        );
+        assert_eq!(
+            fresh.lookup("k", "a = 2").unwrap().error.unwrap(),
+            "ran a = 2"
+        );
+        assert!(fresh.lookup("k", "a = 3").is_none());
+        // The same configuration again replaces its own file.
+        cache.write(&result("k", "a = 1")).unwrap();
+        assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 2);
+        let _ = std::fs::remove_dir_all(&dir);
     }
 }
