@@ -18,6 +18,8 @@
 //! assert!(out.elements > 0);
 //! ```
 
+#![warn(missing_docs)]
+
 pub mod apparatus;
 pub mod calibrate;
 pub mod cosim;

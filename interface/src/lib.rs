@@ -5,6 +5,8 @@
 //! component, the FMU's `modelDescription.xml` and the live service. It depends on no engine
 //! code, so a client can build against it alone.
 
+#![warn(missing_docs)]
+
 pub mod catalogue;
 pub mod ipc;
 

@@ -1,7 +1,15 @@
 //! The FMI 2.0 Co-Simulation C ABI over the same component. FMI 2.0 has no arrays and no
 //! 64-bit integers: `front_radii` appears as scalars `front_radii[k]` with value references
 //! [`ARRAY_BASE`]` + k`, and Int64 variables as Integer.
-#![allow(non_snake_case, clippy::missing_safety_doc, clippy::too_many_arguments)]
+//!
+//! Each exported function has the standard's name and signature (checked against the official
+//! typedefs in `types.rs`) and the standard's meaning, so it carries no doc of its own.
+#![allow(
+    non_snake_case,
+    missing_docs,
+    clippy::missing_safety_doc,
+    clippy::too_many_arguments
+)]
 
 use super::types::*;
 use super::{c_str, cstring, guard, into_ptr, load_resource, slice, slice_mut, Instance, Logger};

@@ -1,7 +1,15 @@
 //! The FMI 3.0 Co-Simulation C ABI. All 75 `fmi3*` functions of `fmi3Functions.h` are
 //! exported (importers such as FMPy resolve every one); the Model Exchange, Scheduled
 //! Execution, clock and derivative ones answer `fmi3Error` with a logged reason.
-#![allow(non_snake_case, clippy::missing_safety_doc, clippy::too_many_arguments)]
+//!
+//! Each exported function has the standard's name and signature (checked against the official
+//! typedefs in `types.rs`) and the standard's meaning, so it carries no doc of its own.
+#![allow(
+    non_snake_case,
+    missing_docs,
+    clippy::missing_safety_doc,
+    clippy::too_many_arguments
+)]
 
 use super::types::*;
 use super::{c_str, cstring, guard, into_ptr, load_resource, slice, slice_mut, Instance, Logger};
