@@ -20,13 +20,13 @@ pub enum ScenarioError {
         /// The parser's message (names the key and line).
         message: String,
     },
-    /// A value is out of range.
-    #[error("scenario `{origin}`: {message}")]
+    /// A value is out of range, or values do not fit together.
+    #[error("scenario `{origin}`: {error}")]
     Invalid {
         /// File name or built-in name.
         origin: String,
-        /// Field and value.
-        message: String,
+        /// The field and its value (in the message, so not also a `source()`).
+        error: ConfigError,
     },
     /// An unknown built-in name or unreadable file.
     #[error("{0}")]
@@ -358,15 +358,11 @@ impl EffectsConfig {
         *self == Self::default()
     }
 
-    /// Check the ranges; the message names the field and the value.
-    pub fn validate(&self) -> Result<(), String> {
+    /// Check the ranges; the error names the field and the value.
+    pub fn validate(&self) -> Result<(), ParamError> {
         let e = self;
         let range = |f: &str, v: Real, lo: Real, hi: Real| {
-            if v.is_finite() && v >= lo && v <= hi {
-                Ok(())
-            } else {
-                Err(format!("effects.{f} must be in [{lo}, {hi}], got {v}"))
-            }
+            ParamError::within(&format!("effects.{f}"), v, lo, hi)
         };
         range("rolling_resistance", e.rolling_resistance, 0.0, 2.0)?;
         range("plate_slip", e.plate_slip, 0.0, 0.99)?;
@@ -392,20 +388,26 @@ impl EffectsConfig {
     }
 }
 
-fn positive(field: &str, v: Real) -> Result<(), String> {
-    if v.is_finite() && v > 0.0 {
-        Ok(())
-    } else {
-        Err(format!("{field} must be a positive number, got {v}"))
-    }
+use crate::model::params::ParamError;
+
+fn positive(field: &str, v: Real) -> Result<(), ParamError> {
+    ParamError::positive(field, v)
 }
 
-fn non_negative(field: &str, v: Real) -> Result<(), String> {
-    if v.is_finite() && v >= 0.0 {
-        Ok(())
-    } else {
-        Err(format!("{field} must be >= 0, got {v}"))
-    }
+fn non_negative(field: &str, v: Real) -> Result<(), ParamError> {
+    ParamError::non_negative(field, v)
+}
+
+/// Why a scenario's values were refused.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum ConfigError {
+    /// One value out of its range.
+    #[error(transparent)]
+    Param(#[from] ParamError),
+    /// Values that do not fit together (an interval shorter than the step, a funnel whose
+    /// outlet is wider than its top, …); the message names them and their values.
+    #[error("{0}")]
+    Relation(String),
 }
 
 impl ScenarioConfig {
@@ -427,16 +429,13 @@ impl ScenarioConfig {
         }
     }
 
-    /// Check every range; the message names the field and the value.
-    pub fn validate(&self) -> Result<(), String> {
+    /// Check every range and relation; the error names the field and the value.
+    pub fn validate(&self) -> Result<(), ConfigError> {
         self.material_params().validate()?;
         self.effects.validate()?;
         let m = &self.material;
         if !(m.void_ratio.is_finite() && m.void_ratio > 0.0 && m.void_ratio < 0.9) {
-            return Err(format!(
-                "material.void_ratio must be in (0, 0.9), got {}",
-                m.void_ratio
-            ));
+            return Err(ParamError::new("material.void_ratio", m.void_ratio, "in (0, 0.9)").into());
         }
         let n = &self.numerics;
         if let Some(dt) = n.dt {
@@ -444,10 +443,9 @@ impl ScenarioConfig {
         }
         positive("numerics.dt_safety", n.dt_safety)?;
         if n.dt_safety > 0.5 {
-            return Err(format!(
-                "numerics.dt_safety must be <= 0.5 (stability), got {}",
-                n.dt_safety
-            ));
+            return Err(
+                ParamError::new("numerics.dt_safety", n.dt_safety, "<= 0.5 (stability)").into(),
+            );
         }
         positive("numerics.skin_ratio", n.skin_ratio)?;
         positive("numerics.max_overlap_ratio", n.max_overlap_ratio)?;
@@ -460,10 +458,10 @@ impl ScenarioConfig {
                 positive("apparatus.height", c.height)?;
                 positive("apparatus.plate_size", c.plate_size)?;
                 if c.plate_size < 2.0 * c.bottom_diameter {
-                    return Err(format!(
+                    return Err(ConfigError::Relation(format!(
                         "apparatus.plate_size ({}) must be at least twice apparatus.bottom_diameter ({})",
                         c.plate_size, c.bottom_diameter
-                    ));
+                    )));
                 }
                 for (f, v) in [
                     ("apparatus.plate_f_s", c.plate_f_s),
@@ -483,11 +481,11 @@ impl ScenarioConfig {
                 }
                 let min = 4.0 * m.radius;
                 if c.bottom_diameter.min(c.top_diameter) < min || c.height < min {
-                    return Err(format!(
+                    return Err(ConfigError::Relation(format!(
                         "apparatus: the mould ({} x {} m) must be at least two element diameters ({min} m) across and high",
                         c.bottom_diameter.min(c.top_diameter),
                         c.height
-                    ));
+                    )));
                 }
             }
             ApparatusConfig::Funnel(f) => {
@@ -498,18 +496,18 @@ impl ScenarioConfig {
                 non_negative("apparatus.outlet_length", f.outlet_length)?;
                 positive("apparatus.gate_speed", f.gate_speed)?;
                 if f.outlet_width >= f.top_width {
-                    return Err(format!(
+                    return Err(ConfigError::Relation(format!(
                         "apparatus.outlet_width ({}) must be smaller than apparatus.top_width ({})",
                         f.outlet_width, f.top_width
-                    ));
+                    )));
                 }
                 if f.outlet_width < 2.0 * m.radius || f.depth < 2.0 * m.radius {
-                    return Err(format!(
+                    return Err(ConfigError::Relation(format!(
                         "apparatus: outlet width {} m and depth {} m must exceed one element diameter {} m",
                         f.outlet_width,
                         f.depth,
                         2.0 * m.radius
-                    ));
+                    )));
                 }
                 if let Some(v) = f.wall_f_s {
                     crate::model::params::check_f_s("apparatus.wall_f_s", v)?;
@@ -520,10 +518,10 @@ impl ScenarioConfig {
             }
             ApparatusConfig::Block(b) => {
                 if b.counts.contains(&0) {
-                    return Err(format!(
+                    return Err(ConfigError::Relation(format!(
                         "apparatus.counts must all be >= 1, got {:?}",
                         b.counts
-                    ));
+                    )));
                 }
                 positive("apparatus.spacing", b.spacing)?;
                 non_negative("apparatus.jitter", b.jitter)?;
@@ -535,34 +533,33 @@ impl ScenarioConfig {
         non_negative("procedure.settle_time", p.settle_time)?;
         non_negative("procedure.rest_time", p.rest_time)?;
         if !(p.lift_speed.is_finite() && (0.0..=5.0).contains(&p.lift_speed)) {
-            return Err(format!(
-                "procedure.lift_speed must be in [0, 5] m/s, got {}",
-                p.lift_speed
-            ));
+            return Err(
+                ParamError::new("procedure.lift_speed", p.lift_speed, "in [0, 5] m/s").into(),
+            );
         }
         if !(p.gate_opening.is_finite() && (0.0..=1.0).contains(&p.gate_opening)) {
-            return Err(format!(
+            return Err(ConfigError::Relation(format!(
                 "procedure.gate_opening must be in [0, 1], got {}",
                 p.gate_opening
-            ));
+            )));
         }
         positive("procedure.max_time", p.max_time)?;
         positive("procedure.output_interval", p.output_interval)?;
         let q = &self.metrics;
         if q.bins < 4 || q.bins % 4 != 0 {
-            return Err(format!(
+            return Err(ConfigError::Relation(format!(
                 "metrics.bins must be a multiple of 4, >= 4, got {}",
                 q.bins
-            ));
+            )));
         }
         positive("metrics.d0", q.d0)?;
         positive("metrics.arrest_speed", q.arrest_speed)?;
         positive("metrics.arrest_time", q.arrest_time)?;
         if !(q.empty_fraction.is_finite() && q.empty_fraction > 0.0 && q.empty_fraction < 1.0) {
-            return Err(format!(
+            return Err(ConfigError::Relation(format!(
                 "metrics.empty_fraction must be in (0, 1), got {}",
                 q.empty_fraction
-            ));
+            )));
         }
         positive("metrics.jam_time", q.jam_time)?;
         Ok(())
@@ -686,12 +683,10 @@ impl Scenario {
             origin: self.origin.clone(),
             message: one_line(&e.to_string()),
         })?;
-        config
-            .validate()
-            .map_err(|message| ScenarioError::Invalid {
-                origin: self.origin.clone(),
-                message,
-            })?;
+        config.validate().map_err(|error| ScenarioError::Invalid {
+            origin: self.origin.clone(),
+            error,
+        })?;
         self.config = config;
         Ok(())
     }

@@ -79,7 +79,7 @@ pub fn run(a: CalibrateArgs) -> anyhow::Result<ExitCode> {
             "--funnel-time-s must be positive, got {t}"
         );
     }
-    scmflow::model::params::check_h("--h", a.h).map_err(anyhow::Error::msg)?;
+    scmflow::model::params::check_h("--h", a.h)?;
     let threads = if a.threads == 0 {
         std::thread::available_parallelism()
             .map(|n| n.get())

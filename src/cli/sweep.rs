@@ -77,10 +77,10 @@ fn grid(a: &SweepArgs) -> anyhow::Result<Vec<(Job, f64, f64)>> {
 
 pub fn run(a: SweepArgs) -> anyhow::Result<ExitCode> {
     for &f in &a.fs {
-        scmflow::model::params::check_f_s("--fs", f).map_err(anyhow::Error::msg)?;
+        scmflow::model::params::check_f_s("--fs", f)?;
     }
     for &h in &a.h {
-        scmflow::model::params::check_h("--h", h).map_err(anyhow::Error::msg)?;
+        scmflow::model::params::check_h("--h", h)?;
     }
     let points = grid(&a)?;
     let jobs: Vec<Job> = points.iter().map(|p| p.0.clone()).collect();

@@ -335,10 +335,10 @@ pub fn benchmark(
                 .with(Override::Fs(d.true_fs));
             if (1..=nc).contains(&d.hidden) {
                 let c = plan.candidates[d.hidden - 1];
-                let sc = job.scenario().map_err(|source| {
+                let sc = job.scenario().map_err(|error| {
                     GapError::Study(crate::study::StudyError::Scenario {
                         key: job.key.clone(),
-                        source,
+                        error,
                     })
                 })?;
                 job = job.with(Override::number(

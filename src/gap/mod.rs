@@ -37,13 +37,12 @@ pub enum GapError {
     #[error(transparent)]
     Lab(#[from] lab::LabError),
     /// A report file could not be written.
-    #[error("{path}: {source}")]
+    #[error("{path}: {error}")]
     Io {
         /// The file or folder.
         path: std::path::PathBuf,
-        /// The I/O error.
-        #[source]
-        source: std::io::Error,
+        /// The I/O error (in the message).
+        error: std::io::Error,
     },
     /// A test has nothing the candidate stage can score.
     #[error("test `{test}` has no measured spread or funnel time")]
@@ -79,9 +78,9 @@ pub enum GapError {
 
 impl GapError {
     fn io(path: &std::path::Path) -> impl FnOnce(std::io::Error) -> GapError + '_ {
-        move |source| GapError::Io {
+        move |error| GapError::Io {
             path: path.to_path_buf(),
-            source,
+            error,
         }
     }
 }

@@ -158,16 +158,8 @@ impl MaterialParams {
     }
 
     /// Check every value and say which field is wrong, with its value.
-    pub fn validate(&self) -> Result<(), String> {
-        let pos = |name: &str, v: Real| {
-            if v.is_finite() && v > 0.0 {
-                Ok(())
-            } else {
-                Err(format!(
-                    "material.{name} must be a positive number, got {v}"
-                ))
-            }
-        };
+    pub fn validate(&self) -> Result<(), ParamError> {
+        let pos = |name: &str, v: Real| ParamError::positive(&format!("material.{name}"), v);
         pos("radius", self.radius)?;
         pos("density", self.density)?;
         pos("elastic_modulus", self.elastic_modulus)?;
@@ -175,9 +167,10 @@ impl MaterialParams {
             && self.poisson_ratio > -1.0
             && self.poisson_ratio <= 0.5)
         {
-            return Err(format!(
-                "material.poisson_ratio must be in (-1, 0.5], got {}",
-                self.poisson_ratio
+            return Err(ParamError::new(
+                "material.poisson_ratio",
+                self.poisson_ratio,
+                "in (-1, 0.5]",
             ));
         }
         check_f_s("material.f_s", self.f_s)?;
@@ -186,23 +179,82 @@ impl MaterialParams {
     }
 }
 
+/// A value outside its allowed range: the field (a scenario path, a catalogue name or an
+/// option), the value and the range, as in "material.h (damping coefficient) must be in
+/// [0, 1), got 1.3".
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error("{field}{} must be {range}, got {value}", .what.map(|w| format!(" ({w})")).unwrap_or_default())]
+pub struct ParamError {
+    /// The field as the user named it.
+    pub field: String,
+    /// What the field is, when the name alone does not say.
+    pub what: Option<&'static str>,
+    /// The value given.
+    pub value: Real,
+    /// The allowed range in words ("a positive number", "in [0, 1)", ">= 0 Pa").
+    pub range: String,
+}
+
+impl ParamError {
+    /// `field` must be `range`, got `value`.
+    pub fn new(field: &str, value: Real, range: &str) -> ParamError {
+        ParamError {
+            field: field.to_string(),
+            what: None,
+            value,
+            range: range.to_string(),
+        }
+    }
+
+    /// The same with what the field is.
+    pub fn described(mut self, what: &'static str) -> ParamError {
+        self.what = Some(what);
+        self
+    }
+
+    /// `value` must be finite and > 0.
+    pub fn positive(field: &str, value: Real) -> Result<(), ParamError> {
+        if value.is_finite() && value > 0.0 {
+            Ok(())
+        } else {
+            Err(ParamError::new(field, value, "a positive number"))
+        }
+    }
+
+    /// `value` must be finite and >= 0.
+    pub fn non_negative(field: &str, value: Real) -> Result<(), ParamError> {
+        if value.is_finite() && value >= 0.0 {
+            Ok(())
+        } else {
+            Err(ParamError::new(field, value, ">= 0"))
+        }
+    }
+
+    /// `value` must be finite and in [lo, hi].
+    pub fn within(field: &str, value: Real, lo: Real, hi: Real) -> Result<(), ParamError> {
+        if value.is_finite() && value >= lo && value <= hi {
+            Ok(())
+        } else {
+            Err(ParamError::new(field, value, &format!("in [{lo}, {hi}]")))
+        }
+    }
+}
+
 /// f_s must be finite and non-negative \[Pa\].
-pub fn check_f_s(field: &str, v: Real) -> Result<(), String> {
+pub fn check_f_s(field: &str, v: Real) -> Result<(), ParamError> {
     if v.is_finite() && v >= 0.0 {
         Ok(())
     } else {
-        Err(format!("{field} (shear strength) must be >= 0 Pa, got {v}"))
+        Err(ParamError::new(field, v, ">= 0 Pa").described("shear strength"))
     }
 }
 
 /// h must lie in [0, 1) (h = 1 is critical damping of a wall contact).
-pub fn check_h(field: &str, v: Real) -> Result<(), String> {
+pub fn check_h(field: &str, v: Real) -> Result<(), ParamError> {
     if v.is_finite() && (0.0..1.0).contains(&v) {
         Ok(())
     } else {
-        Err(format!(
-            "{field} (damping coefficient) must be in [0, 1), got {v}"
-        ))
+        Err(ParamError::new(field, v, "in [0, 1)").described("damping coefficient"))
     }
 }
 
@@ -276,10 +328,14 @@ mod tests {
         let mut p = MaterialParams::paper();
         p.h = 1.3;
         let e = p.validate().unwrap_err();
-        assert!(e.contains("material.h") && e.contains("1.3"), "{e}");
+        assert_eq!((e.field.as_str(), e.value), ("material.h", 1.3));
+        assert_eq!(
+            e.to_string(),
+            "material.h (damping coefficient) must be in [0, 1), got 1.3"
+        );
         p.h = 0.5;
         p.f_s = -1.0;
-        let e = p.validate().unwrap_err();
+        let e = p.validate().unwrap_err().to_string();
         assert!(e.contains("material.f_s") && e.contains("-1"), "{e}");
     }
 }

@@ -104,6 +104,9 @@ pub enum ModelError {
         /// What to change.
         advice: String,
     },
+    /// A value is out of its range.
+    #[error(transparent)]
+    Param(#[from] super::params::ParamError),
     /// A set-up value is wrong.
     #[error("{0}")]
     Invalid(String),
@@ -265,7 +268,7 @@ pub struct World {
 impl World {
     /// A world with no elements yet.
     pub fn new(params: WorldParams, walls: Vec<Wall>) -> Result<Self, ModelError> {
-        params.material.validate().map_err(ModelError::Invalid)?;
+        params.material.validate()?;
         if !(params.dt.is_finite() && params.dt > 0.0) {
             return Err(ModelError::Invalid(format!(
                 "numerics.dt must be a positive time step, got {}",
@@ -451,8 +454,8 @@ impl World {
     /// without overrides follow. Contact histories are kept; a joint whose tension exceeds the
     /// new strength parts at the next step.
     pub fn set_strength(&mut self, f_s: Real, h: Real) -> Result<(), ModelError> {
-        super::params::check_f_s("f_s", f_s).map_err(ModelError::Invalid)?;
-        super::params::check_h("h", h).map_err(ModelError::Invalid)?;
+        super::params::check_f_s("f_s", f_s)?;
+        super::params::check_h("h", h)?;
         let reach = 2.0 * self.params.material.contact_area() * f_s / self.ee.k_n;
         if self.params.skin < 2.0 * reach {
             return Err(ModelError::Invalid(format!(

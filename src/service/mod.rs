@@ -59,7 +59,7 @@ pub enum ServiceError {
     #[error("no scmflow engine answers on {0} (is `scmflow serve --instance ...` running?)")]
     NoEngine(String),
     /// The component refused.
-    #[error("{0}")]
+    #[error(transparent)]
     Component(#[from] FmiError),
     /// Bad argument.
     #[error("{0}")]

@@ -119,9 +119,9 @@ impl Cache {
     /// whose keys round a value to the same digits), under `KEY~HASH.json` instead, so no
     /// result is ever overwritten by another configuration's.
     pub fn write(&self, c: &Cached) -> Result<(), StudyError> {
-        let io = |source| StudyError::Io {
+        let io = |error| StudyError::Io {
             path: self.dir.clone(),
-            source,
+            error,
         };
         std::fs::create_dir_all(&self.dir).map_err(io)?;
         let text = serde_json::to_string_pretty(c).expect("a result serialises");

@@ -26,22 +26,20 @@ pub use runner::{Progress, Quiet, Runner};
 #[derive(Debug, thiserror::Error)]
 pub enum StudyError {
     /// A job's scenario or an override does not load or validate.
-    #[error("job `{key}`: {source}")]
+    #[error("job `{key}`: {error}")]
     Scenario {
         /// The job's key.
         key: String,
-        /// What is wrong with it.
-        #[source]
-        source: crate::scenario::ScenarioError,
+        /// What is wrong with it (in the message, so not also a `source()`).
+        error: crate::scenario::ScenarioError,
     },
     /// The cache folder cannot be made or written.
-    #[error("run cache `{path}`: {source}")]
+    #[error("run cache `{path}`: {error}")]
     Io {
         /// The folder or file.
         path: std::path::PathBuf,
-        /// The I/O error.
-        #[source]
-        source: std::io::Error,
+        /// The I/O error (in the message).
+        error: std::io::Error,
     },
     /// A run's result is needed and the run failed (its error is cached too).
     #[error("run `{key}` failed: {message}")]

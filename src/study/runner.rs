@@ -81,9 +81,9 @@ impl<'a> Runner<'a> {
         let scenarios: Vec<Scenario> = jobs
             .iter()
             .map(|j| {
-                j.scenario().map_err(|source| StudyError::Scenario {
+                j.scenario().map_err(|error| StudyError::Scenario {
                     key: j.key.clone(),
-                    source,
+                    error,
                 })
             })
             .collect::<Result<_, _>>()?;
