@@ -1,0 +1,176 @@
+//! Stage 4 of a step, the pair pass: every candidate pair evaluates the contact law once and
+//! writes its force and torque into its own record (parallel over row blocks; no two tasks
+//! write the same memory); before it, surface tension's coordination numbers.
+
+use super::*;
+
+impl World {
+    /// Surface tension's coordination numbers: which pairs touch (or are joined) and how many
+    /// touching neighbours each element has, walls included. Two parallel passes in fixed
+    /// blocks (forward pairs, then each element's gather over its forward and reverse pairs
+    /// and its wall contacts), so the counts do not depend on the thread count.
+    pub(super) fn coordination_pass(&mut self) {
+        let n = self.bodies.len();
+        let two_r2 = (2.0 * self.radius).powi(2);
+        let bodies = &self.bodies;
+        let rows = &self.row_start;
+        let pairs = &self.pairs;
+        self.pair_touch.resize(pairs.len(), false);
+        let touch = SharedMut(self.pair_touch.as_mut_ptr());
+        (0..n.div_ceil(BLOCK)).into_par_iter().for_each(|b| {
+            let i0 = b * BLOCK;
+            let i1 = (i0 + BLOCK).min(n);
+            let (p0, p1) = (rows[i0] as usize, rows[i1] as usize);
+            // SAFETY: rows of different blocks own disjoint pair ranges (CSR is monotone).
+            let t = unsafe { touch.slice(p0, p1) };
+            for i in i0..i1 {
+                for q in rows[i] as usize..rows[i + 1] as usize {
+                    let pr = &pairs[q];
+                    t[q - p0] = pr.bonded
+                        || (bodies[pr.j as usize].pos - bodies[i].pos).norm_squared() < two_r2;
+                }
+            }
+        });
+        let touch = &self.pair_touch;
+        let (rev_start, rev_pair) = (&self.rev_start, &self.rev_pair);
+        let (wall_start, wcs, walls) = (&self.wall_start, &self.wall_contacts, &self.walls);
+        self.coordination.resize(n, 0);
+        self.coordination
+            .par_chunks_mut(BLOCK)
+            .enumerate()
+            .for_each(|(b, chunk)| {
+                for (k, c) in chunk.iter_mut().enumerate() {
+                    let i = b * BLOCK + k;
+                    let fwd = (rows[i] as usize..rows[i + 1] as usize)
+                        .filter(|&q| touch[q])
+                        .count();
+                    let rev = rev_pair[rev_start[i] as usize..rev_start[i + 1] as usize]
+                        .iter()
+                        .filter(|&&q| touch[q as usize])
+                        .count();
+                    let wall = wcs[wall_start[i] as usize..wall_start[i + 1] as usize]
+                        .iter()
+                        .filter(|wc| wc.bonded && walls[wc.wall as usize].active)
+                        .count();
+                    *c = (fwd + rev).min(u16::MAX as usize / 2) as u16
+                        + (wall.min(8) as u16) * crate::effects::surface_tension::WALL_COORDINATION;
+                }
+            });
+    }
+
+    /// Evaluate every candidate pair once; store forces and torques in the pair records.
+    pub(crate) fn pair_pass(&mut self) {
+        let tension = self.ee.tension > 0.0;
+        if tension {
+            self.coordination_pass();
+        } else {
+            self.pair_touch.clear();
+            self.coordination.clear();
+        }
+        let coordination = &self.coordination;
+        let n = self.bodies.len();
+        let nblocks = n.div_ceil(BLOCK);
+        self.pair_block_overlap.resize(nblocks, 0.0);
+        let bodies = &self.bodies;
+        let rows = &self.row_start;
+        let p = self.ee;
+        let r = self.radius;
+        let two_r = 2.0 * r;
+        let dt = self.params.dt;
+        let rolling = p.rolling > 0.0;
+        if rolling {
+            self.pair_roll.resize(self.pairs.len(), Vector::zeros());
+        } else {
+            self.pair_roll.clear();
+        }
+        let inertia = self.inertia;
+        let pairs = SharedMut(self.pairs.as_mut_ptr());
+        let pair_loads = SharedMut(self.pair_loads.as_mut_ptr());
+        let pair_roll = SharedMut(self.pair_roll.as_mut_ptr());
+        self.pair_block_overlap
+            .par_iter_mut()
+            .enumerate()
+            .for_each(|(b, max_ov)| {
+                let i0 = b * BLOCK;
+                let i1 = (i0 + BLOCK).min(n);
+                let (p0, p1) = (rows[i0] as usize, rows[i1] as usize);
+                // SAFETY: rows of different blocks own disjoint pair ranges (CSR is monotone).
+                let block = unsafe { pairs.slice(p0, p1) };
+                // SAFETY: as above, `pair_loads` is aligned with `pairs`.
+                let block_loads = unsafe { pair_loads.slice(p0, p1) };
+                // SAFETY: as above; empty (and untouched) when rolling resistance is off.
+                let block_roll = if rolling {
+                    unsafe { pair_roll.slice(p0, p1) }
+                } else {
+                    &mut []
+                };
+                let mut m: Real = 0.0;
+                for i in i0..i1 {
+                    let bi = &bodies[i];
+                    let lo = rows[i] as usize - p0;
+                    let hi = rows[i + 1] as usize - p0;
+                    for (q, (pr, pl)) in block[lo..hi]
+                        .iter_mut()
+                        .zip(&mut block_loads[lo..hi])
+                        .enumerate()
+                    {
+                        let bj = &bodies[pr.j as usize];
+                        let d = bj.pos - bi.pos;
+                        let dist2 = d.norm_squared();
+                        if !pr.bonded && dist2 >= two_r * two_r {
+                            *pl = Load::default();
+                            if rolling {
+                                block_roll[lo + q] = Vector::zeros();
+                            }
+                            continue;
+                        }
+                        let dist = dist2.sqrt();
+                        let nrm = d / dist;
+                        let overlap = two_r - dist;
+                        if !pr.bonded {
+                            pr.bonded = true;
+                            pr.shear = Vector::zeros();
+                        }
+                        let v_rel = bi.vel - bj.vel + (bi.omega + bj.omega).cross(&nrm) * r;
+                        match evaluate(&p, &nrm, overlap, &v_rel, &mut pr.shear, dt) {
+                            ContactOutcome::Holds { force, tangential } => {
+                                pl.force = force;
+                                pl.torque = (nrm * r).cross(&tangential);
+                                m = m.max(overlap);
+                                if rolling {
+                                    let roll = crate::effects::rolling::torque(
+                                        p.rolling,
+                                        force.dot(&nrm).abs(),
+                                        &(bi.omega - bj.omega),
+                                        &nrm,
+                                        inertia,
+                                        dt,
+                                    );
+                                    pl.torque += roll;
+                                    block_roll[lo + q] = roll;
+                                }
+                                if tension {
+                                    // Attraction of i toward j (+n on i, −n on j).
+                                    pl.force += nrm
+                                        * crate::effects::surface_tension::pull(
+                                            p.tension,
+                                            coordination[i],
+                                            coordination[pr.j as usize],
+                                        );
+                                }
+                            }
+                            ContactOutcome::Parted => {
+                                pr.bonded = false;
+                                pr.shear = Vector::zeros();
+                                *pl = Load::default();
+                                if rolling {
+                                    block_roll[lo + q] = Vector::zeros();
+                                }
+                            }
+                        }
+                    }
+                }
+                *max_ov = m;
+            });
+    }
+}
