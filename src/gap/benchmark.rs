@@ -443,7 +443,7 @@ pub fn benchmark(
                 diag.skipped.as_deref().unwrap_or("?")
             ))
         })?;
-        let sigma_obs: Vec<f64> = w.sigma.clone();
+        let sigma_obs = &w.sigma;
         let max_effect = if (1..=nc).contains(&d.hidden) {
             let g = &w.surfaces[d.hidden - 1];
             let off = plan.candidates[d.hidden - 1].off;
