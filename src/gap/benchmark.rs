@@ -382,6 +382,9 @@ pub fn benchmark(
     let mut out = Vec::new();
     let rms = |z: &[f64]| (z.iter().map(|x| x * x).sum::<f64>() / z.len().max(1) as f64).sqrt();
     for (k, d) in drawn.iter().enumerate() {
+        // The hidden class: a library candidate, or the one outside the library.
+        let library = (1..=nc).contains(&d.hidden);
+        let outside = d.hidden == nc + 1;
         let truth: Vec<f64> = (0..nt).flat_map(|t| truth[k * nt + t].clone()).collect();
         let sigma: Vec<f64> = truth.iter().map(|s| 0.05 * s).collect();
         let meas: Vec<f64> = truth
@@ -402,14 +405,16 @@ pub fn benchmark(
             // that no candidate was asked to explain.
             Err(GapError::Calibration(why)) => {
                 let column = labels.len() - 1;
-                let correct = d.hidden == nc + 1;
-                if !(1..=nc).contains(&d.hidden) {
+                // A library effect's size is unknown without the which stage's surfaces.
+                let counted = !library;
+                let correct = outside;
+                if counted {
                     confusion[d.hidden][column] += 1;
                 }
                 runner.progress.note(&format!(
                     "  case {k:>2}: hidden {:<20} f_s {:.1}: calibration failed ({why}); verdict unexplained{}",
                     labels[d.hidden], d.true_fs,
-                    if (1..=nc).contains(&d.hidden) { ", not counted" } else if correct { ", correct" } else { ", wrong" }
+                    if !counted { ", not counted" } else if correct { ", correct" } else { ", wrong" }
                 ));
                 out.push(Case {
                     lab_file: lab_file.display().to_string(),
@@ -417,7 +422,7 @@ pub fn benchmark(
                     strength: d.strength,
                     true_f_s: d.true_fs,
                     max_effect_sigma: 0.0,
-                    counted: !(1..=nc).contains(&d.hidden),
+                    counted,
                     calibrated_f_s: f64::NAN,
                     verdict: "unexplained".into(),
                     explains: false,
@@ -444,7 +449,7 @@ pub fn benchmark(
             ))
         })?;
         let sigma_obs = &w.sigma;
-        let max_effect = if (1..=nc).contains(&d.hidden) {
+        let max_effect = if library {
             let g = &w.surfaces[d.hidden - 1];
             let off = plan.candidates[d.hidden - 1].off;
             (0..sigma_obs.len())
@@ -463,19 +468,15 @@ pub fn benchmark(
             None if w.base.loo_chi2 > gate => nc + 1,
             None => 0,
         };
-        let counted = !(1..=nc).contains(&d.hidden) || max_effect > 3.0;
-        let correct = if d.hidden == nc + 1 {
+        let counted = !library || max_effect > 3.0;
+        let correct = if outside {
             !w.explains && v != 0
         } else {
             v == d.hidden
         };
         // The out-of-library class is right as "unexplained" whether or not a candidate was
         // named as the best that does not explain it.
-        let column = if d.hidden == nc + 1 && correct {
-            nc + 1
-        } else {
-            v
-        };
+        let column = if outside && correct { nc + 1 } else { v };
         if counted {
             confusion[d.hidden][column] += 1;
         }
