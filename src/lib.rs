@@ -31,6 +31,7 @@ pub mod metrics;
 pub mod model;
 pub mod record;
 pub mod report;
+pub mod rheometer;
 pub mod scenario;
 pub mod service;
 pub mod sim;

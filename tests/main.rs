@@ -10,4 +10,5 @@ mod lab;
 mod live;
 mod physics;
 mod python;
+mod rheometer;
 pub mod runs;

@@ -24,6 +24,7 @@ fn world_dt(f_s: Real, h: Real, walls: Vec<Wall>, safety: Real) -> World {
             min: Vector::repeat(-1.0),
             max: Vector::repeat(1.0),
         },
+        periodic: false,
     };
     World::new(params, walls).unwrap()
 }
@@ -361,6 +362,7 @@ fn surface_tension_pulls_a_lone_pair_to_the_closed_form_overlap() {
             min: Vector::repeat(-1.0),
             max: Vector::repeat(1.0),
         },
+        periodic: false,
     };
     let mut w = World::new(params, vec![]).unwrap();
     // Just touching: the pull closes them from zero overlap (the spring never goes into tension).

@@ -6,7 +6,7 @@
 //! body-centred lattice at the paper's void ratio, jittered from a seed, settled under gravity
 //! in the closed mould, then levelled at the rim (see `crate::sim`).
 
-mod filling;
+pub mod filling;
 
 pub use filling::{bcc_spacing, fcc_fill, fill_to_count, Rng};
 
@@ -148,6 +148,7 @@ pub fn build(cfg: &ScenarioConfig) -> Result<Apparatus, ModelError> {
             max_speed: cfg.numerics.max_speed,
         },
         domain,
+        periodic: false,
     };
     // A prototype world gives the contact parameters; walls refresh theirs on construction.
     let proto = World::new(params.clone(), Vec::new())?;

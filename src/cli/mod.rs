@@ -8,6 +8,7 @@ mod gap;
 mod progress;
 mod recording;
 mod reproduce;
+mod rheometer;
 mod run;
 mod scenarios;
 mod serve;
@@ -61,6 +62,9 @@ enum Command {
     Gap(gap::GapArgs),
     /// Reproduce the paper's Table 2 (and, with --studies, the readings and trends).
     Reproduce(reproduce::ReproduceArgs),
+    /// Measure the DEM material's flow curve in a periodic shear cell; fit Bingham and
+    /// Herschel–Bulkley.
+    Rheometer(rheometer::RheometerArgs),
 }
 
 /// Parse arguments and run; errors propagate to `main`.
@@ -72,6 +76,7 @@ pub fn main() -> anyhow::Result<ExitCode> {
         Command::Scenario { name } => scenarios::print(&name),
         Command::Bench(a) => bench::bench(a),
         Command::Reproduce(a) => reproduce::reproduce(a),
+        Command::Rheometer(a) => rheometer::run(a),
         Command::Calibrate(a) => calibrate::run(a),
         Command::Sweep(a) => sweep::run(a),
         Command::Fmu(a) => fmu::run(a),

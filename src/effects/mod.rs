@@ -8,6 +8,7 @@
 //! | wall and plate slip | `effects.plate_slip` | - | [`plate_slip`] |
 //! | mould adhesion while lifting | `effects.mould_adhesion` | - | [`mould_adhesion`] |
 //! | surface tension at the free edge | `effects.surface_tension` | N/m | [`surface_tension`] |
+//! | plastic viscosity (Bingham η_p) | `effects.plastic_viscosity` | Pa·s | [`plastic_viscosity`] |
 //! | thixotropic build-up during rest, breakdown by flow | `effects.thixotropy_buildup` | 1/s | [`thixotropy`] |
 //! | finite lift speed | `procedure.lift_speed` | m/s | [`lift_speed`] |
 //! | element size (numerical) | `material.radius` | m | [`numerical`] |
@@ -20,6 +21,7 @@
 pub mod lift_speed;
 pub mod mould_adhesion;
 pub mod numerical;
+pub mod plastic_viscosity;
 pub mod plate_slip;
 pub mod rolling;
 pub mod surface_tension;
@@ -82,6 +84,7 @@ pub const CANDIDATES: &[Candidate] = &[
     mould_adhesion::CANDIDATE,
     surface_tension::CANDIDATE,
     thixotropy::CANDIDATE,
+    plastic_viscosity::CANDIDATE,
     lift_speed::CANDIDATE,
     numerical::ELEMENT_SIZE,
 ];

@@ -2,7 +2,9 @@
 //!
 //! A contact is evaluated in a fixed order of sub-models, each a function of its own:
 //! 1. [`normal_force`]: spring k_n δ_n plus dashpot c_n v_n, with the tensile joint test;
-//! 2. [`shear_force`]: incremental spring k_s δ_s with history, slider cap A_m f_s, dashpot c_s.
+//! 2. [`shear_force`]: incremental spring k_s δ_s with history, slider cap A_m f_s, dashpot c_s,
+//!    and the viscous term −c_v v_t of the plastic viscosity, always outside the cap
+//!    (`crate::effects::plastic_viscosity`; c_v = 0 in the paper's model).
 //!
 //! [`evaluate`] composes them. Geometry (sphere–sphere, sphere–wall) is computed elsewhere and
 //! arrives as a unit normal and an overlap; the law never knows which shape produced them.
@@ -61,7 +63,8 @@ pub fn normal_force(p: &ContactParams, overlap: Real, v_n: Real) -> Option<Real>
 /// `dt` \[s\]. The history is first rotated into the current tangent plane (keeping its
 /// length), then incremented by `v_t dt`. Slider (eq. 7): with a parallel dashpot the spring
 /// force is capped, `|k_s δ_s| ≤ A_m f_s`, and `−c_s v_t` is added; with the dashpot inside the
-/// cap the whole force is capped and δ_s set consistently with it.
+/// cap the whole force is capped and δ_s set consistently with it. The viscous term
+/// `−c_v v_t_damp` is added after the cap in both readings (a Bingham body's viscosity).
 #[inline(always)]
 pub fn shear_force(
     p: &ContactParams,
@@ -87,22 +90,23 @@ pub fn shear_force(
         };
     }
     *shear += v_t * dt;
+    let viscous = -p.c_v * v_t_damp;
     if p.dashpot_inside_cap {
         let trial = -p.k_s * *shear - p.c_s * v_t_damp;
         let mag = trial.norm();
         if mag > p.shear_cap {
             let f = trial * (p.shear_cap / mag);
             *shear = -(f + p.c_s * v_t_damp) / p.k_s;
-            f
+            f + viscous
         } else {
-            trial
+            trial + viscous
         }
     } else {
         let s2 = shear.norm_squared();
         if p.k_s * p.k_s * s2 > p.shear_cap * p.shear_cap {
             *shear *= p.shear_cap / (p.k_s * s2.sqrt());
         }
-        -p.k_s * *shear - p.c_s * v_t_damp
+        -p.k_s * *shear - p.c_s * v_t_damp + viscous
     }
 }
 
@@ -182,6 +186,33 @@ mod tests {
         q.dashpot_inside_cap = true;
         let f = shear_force(&q, &n, &v_t, &v_t, &mut s, 1e-5);
         assert!((f.norm() - q.shear_cap).abs() < 1e-12);
+    }
+
+    /// The viscous term adds c_v |v_t| beyond the cap in both readings, and nothing at rest.
+    #[test]
+    fn viscous_term_acts_outside_the_cap() {
+        let mut p = params();
+        p.c_v = 0.02;
+        let n = Vector::z();
+        let v_t = Vector::new(0.1, 0.0, 0.0);
+        for inside in [true, false] {
+            p.dashpot_inside_cap = inside;
+            let mut s = Vector::zeros();
+            let mut f = Vector::zeros();
+            for _ in 0..10_000 {
+                f = shear_force(&p, &n, &v_t, &v_t, &mut s, 1e-5);
+            }
+            let capped = if inside {
+                p.shear_cap
+            } else {
+                p.shear_cap + p.c_s * 0.1
+            };
+            assert!((f.norm() - (capped + 0.02 * 0.1)).abs() < 1e-9, "{inside}");
+            assert!(f.x < 0.0);
+        }
+        let mut s = Vector::zeros();
+        let f = shear_force(&p, &n, &Vector::zeros(), &Vector::zeros(), &mut s, 1e-5);
+        assert_eq!(f, Vector::zeros());
     }
 
     /// History is rotated into the new tangent plane with its length kept.

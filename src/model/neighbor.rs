@@ -7,7 +7,7 @@
 //! far the mortar spreads. Contact history (joined flag and shear spring) is carried over by
 //! stable element ids; it survives every rebuild and reorder.
 
-use super::world::{Body, Load, Pair, WallContact, World, BLOCK};
+use super::world::{nearest_image, Body, Load, Pair, WallContact, World, BLOCK};
 use crate::math::{Real, Vector};
 use rayon::prelude::*;
 
@@ -28,6 +28,24 @@ impl World {
         let cutoff = 2.0 * r + skin;
         let domain = self.params.domain;
         let n_old = self.bodies.len();
+        let period = self.period;
+        let periodic = period != [0.0; 2];
+
+        // 0. Periodic axes: every element back into the cell.
+        if periodic {
+            for b in &mut self.bodies {
+                for (k, &len) in period.iter().enumerate() {
+                    if len > 0.0 {
+                        let lo = domain.min[k];
+                        b.pos[k] = lo + (b.pos[k] - lo).rem_euclid(len);
+                        // rem_euclid can round up to the period itself.
+                        if b.pos[k] >= lo + len {
+                            b.pos[k] = lo;
+                        }
+                    }
+                }
+            }
+        }
 
         // 1. Removal of elements that left the domain.
         let mut kept: Vec<u32> = Vec::with_capacity(n_old);
@@ -53,10 +71,20 @@ impl World {
             lo = Vector::zeros();
             hi = Vector::zeros();
         }
-        let dims = ((hi - lo) / cutoff).map(|v| v.floor() as u64 + 1);
+        let mut dims = ((hi - lo) / cutoff).map(|v| v.floor() as u64 + 1);
+        // Cell edges: the cut-off, or on a periodic axis the period split into whole cells
+        // of at least the cut-off (three or more: World::new checks).
+        let mut edge = Vector::repeat(cutoff);
+        for k in 0..2 {
+            if period[k] > 0.0 {
+                lo[k] = domain.min[k];
+                dims[k] = ((period[k] / cutoff).floor() as u64).max(1);
+                edge[k] = period[k] / dims[k] as Real;
+            }
+        }
         let (nx, ny) = (dims.x, dims.y);
         let cell_of = |p: &Vector| -> (u64, u64, u64) {
-            let c = (p - lo) / cutoff;
+            let c = (p - lo).component_div(&edge);
             (
                 (c.x.max(0.0) as u64).min(dims.x - 1),
                 (c.y.max(0.0) as u64).min(dims.y - 1),
@@ -155,6 +183,40 @@ impl World {
                     for dz in -1i64..=1 {
                         let z = cz as i64 + dz;
                         if z < 0 || z >= dims.z as i64 {
+                            continue;
+                        }
+                        if periodic {
+                            // Nine (x, y) cells with wrap-around, each its own key range.
+                            for dy in -1i64..=1 {
+                                let y = if period[1] > 0.0 {
+                                    (cy as i64 + dy).rem_euclid(ny as i64)
+                                } else {
+                                    cy as i64 + dy
+                                };
+                                if y < 0 || y >= ny as i64 {
+                                    continue;
+                                }
+                                for dx in -1i64..=1 {
+                                    let x = if period[0] > 0.0 {
+                                        (cx as i64 + dx).rem_euclid(nx as i64)
+                                    } else {
+                                        cx as i64 + dx
+                                    };
+                                    if x < 0 || x >= nx as i64 {
+                                        continue;
+                                    }
+                                    let key = key_of((x as u64, y as u64, z as u64));
+                                    let s = keys.partition_point(|&k| k < key);
+                                    let e = keys.partition_point(|&k| k <= key);
+                                    let from = s.max(i + 1);
+                                    for (k, bj) in bodies[from..e.max(from)].iter().enumerate() {
+                                        if nearest_image(bj.pos - pi, &period).norm_squared() < cut2
+                                        {
+                                            cand.push((from + k) as u32);
+                                        }
+                                    }
+                                }
+                            }
                             continue;
                         }
                         for dy in -1i64..=1 {

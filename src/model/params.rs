@@ -71,6 +71,10 @@ pub struct MaterialParams {
     /// 0; see `crate::effects::surface_tension`).
     #[serde(default)]
     pub surface_tension: Real,
+    /// Plastic viscosity η_p \[Pa·s\] of the viscous shear term parallel to the slider (an
+    /// unmodelled effect of the paper, off = 0; see `crate::effects::plastic_viscosity`).
+    #[serde(default)]
+    pub plastic_viscosity: Real,
 }
 
 impl MaterialParams {
@@ -88,6 +92,7 @@ impl MaterialParams {
             tensile_dashpot: false,
             rolling_resistance: 0.0,
             surface_tension: 0.0,
+            plastic_viscosity: 0.0,
         }
     }
 
@@ -154,6 +159,10 @@ impl MaterialParams {
             cohesion: true,
             rolling: self.rolling_resistance * 0.5 * self.radius,
             tension: self.surface_tension * 2.0 * self.radius,
+            c_v: crate::effects::plastic_viscosity::coefficient(
+                self.plastic_viscosity,
+                self.radius,
+            ),
         }
     }
 
@@ -175,6 +184,8 @@ impl MaterialParams {
         }
         check_f_s("material.f_s", self.f_s)?;
         check_h("material.h", self.h)?;
+        ParamError::non_negative("effects.plastic_viscosity", self.plastic_viscosity)
+            .map_err(|e| e.described("plastic viscosity, Pa s"))?;
         Ok(())
     }
 }
@@ -287,6 +298,9 @@ pub struct ContactParams {
     /// Surface-tension force scale γ · 2r \[N\]; 0 = off.
     #[serde(default)]
     pub tension: Real,
+    /// Viscous shear coefficient c_v = η_p ℓ_v \[N·s/m\], parallel to the slider; 0 = off.
+    #[serde(default)]
+    pub c_v: Real,
 }
 
 impl ContactParams {
@@ -296,6 +310,7 @@ impl ContactParams {
         self.cohesion = false;
         self.rolling = 0.0;
         self.tension = 0.0;
+        self.c_v = 0.0;
         self
     }
 }

@@ -81,6 +81,17 @@ impl Shape {
         }
     }
 
+    /// How far a displacement `d` of the wall frame can bring the wall closer to any point
+    /// \[m\] (what the neighbour list's skin must cover): |d| in general, only its normal part
+    /// for an infinite plane, which sliding along itself does not move (a shear-cell plate).
+    #[inline]
+    pub fn reach(&self, d: &Vector) -> Real {
+        match self {
+            Shape::HalfSpace { normal, .. } => d.dot(normal).abs(),
+            _ => d.norm(),
+        }
+    }
+
     /// Check the shape is well formed; `name` is the wall's name for the message.
     pub fn validate(&self, name: &str) -> Result<(), String> {
         match self {

@@ -316,6 +316,10 @@ pub struct EffectsConfig {
     /// neighbours).
     #[serde(default, skip_serializing_if = "is_zero")]
     pub surface_tension: Real,
+    /// Plastic viscosity η_p \[Pa·s\]: a viscous shear term parallel to the slider,
+    /// c_v = η_p ℓ_v (`crate::effects::plastic_viscosity`).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub plastic_viscosity: Real,
 }
 
 fn is_zero(v: &Real) -> bool {
@@ -339,6 +343,7 @@ impl EffectsConfig {
         range("mould_adhesion", e.mould_adhesion, 0.0, 100.0)?;
         range("thixotropy_buildup", e.thixotropy_buildup, 0.0, 100.0)?;
         range("surface_tension", e.surface_tension, 0.0, 10.0)?;
+        range("plastic_viscosity", e.plastic_viscosity, 0.0, 1000.0)?;
         range(
             "thixotropy_breakdown_length",
             e.thixotropy_breakdown_length,
@@ -394,6 +399,7 @@ impl ScenarioConfig {
             tensile_dashpot: self.model.tensile_dashpot,
             rolling_resistance: self.effects.rolling_resistance,
             surface_tension: self.effects.surface_tension,
+            plastic_viscosity: self.effects.plastic_viscosity,
         }
     }
 

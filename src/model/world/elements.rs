@@ -26,6 +26,8 @@ impl World {
         let walls = &self.walls;
         let ee = self.ee;
         let wall_start = &self.wall_start;
+        let kinematic = self.kinematic;
+        let ids = &self.ids;
         let wcs = SharedMut(self.wall_contacts.as_mut_ptr());
         self.bodies
             .par_chunks_mut(BLOCK)
@@ -112,7 +114,7 @@ impl World {
                     }
                     load.force = f;
                     load.torque = t;
-                    if kick {
+                    if kick && (kinematic == 0 || ids[i] >= kinematic) {
                         body.vel += f * half_inv_m;
                         body.omega += t * half_inv_i;
                     }

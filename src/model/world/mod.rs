@@ -84,6 +84,12 @@ pub struct WorldParams {
     pub limits: StabilityLimits,
     /// Domain; elements leaving it are removed.
     pub domain: Aabb,
+    /// Periodic in x and y over the domain's extent (the virtual rheometer's shear cell): an
+    /// element leaving through one side re-enters through the other, and pairs interact
+    /// through the nearest image. Each periodic length must hold at least three neighbour
+    /// cells (3 (2r + skin)). False for every apparatus.
+    #[serde(default)]
+    pub periodic: bool,
 }
 
 /// Automatic time step: `safety · √(m_m / k_n)` \[s\]. With the default safety factor 0.1 this is
@@ -191,6 +197,19 @@ pub(crate) struct BlockStats {
     pub wall_force: [Vector; MAX_WALLS],
 }
 
+/// The nearest-image separation of `d` in a world with periodic lengths `period` (x, y; 0 =
+/// not periodic).
+#[inline(always)]
+pub(crate) fn nearest_image(mut d: Vector, period: &[Real; 2]) -> Vector {
+    if period[0] > 0.0 {
+        d.x -= period[0] * (d.x / period[0]).round();
+    }
+    if period[1] > 0.0 {
+        d.y -= period[1] * (d.y / period[1]).round();
+    }
+    d
+}
+
 /// A raw pointer that may be shared between rayon tasks that write disjoint ranges.
 #[derive(Clone, Copy)]
 pub(crate) struct SharedMut<T>(pub *mut T);
@@ -246,6 +265,13 @@ pub struct World {
     pub(crate) pair_block_overlap: Vec<Real>,
     pub(crate) needs_rebuild: bool,
     pub(crate) next_id: u32,
+    /// Periodic lengths in x and y \[m\] (0 = not periodic), from the domain.
+    #[serde(default)]
+    pub(crate) period: [Real; 2],
+    /// Elements with an id below this are kinematic: they keep the velocity they are given
+    /// and feel no forces (the shear cell's rough plates). 0 in every apparatus.
+    #[serde(default)]
+    pub(crate) kinematic: u32,
     /// Simulated time \[s\].
     pub time: Real,
     /// Steps taken.
@@ -306,6 +332,21 @@ impl World {
         for w in &walls {
             w.shape.validate(&w.name).map_err(ModelError::Invalid)?;
         }
+        let mut period = [0.0; 2];
+        if params.periodic {
+            let ext = params.domain.max - params.domain.min;
+            let cell = 2.0 * r + params.skin;
+            for (k, axis) in ["x", "y"].iter().enumerate() {
+                if !(ext[k].is_finite() && ext[k] >= 3.0 * cell) {
+                    return Err(ModelError::Invalid(format!(
+                        "a periodic domain must be at least three neighbour cells (3 x {cell:.4} m) \
+                         long in {axis}, got {:.4} m",
+                        ext[k]
+                    )));
+                }
+                period[k] = ext[k];
+            }
+        }
         let nw = walls.len();
         let mut world = Self {
             ee,
@@ -333,6 +374,8 @@ impl World {
             pair_block_overlap: Vec::new(),
             needs_rebuild: true,
             next_id: 0,
+            period,
+            kinematic: 0,
             time: 0.0,
             steps: 0,
             rebuilds: 0,
@@ -422,6 +465,10 @@ impl World {
     pub fn ids(&self) -> &[u32] {
         &self.ids
     }
+    /// Periodic lengths in x and y \[m\] (0 = not periodic).
+    pub fn period(&self) -> [Real; 2] {
+        self.period
+    }
     /// Walls.
     pub fn walls(&self) -> &[Wall] {
         &self.walls
@@ -433,6 +480,20 @@ impl World {
     /// The element–element contact parameters.
     pub fn contact_params(&self) -> &ContactParams {
         &self.ee
+    }
+
+    /// Make the elements with ids `0..count` kinematic: from now on they move with the
+    /// velocity they have (set it through [`World::bodies_mut`]), never rotate and feel no
+    /// forces, while their contacts act on the others as usual: a rough boundary made of
+    /// elements (the virtual rheometer's plates). Their loads are still computed: the sum over
+    /// a plate is the force the material exerts on it.
+    pub fn set_kinematic(&mut self, count: u32) {
+        self.kinematic = count;
+        for (b, id) in self.bodies.iter_mut().zip(&self.ids) {
+            if *id < count {
+                b.omega = Vector::zeros();
+            }
+        }
     }
 
     /// Set gravity \[m/s²\] (a load ramp in tests, a tilted plate).
@@ -498,7 +559,8 @@ impl World {
             if w.velocity != Vector::zeros() {
                 w.offset += w.velocity * dt;
             }
-            max_wall_disp = max_wall_disp.max((w.offset - self.wall_offset_at_rebuild[k]).norm());
+            max_wall_disp =
+                max_wall_disp.max(w.shape.reach(&(w.offset - self.wall_offset_at_rebuild[k])));
         }
         let d = max_disp2.sqrt();
         let t1 = std::time::Instant::now();
@@ -585,6 +647,8 @@ impl World {
         let half_inv_m = 0.5 * dt / self.mass;
         let half_inv_i = 0.5 * dt / self.inertia;
         let since = &self.pos_at_rebuild;
+        let kinematic = self.kinematic;
+        let ids = &self.ids;
         self.bodies
             .par_chunks_mut(BLOCK)
             .zip(self.loads.par_chunks(BLOCK))
@@ -592,8 +656,10 @@ impl World {
             .map(|(b, (chunk, loads))| {
                 let mut m: Real = 0.0;
                 for (k, (body, load)) in chunk.iter_mut().zip(loads).enumerate() {
-                    body.vel += load.force * half_inv_m;
-                    body.omega += load.torque * half_inv_i;
+                    if kinematic == 0 || ids[b * BLOCK + k] >= kinematic {
+                        body.vel += load.force * half_inv_m;
+                        body.omega += load.torque * half_inv_i;
+                    }
                     body.pos += body.vel * dt;
                     m = m.max((body.pos - since[b * BLOCK + k]).norm_squared());
                 }

@@ -15,6 +15,7 @@ impl World {
         let bodies = &self.bodies;
         let rows = &self.row_start;
         let pairs = &self.pairs;
+        let period = self.period;
         self.pair_touch.resize(pairs.len(), false);
         let touch = SharedMut(self.pair_touch.as_mut_ptr());
         (0..n.div_ceil(BLOCK)).into_par_iter().for_each(|b| {
@@ -26,8 +27,8 @@ impl World {
             for i in i0..i1 {
                 for q in rows[i] as usize..rows[i + 1] as usize {
                     let pr = &pairs[q];
-                    t[q - p0] = pr.bonded
-                        || (bodies[pr.j as usize].pos - bodies[i].pos).norm_squared() < two_r2;
+                    let d = nearest_image(bodies[pr.j as usize].pos - bodies[i].pos, &period);
+                    t[q - p0] = pr.bonded || d.norm_squared() < two_r2;
                 }
             }
         });
@@ -84,6 +85,8 @@ impl World {
             self.pair_roll.clear();
         }
         let inertia = self.inertia;
+        let period = self.period;
+        let periodic = period != [0.0; 2];
         let pairs = SharedMut(self.pairs.as_mut_ptr());
         let pair_loads = SharedMut(self.pair_loads.as_mut_ptr());
         let pair_roll = SharedMut(self.pair_roll.as_mut_ptr());
@@ -115,7 +118,10 @@ impl World {
                         .enumerate()
                     {
                         let bj = &bodies[pr.j as usize];
-                        let d = bj.pos - bi.pos;
+                        let mut d = bj.pos - bi.pos;
+                        if periodic {
+                            d = nearest_image(d, &period);
+                        }
                         let dist2 = d.norm_squared();
                         if !pr.bonded && dist2 >= two_r * two_r {
                             *pl = Load::default();
