@@ -128,3 +128,38 @@ fn unstable_run_stops_with_advice() {
     assert!(err.contains("unstable"), "{err}");
     assert!(err.contains("dt"), "{err}");
 }
+
+/// `scmflow rheometer --json` gives the Bingham constants, the Herschel–Bulkley fit and the
+/// points with their scatter; bad rates, a bad cell and a bad viscosity are refused by name.
+#[test]
+fn rheometer_json_and_refusals() {
+    let (ok, out, err) = scmflow(&[
+        "rheometer",
+        "--set",
+        "material.f_s=93",
+        "--cubes",
+        "3,3,3",
+        "--rates",
+        "10,5,2",
+        "--strain",
+        "0.5",
+        "--threads",
+        "1",
+        "--json",
+    ]);
+    assert!(ok, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert!(v["tau0_pa"].is_f64() && v["eta_p_pa_s"].is_f64(), "{v}");
+    assert!(v["herschel_bulkley"]["n"].is_f64(), "{v}");
+    let p = &v["points"][0];
+    for k in ["rate_nominal", "rate_bulk", "tau_pa", "tau_std_pa", "tau_se_pa"] {
+        assert!(p[k].is_f64(), "{k}: {p}");
+    }
+    assert_error(&["rheometer", "--rates", "5,0"], &["--rates", "0"]);
+    assert_error(&["rheometer", "--rates", "nan"], &["--rates"]);
+    assert_error(&["rheometer", "--cubes", "2,8,8"], &["cubes", "2"]);
+    assert_error(
+        &["rheometer", "--set", "effects.plastic_viscosity=-1"],
+        &["effects.plastic_viscosity", "-1"],
+    );
+}

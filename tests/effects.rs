@@ -29,6 +29,7 @@ fn effects_off_are_the_papers_model_bit_for_bit() {
         "effects.mould_adhesion=0",
         "effects.thixotropy_buildup=0",
         "effects.surface_tension=0",
+        "effects.plastic_viscosity=0",
     ]);
     assert_eq!(a.to_bits(), base().to_bits());
 }
@@ -66,6 +67,12 @@ fn surface_tension_narrows_the_spread() {
 }
 
 #[test]
+fn plastic_viscosity_narrows_the_spread() {
+    let s = spread(&["effects.plastic_viscosity=10"]);
+    assert!(s < base() - 3.0, "{s} vs {}", base());
+}
+
+#[test]
 fn a_slower_lift_narrows_the_spread() {
     let s = spread(&["procedure.lift_speed=0.05"]);
     assert!(s < base() - 3.0, "{s} vs {}", base());
@@ -74,6 +81,16 @@ fn a_slower_lift_narrows_the_spread() {
 #[test]
 fn effect_values_out_of_range_are_refused_with_the_field() {
     let mut s = Scenario::builtin("pipe-3").unwrap();
+    let e = s
+        .apply_set("effects.plastic_viscosity=-2")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("effects.plastic_viscosity") && e.contains("-2"), "{e}");
+    let e = s
+        .apply_set("effects.plastic_viscosity=nan")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("effects.plastic_viscosity"), "{e}");
     let e = s
         .apply_set("effects.plate_slip=1.5")
         .unwrap_err()

@@ -1,21 +1,62 @@
-//! Calibration of f_s and h from lab tests (the paper's Fig. 11).
+//! Calibration of f_s and the funnel's parameter from lab tests (the paper's Fig. 11).
 //!
 //! The paper's procedure: h = 0.5; adjust f_s until the simulated mortar flow test matches the
 //! measured Γm; with that f_s adjust h until the simulated funnel matches Rm; repeat until both
-//! hold. Each adjustment is a one-dimensional root find on a monotone response — Γm falls with
+//! hold. Under the viscous reading (`crate::effects::plastic_viscosity`) the funnel's parameter
+//! is the plastic viscosity η_p instead of h ([`FunnelParameter`]): h then only damps
+//! collisions and no longer moves the funnel time (`docs/rheology.md`). Each adjustment is a one-dimensional root find on a monotone response — Γm falls with
 //! f_s, the funnel time is monotone in h — solved by [`solve_monotone`], a bracketing
 //! (Illinois regula falsi) search in log-parameter space. The simulations are behind closures,
 //! so the procedure is tested on fast synthetic responses and run on the DEM by the CLI.
 
+pub mod dem;
+pub mod validation;
+
 use crate::math::Real;
+
+/// The parameter the funnel calibrates (the second of Fig. 11).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FunnelParameter {
+    /// The damping coefficient h \[-\] (the paper's reading), in (0.01, 0.99).
+    H,
+    /// The plastic viscosity η_p \[Pa·s\] of the viscous term, in (0.1, 300).
+    PlasticViscosity,
+}
+
+impl FunnelParameter {
+    /// Its name in messages and reports.
+    pub fn name(self) -> &'static str {
+        match self {
+            FunnelParameter::H => "h",
+            FunnelParameter::PlasticViscosity => "plastic_viscosity",
+        }
+    }
+
+    /// The bracket the funnel solve searches.
+    pub fn bracket(self) -> (Real, Real) {
+        match self {
+            FunnelParameter::H => (0.01, 0.99),
+            FunnelParameter::PlasticViscosity => (0.1, 300.0),
+        }
+    }
+
+    /// Its scenario path.
+    pub fn path(self) -> &'static str {
+        match self {
+            FunnelParameter::H => "material.h",
+            FunnelParameter::PlasticViscosity => "effects.plastic_viscosity",
+        }
+    }
+}
 
 /// What a trial run measured.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
 pub struct Trial {
     /// f_s \[Pa\].
     pub f_s: Real,
-    /// h \[-\].
-    pub h: Real,
+    /// The funnel's parameter (h or η_p, [`Calibrated::second_name`]).
+    pub second: Real,
     /// Measured quantity (Γm for the cone, funnel time \[s\] for the funnel).
     pub value: Real,
     /// Which test.
@@ -366,8 +407,10 @@ pub struct Targets {
 pub struct Calibrated {
     /// f_s \[Pa\].
     pub f_s: Real,
-    /// h \[-\].
-    pub h: Real,
+    /// The funnel's parameter: h \[-\] or η_p \[Pa·s\].
+    pub second: Real,
+    /// Which one.
+    pub second_name: &'static str,
     /// Γm at the result.
     pub gamma_m: Real,
     /// Funnel time at the result \[s\].
@@ -378,10 +421,12 @@ pub struct Calibrated {
     pub rounds: usize,
 }
 
-/// The paper's procedure (Fig. 11): h fixed at `start.1`, f_s solved on the cone's Γm; then,
-/// with a funnel time, h solved on the funnel with that f_s; repeated until both targets hold
-/// at the same (f_s, h) (at most `max_rounds`). `cone(f_s, h)` returns (Γm, wall seconds),
-/// `funnel(f_s, h)` the funnel time and wall seconds.
+/// The paper's procedure (Fig. 11): the funnel's parameter x (h, or η_p: `second`) fixed at
+/// `start.1`, f_s solved on the cone's Γm; then, with a funnel time, x solved on the funnel
+/// with that f_s; repeated until both targets hold at the same (f_s, x) (at most
+/// `max_rounds`). `cone(f_s, x)` returns (Γm, wall seconds), `funnel(f_s, x)` the funnel time
+/// and wall seconds.
+#[allow(clippy::too_many_arguments)]
 pub fn calibrate(
     mut cone: impl FnMut(Real, Real) -> Result<(Real, Real), CalibrationError>,
     mut funnel: impl FnMut(Real, Real) -> Result<(Real, Real), CalibrationError>,
@@ -389,6 +434,7 @@ pub fn calibrate(
     start: (Real, Real),
     fs_range: (Real, Real),
     max_rounds: usize,
+    second: FunnelParameter,
 ) -> Result<Calibrated, CalibrationError> {
     let mut trials: Vec<Trial> = Vec::new();
     let (mut f_s, mut h) = start;
@@ -399,7 +445,7 @@ pub fn calibrate(
                 let (g, w) = cone(fs, hh)?;
                 trials.push(Trial {
                     f_s: fs,
-                    h: hh,
+                    second: hh,
                     value: g,
                     test: "mortar-cone",
                     wall_time_s: w,
@@ -421,7 +467,8 @@ pub fn calibrate(
         let Some(t_target) = targets.funnel_time else {
             return Ok(Calibrated {
                 f_s,
-                h,
+                second: h,
+                second_name: second.name(),
                 gamma_m: gamma,
                 funnel_time: None,
                 trials,
@@ -434,7 +481,7 @@ pub fn calibrate(
                 let (t, w) = funnel(fs_now, hv)?;
                 trials.push(Trial {
                     f_s: fs_now,
-                    h: hv,
+                    second: hv,
                     value: t,
                     test: "mortar-funnel",
                     wall_time_s: w,
@@ -443,11 +490,11 @@ pub fn calibrate(
             },
             &Solve {
                 target: t_target,
-                bracket: (0.01, 0.99),
+                bracket: second.bracket(),
                 tol: targets.time_rel_tol * t_target,
                 start: Some(h),
                 max_evaluations: 12,
-                names: ("funnel time", "h"),
+                names: ("funnel time", second.name()),
                 log_offset: Some(0.0),
             },
         )?;
@@ -459,7 +506,7 @@ pub fn calibrate(
             let r = cone(f_s, h_new)?;
             trials.push(Trial {
                 f_s,
-                h: h_new,
+                second: h_new,
                 value: r.0,
                 test: "mortar-cone",
                 wall_time_s: r.1,
@@ -471,7 +518,8 @@ pub fn calibrate(
         if (g_check - targets.gamma_m).abs() <= targets.gamma_tol {
             return Ok(Calibrated {
                 f_s,
-                h,
+                second: h,
+                second_name: second.name(),
                 gamma_m: g_check,
                 funnel_time: Some(solved_h.y),
                 trials,
@@ -499,10 +547,10 @@ mod procedure_tests {
             funnel_time: Some(10.0),
             time_rel_tol: 0.01,
         };
-        let a = calibrate(cone, funnel, &targets, (10.0, 0.5), (1.0, 1000.0), 6).unwrap();
-        let b = calibrate(cone, funnel, &targets, (200.0, 0.2), (1.0, 1000.0), 6).unwrap();
+        let a = calibrate(cone, funnel, &targets, (10.0, 0.5), (1.0, 1000.0), 6, FunnelParameter::H).unwrap();
+        let b = calibrate(cone, funnel, &targets, (200.0, 0.2), (1.0, 1000.0), 6, FunnelParameter::H).unwrap();
         assert!((a.f_s / b.f_s - 1.0).abs() < 0.02, "{} vs {}", a.f_s, b.f_s);
-        assert!((a.h - b.h).abs() < 0.02, "{} vs {}", a.h, b.h);
+        assert!((a.second - b.second).abs() < 0.02, "{} vs {}", a.second, b.second);
         assert!(
             a.rounds <= 4 && a.trials.len() <= 24,
             "{} rounds, {} trials",
@@ -520,8 +568,9 @@ mod procedure_tests {
             (10.0, 0.5),
             (1.0, 1000.0),
             6,
+            FunnelParameter::H,
         )
         .unwrap();
-        assert_eq!(c.h, 0.5);
+        assert_eq!(c.second, 0.5);
     }
 }

@@ -3,9 +3,9 @@
 
 use super::progress::Log;
 use clap::Args;
-use scmflow::calibrate::{calibrate, gamma_of, CalibrationError, Targets};
-use scmflow::sim::RunOutcome;
-use scmflow::study::{Job, Override, Runner};
+use scmflow::calibrate::dem::DemCalibration;
+use scmflow::calibrate::{gamma_of, FunnelParameter, Targets};
+use scmflow::study::{Override, Runner};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -29,9 +29,17 @@ pub struct CalibrateArgs {
     /// Starting f_s [Pa].
     #[arg(long, default_value_t = 50.0)]
     pub start_fs: f64,
-    /// Starting (and, without a funnel time, fixed) h.
+    /// Starting (and, without a funnel time, fixed) h; with `--funnel-param h`, where the
+    /// funnel's search starts.
     #[arg(long, default_value_t = 0.5)]
     pub h: f64,
+    /// The parameter the funnel time calibrates: `h` (the paper's reading) or
+    /// `plastic-viscosity` (η_p of the viscous term, Pa s).
+    #[arg(long, value_enum, default_value = "h")]
+    pub funnel_param: FunnelParam,
+    /// Where the funnel's search starts (default: --h, or 10 Pa s for the viscosity).
+    #[arg(long)]
+    pub start_second: Option<f64>,
     /// Cone scenario (built-in or file).
     #[arg(long, default_value = "mortar-cone")]
     pub cone: String,
@@ -55,6 +63,24 @@ pub struct CalibrateArgs {
     /// smooth enough for the tolerance.
     #[arg(long, default_value_t = 1)]
     pub ensemble: usize,
+}
+
+/// `--funnel-param` values.
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+pub enum FunnelParam {
+    /// The damping coefficient h.
+    H,
+    /// The plastic viscosity η_p [Pa s].
+    PlasticViscosity,
+}
+
+impl From<FunnelParam> for FunnelParameter {
+    fn from(p: FunnelParam) -> Self {
+        match p {
+            FunnelParam::H => FunnelParameter::H,
+            FunnelParam::PlasticViscosity => FunnelParameter::PlasticViscosity,
+        }
+    }
 }
 
 pub fn run(a: CalibrateArgs) -> anyhow::Result<ExitCode> {
@@ -119,92 +145,31 @@ pub fn run(a: CalibrateArgs) -> anyhow::Result<ExitCode> {
         (1, threads)
     };
     let runner = Runner::new(&dir, workers, &Log).with_threads(per_run);
-    // One trial = `ensemble` runs differing by seed; returns each run's outcome and the wall time.
-    let run_one = |scenario: &str,
-                   kind: &str,
-                   fs: f64,
-                   h: f64|
-     -> Result<(Vec<RunOutcome>, f64), CalibrationError> {
-        let jobs: Vec<Job> = (1..=a.ensemble as u64)
-            .map(|seed| {
-                Job::new(format!("{kind}-fs-{fs:.5}-h-{h:.5}-seed-{seed}"), scenario)
-                    .with_all(extra.iter().cloned())
-                    .with(Override::Fs(fs))
-                    .with(Override::H(h))
-                    .with(Override::Seed(seed))
-            })
-            .collect();
-        let t0 = std::time::Instant::now();
-        let r = runner
-            .run(&jobs)
-            .map_err(|e| CalibrationError::Run(e.to_string()))?;
-        let mut outs = Vec::new();
-        for c in r {
-            if let Some(e) = &c.error {
-                return Err(CalibrationError::Run(e.clone()));
-            }
-            outs.extend(c.outcome);
-        }
-        Ok((outs, t0.elapsed().as_secs_f64()))
-    };
-    let mean_sd = |v: &[f64]| {
-        let n = v.len() as f64;
-        let m = v.iter().sum::<f64>() / n;
-        let sd = if v.len() > 1 {
-            (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0)).sqrt()
-        } else {
-            0.0
-        };
-        (m, sd)
-    };
-    let cone = |fs: f64, h: f64| {
-        let (outs, w) = run_one(&a.cone, "cone", fs, h)?;
-        let g: Vec<f64> = outs.iter().filter_map(|o| o.gamma_m).collect();
-        if g.len() != outs.len() {
-            return Err(CalibrationError::Run("a cone run gave no Γm".into()));
-        }
-        let (m, sd) = mean_sd(&g);
-        let spread = if g.len() > 1 {
-            format!(" ± {sd:.3} (n = {})", g.len())
-        } else {
-            String::new()
-        };
-        eprintln!(
-            "  trial  cone    f_s = {fs:9.3} Pa  h = {h:.3}  Γm = {m:7.3}{spread}  ({w:.0} s)"
-        );
-        Ok((m, w))
-    };
-    let funnel = |fs: f64, h: f64| {
-        let (outs, w) = run_one(&a.funnel, "funnel", fs, h)?;
-        let mut t = Vec::new();
-        for o in &outs {
-            if o.jammed == Some(true) {
-                return Err(CalibrationError::Run(format!(
-                    "the funnel jammed at f_s = {fs}, h = {h}: no funnel time"
-                )));
-            }
-            t.push(o.funnel_time_s.ok_or_else(|| {
-                CalibrationError::Run(format!("the funnel did not empty at f_s = {fs}, h = {h}"))
-            })?);
-        }
-        let (m, sd) = mean_sd(&t);
-        let spread = if t.len() > 1 {
-            format!(" ± {sd:.3}")
-        } else {
-            String::new()
-        };
-        eprintln!("  trial  funnel  f_s = {fs:9.3} Pa  h = {h:.3}  t = {m:7.3}{spread} s  Rm = {:.3}  ({w:.0} s)", 10.0 / m);
-        Ok((m, w))
+    let spec = DemCalibration {
+        cone: a.cone.clone(),
+        funnel: a.funnel.clone(),
+        extra,
+        targets,
+        start_fs: a.start_fs,
+        start_second: a.start_second.unwrap_or(match a.funnel_param {
+            FunnelParam::H => a.h,
+            FunnelParam::PlasticViscosity => 10.0,
+        }),
+        second: a.funnel_param.into(),
+        ensemble: a.ensemble,
+        fs_range: (1.0, 2000.0),
+        max_rounds: 5,
     };
     let start = std::time::Instant::now();
-    let result = calibrate(cone, funnel, &targets, (a.start_fs, a.h), (1.0, 2000.0), 5);
+    let result = scmflow::calibrate::dem::run(&runner, &spec, &|line| eprintln!("{line}"));
     let out = match result {
         Ok(c) => c,
         Err(e) => anyhow::bail!("calibration failed: {e}"),
     };
     let json = serde_json::json!({
         "f_s_pa": out.f_s,
-        "h": out.h,
+        "second": out.second_name,
+        out.second_name: out.second,
         "gamma_m": out.gamma_m,
         "funnel_time_s": out.funnel_time,
         "r_m": out.funnel_time.map(|t| 10.0 / t),
@@ -223,9 +188,10 @@ pub fn run(a: CalibrateArgs) -> anyhow::Result<ExitCode> {
         println!("{}", serde_json::to_string_pretty(&json)?);
     } else {
         println!(
-            "f_s = {:.3} Pa, h = {:.3}: Γm = {:.3} (target {target_g:.3}){} after {} trials in {} round(s), {:.0} s",
+            "f_s = {:.3} Pa, {} = {:.3}: Γm = {:.3} (target {target_g:.3}){} after {} trials in {} round(s), {:.0} s",
             out.f_s,
-            out.h,
+            out.second_name,
+            out.second,
             out.gamma_m,
             out.funnel_time.map(|t| format!(", t = {t:.2} s, Rm = {:.3}", 10.0 / t)).unwrap_or_default(),
             out.trials.len(),

@@ -11,6 +11,7 @@
 
 use super::progress::Log;
 use clap::Args;
+use scmflow::calibrate::validation::{Predicted, Validation, ValidationSpec};
 use scmflow::report::svg::{Chart, Series};
 use scmflow::study::{Cached, Job, Override, Runner};
 use serde_json::json;
@@ -35,9 +36,18 @@ pub struct ReproduceArgs {
     /// Parallel runs (each on one thread).
     #[arg(long, default_value_t = 2)]
     pub jobs: usize,
-    /// Skip the f_s calibration on the mortar cone.
+    /// Skip the calibrations (the Fig. 11 validation and the cone-only one).
     #[arg(long)]
     pub no_calibration: bool,
+    /// Skip the Fig. 11 validation (f_s on the cone, η_p on the funnel at Rm = 1, 0.75, 1.25).
+    #[arg(long)]
+    pub no_validation: bool,
+    /// Rm values of the validation's sensitivity study (each a calibration and four pipes).
+    #[arg(long, value_delimiter = ',', default_value = "0.75,1.25")]
+    pub sensitivity: Vec<f64>,
+    /// Skip the sensitivity study (the headline at Rm = 1 only).
+    #[arg(long)]
+    pub no_sensitivity: bool,
     /// Never run: every run must come from the cache (regenerate the report only).
     #[arg(long)]
     pub offline: bool,
@@ -46,14 +56,7 @@ pub struct ReproduceArgs {
     pub set: Vec<String>,
 }
 
-/// Table 2 of the paper: test, measured spread, the paper's simulated spread [mm].
-pub const TABLE2: &[(&str, f64, f64)] = &[
-    ("mortar-cone", 246.0, 247.0),
-    ("pipe-1", 563.0, 576.0),
-    ("pipe-2", 806.0, 790.0),
-    ("pipe-3", 317.5, 325.0),
-    ("pipe-4", 412.0, 432.0),
-];
+use scmflow::calibrate::validation::TABLE2;
 
 /// Γm of a round spread of diameter `d` from the 100 mm cone \[mm\].
 fn gamma(d: f64) -> f64 {
@@ -81,6 +84,12 @@ fn text(assignment: &str) -> Override {
     Override::parse(assignment).expect("a valid assignment")
 }
 
+/// Sections 1 and 2 run the paper's model as printed, without the plastic viscosity
+/// (`effects.plastic_viscosity = 0`), whatever the built-in default.
+fn no_viscosity() -> Override {
+    Override::number("effects.plastic_viscosity", 0.0)
+}
+
 /// With f_s = 10 Pa the spread breaks up into elements that roll on without end; these runs stop
 /// at a fixed simulated time: 5 s for the cone, 8 s for the pipes (lifting a 600 mm pipe takes 4 s).
 fn paper_time(test: &str) -> Override {
@@ -104,7 +113,7 @@ fn calibrate(
                 ctx.job(
                     &format!("calibrate-fs-{f:.4}"),
                     "mortar-cone",
-                    &[Override::Fs(f)],
+                    &[Override::Fs(f), no_viscosity()],
                 )
             })
             .collect();
@@ -171,6 +180,34 @@ pub fn reproduce(a: ReproduceArgs) -> anyhow::Result<ExitCode> {
     let mut trials = Vec::new();
     let mut calibrated = None;
     let mut predicted = Vec::new();
+    let mut validation = None;
+    if !a.no_calibration && !a.no_validation {
+        let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+        let mut trial_runner = Runner::new(&a.runs, 1, &Log).with_threads(threads);
+        trial_runner.offline = a.offline;
+        for &rm in &a.sensitivity {
+            anyhow::ensure!(
+                rm.is_finite() && rm > 0.0 && rm <= 10.0,
+                "--sensitivity: every Rm must be in (0, 10], got {rm}"
+            );
+        }
+        let spec = ValidationSpec {
+            extra: ctx.extra.clone(),
+            sensitivity: if a.no_sensitivity {
+                Vec::new()
+            } else {
+                a.sensitivity.clone()
+            },
+            ..ValidationSpec::default()
+        };
+        let t0 = std::time::Instant::now();
+        match scmflow::calibrate::validation::run(&trial_runner, &ctx.runner, &spec, &|l| {
+            eprintln!("{l}")
+        }) {
+            Ok(v) => validation = Some((v, t0.elapsed().as_secs_f64())),
+            Err(e) => eprintln!("Fig. 11 validation failed: {e}"),
+        }
+    }
     if !a.no_calibration {
         eprintln!("Calibrating f_s on the mortar cone (measured 246 mm, h = 0.5):");
         calibrated = calibrate(&ctx, 246.0, &mut trials)?;
@@ -182,14 +219,14 @@ pub fn reproduce(a: ReproduceArgs) -> anyhow::Result<ExitCode> {
                     ctx.job(
                         &format!("calibrated-{t}"),
                         t,
-                        &[Override::Fs(fs), Override::H(0.5)],
+                        &[Override::Fs(fs), Override::H(0.5), no_viscosity()],
                     )
                 })
                 .collect();
             jobs.push(ctx.job(
                 "calibrated-mortar-funnel",
                 "mortar-funnel",
-                &[Override::Fs(fs), Override::H(0.5)],
+                &[Override::Fs(fs), Override::H(0.5), no_viscosity()],
             ));
             predicted = ctx.run(&jobs)?;
         }
@@ -202,14 +239,19 @@ pub fn reproduce(a: ReproduceArgs) -> anyhow::Result<ExitCode> {
             ctx.job(
                 &format!("paper-{t}"),
                 t,
-                &[Override::Fs(10.0), Override::H(0.5), paper_time(t)],
+                &[
+                    Override::Fs(10.0),
+                    Override::H(0.5),
+                    no_viscosity(),
+                    paper_time(t),
+                ],
             )
         })
         .collect();
     paper_jobs.push(ctx.job(
         "paper-mortar-funnel",
         "mortar-funnel",
-        &[Override::Fs(10.0), Override::H(0.5)],
+        &[Override::Fs(10.0), Override::H(0.5), no_viscosity()],
     ));
     let paper = ctx.run(&paper_jobs)?;
 
@@ -266,7 +308,14 @@ pub fn reproduce(a: ReproduceArgs) -> anyhow::Result<ExitCode> {
     }
 
     let report = write_report(
-        &a.out, &a.runs, &paper, calibrated, &trials, &predicted, &studies,
+        &a.out,
+        &a.runs,
+        &paper,
+        calibrated,
+        &trials,
+        &predicted,
+        &studies,
+        validation.as_ref(),
     )?;
     if a.json {
         println!("{}", serde_json::to_string_pretty(&report)?);
@@ -316,6 +365,7 @@ fn write_report(
     trials: &[(f64, f64)],
     predicted: &[Cached],
     studies: &serde_json::Map<String, serde_json::Value>,
+    validation: Option<&(Validation, f64)>,
 ) -> anyhow::Result<serde_json::Value> {
     let names: Vec<&str> = TABLE2
         .iter()
@@ -332,10 +382,35 @@ fn write_report(
         .zip(&names)
         .map(|(c, t)| test_row(c, t))
         .collect();
+    let fig11 = |p: &Predicted| {
+        let c = &p.calibration;
+        json!({
+            "rm_assumed": p.rm,
+            "target_spread_mm": 246.0,
+            "target_funnel_time_s": 10.0 / p.rm,
+            "f_s_pa": c.f_s,
+            "h": p.h,
+            "plastic_viscosity_pa_s": p.plastic_viscosity_pa_s,
+            "calibrated_parameter": c.second_name,
+            "gamma_m": c.gamma_m,
+            "funnel_time_s": c.funnel_time,
+            "trials": c.trials,
+            "rounds": c.rounds,
+            "wall_time_s": p.wall_time_s,
+        })
+    };
     let report = json!({
         "parameters": {"f_s_pa": 10.0, "h": 0.5},
+        "calibration": validation.map(|(v, _)| fig11(&v.headline)),
+        "validation": validation.map(|(v, _)| &v.headline.rows),
+        "validation_sensitivity": validation.map(|(v, _)| v.sensitivity.iter().map(|p| json!({
+            "calibration": fig11(p),
+            "rows": p.rows,
+        })).collect::<Vec<_>>()),
+        "validation_failed": validation.map(|(v, _)| &v.failed),
+        "validation_wall_time_s": validation.map(|(_, w)| w),
         "tests": tests,
-        "calibration": {
+        "cone_only_calibration": {
             "target_spread_mm": 246.0,
             "f_s_pa": calibrated.map(|c| c.0),
             "gamma_m": calibrated.map(|c| c.1),
@@ -374,10 +449,36 @@ fn write_report(
         series.push(Series {
             label: format!("scmflow, f_s = {fs:.1} Pa"),
             points: ours(
-                report["calibration"]["predicted"]
+                report["cone_only_calibration"]["predicted"]
                     .as_array()
                     .expect("array"),
             ),
+            markers: true,
+        });
+    }
+    if let Some((v, _)) = validation {
+        let c = &v.headline.calibration;
+        series.push(Series {
+            label: format!(
+                "scmflow Fig. 11, f_s = {:.1} Pa, {} = {:.1}",
+                c.f_s, c.second_name, c.second
+            ),
+            points: v
+                .headline
+                .rows
+                .iter()
+                .filter_map(|r| Some((r.measured_mm, r.mean_diameter_mm?)))
+                .collect(),
+            markers: true,
+        });
+        series.push(Series {
+            label: "Roussel-Coussot continuum".into(),
+            points: v
+                .headline
+                .rows
+                .iter()
+                .filter_map(|r| Some((r.measured_mm, r.continuum_mm?)))
+                .collect(),
             markers: true,
         });
     }
@@ -491,6 +592,117 @@ fn fmt_opt(v: Option<f64>, digits: usize) -> String {
         .unwrap_or_else(|| "—".into())
 }
 
+/// The headline: the Fig. 11 calibration and the pipes predicted from it, with the
+/// continuum and the paper's DEM beside them, and the sensitivity to the assumed Rm.
+fn headline(s: &mut String, report: &serde_json::Value) {
+    let cal = &report["calibration"];
+    if cal.is_null() {
+        return;
+    }
+    let _ = writeln!(
+        s,
+        "## 0. The paper's Fig. 11 procedure, end to end (headline)\n\n\
+         f_s calibrated on the measured cone (246 mm), {} on the funnel. Table 2 has no funnel time: \
+         **assumed Rm = 1** (t = 10 s, the middle of Okamura's self-compacting box 0.75–1.25); the \
+         sensitivity to Rm = 0.75 and 1.25 follows the table. Continuum: Roussel & Coussot's \
+         spreading limit calibrated on the same cone (d ∝ V^(2/5)).\n",
+        cal["calibrated_parameter"].as_str().unwrap_or("?")
+    );
+    let _ = writeln!(
+        s,
+        "Calibrated: f_s = {} Pa, h = {}, η_p = {} Pa·s; cone Γm = {} (target {:.2}), funnel t = {} s, after {} trials; \
+         calibration and Table 2 took {} s of wall time.\n",
+        fmt_opt(cal["f_s_pa"].as_f64(), 3),
+        fmt_opt(cal["h"].as_f64(), 3),
+        fmt_opt(cal["plastic_viscosity_pa_s"].as_f64(), 3),
+        fmt_opt(cal["gamma_m"].as_f64(), 3),
+        gamma(246.0),
+        fmt_opt(cal["funnel_time_s"].as_f64(), 2),
+        cal["trials"].as_array().map_or(0, |t| t.len()),
+        fmt_opt(report["validation_wall_time_s"].as_f64(), 0),
+    );
+    let _ = writeln!(
+        s,
+        "| test | measured [mm] | scmflow d1 × d2 [mm] | scmflow √(d1 d2) [mm] | error | continuum [mm] | continuum error | paper's DEM [mm] | paper's error | wall time [s] |"
+    );
+    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|");
+    for r in report["validation"].as_array().into_iter().flatten() {
+        let m = r["measured_mm"].as_f64().unwrap_or(f64::NAN);
+        let pct = |v: Option<f64>| {
+            v.map_or("—".into(), |v| format!("{:+.1} %", 100.0 * (v / m - 1.0)))
+        };
+        let _ = writeln!(
+            s,
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+            r["test"].as_str().unwrap_or(""),
+            fmt_opt(Some(m), 1),
+            spread_text(&r["spread_mm"]).unwrap_or_else(|| r["run_error"]
+                .as_str()
+                .map(|e| format!("failed: {e}"))
+                .unwrap_or("—".into())),
+            fmt_opt(r["mean_diameter_mm"].as_f64(), 0),
+            pct(r["mean_diameter_mm"].as_f64()),
+            fmt_opt(r["continuum_mm"].as_f64(), 0),
+            if r["test"] == "mortar-cone" {
+                "(calibrated)".to_string()
+            } else {
+                pct(r["continuum_mm"].as_f64())
+            },
+            fmt_opt(r["paper_dem_mm"].as_f64(), 0),
+            pct(r["paper_dem_mm"].as_f64()),
+            fmt_opt(r["wall_time_s"].as_f64(), 0),
+        );
+    }
+    let sens = report["validation_sensitivity"].as_array();
+    if sens.is_some_and(|v| !v.is_empty()) {
+        let _ = writeln!(
+            s,
+            "\nSensitivity to the assumed Rm (each a full Fig. 11 calibration and Table 2):\n\n\
+             | Rm | f_s [Pa] | η_p [Pa·s] | h | cone [mm] | pipe-1 [mm] | pipe-2 [mm] | pipe-3 [mm] | pipe-4 [mm] |\n|---|---|---|---|---|---|---|---|---|"
+        );
+        let mut all: Vec<(&serde_json::Value, &serde_json::Value)> =
+            vec![(cal, &report["validation"])];
+        for p in sens.into_iter().flatten() {
+            all.push((&p["calibration"], &p["rows"]));
+        }
+        all.sort_by(|a, b| {
+            let (x, y) = (a.0["rm_assumed"].as_f64(), b.0["rm_assumed"].as_f64());
+            x.partial_cmp(&y).unwrap_or(std::cmp::Ordering::Equal)
+        });
+        for (c, rows) in all {
+            let d = |k: usize| {
+                let r = &rows[k];
+                match (r["mean_diameter_mm"].as_f64(), r["measured_mm"].as_f64()) {
+                    (Some(v), Some(m)) => format!("{v:.0} ({:+.1} %)", 100.0 * (v / m - 1.0)),
+                    _ => "—".into(),
+                }
+            };
+            let _ = writeln!(
+                s,
+                "| {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+                fmt_opt(c["rm_assumed"].as_f64(), 2),
+                fmt_opt(c["f_s_pa"].as_f64(), 2),
+                fmt_opt(c["plastic_viscosity_pa_s"].as_f64(), 2),
+                fmt_opt(c["h"].as_f64(), 2),
+                d(0),
+                d(1),
+                d(2),
+                d(3),
+                d(4)
+            );
+        }
+    }
+    for f in report["validation_failed"].as_array().into_iter().flatten() {
+        let _ = writeln!(
+            s,
+            "\nRm = {}: calibration failed: {}",
+            f[0],
+            f[1].as_str().unwrap_or("")
+        );
+    }
+    let _ = writeln!(s);
+}
+
 fn markdown(
     report: &serde_json::Value,
     runs: &std::path::Path,
@@ -546,9 +758,10 @@ fn markdown(
             }
         }
     };
+    headline(&mut s, report);
     let _ = writeln!(s, "## 1. The paper's parameters: f_s = 10 Pa, h = 0.5\n");
     table(&mut s, &report["tests"]);
-    let cal = &report["calibration"];
+    let cal = &report["cone_only_calibration"];
     let _ = writeln!(
         s,
         "\n## 2. The paper's validation: f_s calibrated on the mortar cone alone (h = 0.5)\n"

@@ -15,7 +15,7 @@ pub struct RheometerArgs {
     /// Scenario overrides (`material.f_s=93`, `effects.plastic_viscosity=10`, …).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
-    /// Nominal shear rates [1/s], run in this order (default 100,50,20,10,5,2,1).
+    /// Nominal shear rates [1/s], run in this order (default 50,20,10,5,2,1).
     #[arg(long, value_delimiter = ',')]
     pub rates: Vec<f64>,
     /// Strain per rate (the second half is averaged).
@@ -24,7 +24,7 @@ pub struct RheometerArgs {
     /// FCC cubes of the cell along x, y, z.
     #[arg(long, value_delimiter = ',', default_value = "8,8,7")]
     pub cubes: Vec<u32>,
-    /// Normal stress the top plate sets before shearing [Pa] (default ρ g H / 2).
+    /// Normal stress the servo holds on the top plate [Pa] (default 100).
     #[arg(long)]
     pub pressure: Option<f64>,
     /// Worker threads (0 = all cores).

@@ -86,6 +86,8 @@ pub fn run(a: SweepArgs) -> anyhow::Result<ExitCode> {
     let jobs: Vec<Job> = points.iter().map(|p| p.0.clone()).collect();
     let dir = a.runs.clone().unwrap_or_else(|| a.out.join("runs"));
     std::fs::create_dir_all(&dir)?;
+    // With --runs elsewhere, OUT itself may not exist yet (it holds the table and figures).
+    std::fs::create_dir_all(&a.out)?;
     let runner = Runner::new(&dir, a.jobs, &Log);
     if a.manifest {
         let mut m = String::new();

@@ -436,6 +436,7 @@ impl Component {
             "rest_time" => c.procedure.rest_time,
             "seed" => c.procedure.seed as f64,
             "max_time" => c.procedure.max_time,
+            "plastic_viscosity" => c.effects.plastic_viscosity,
             "d1" => f(&|s| s.d1),
             "d2" => f(&|s| s.d2),
             "gamma_m" => f(&|s| s.gamma_m),

@@ -10,14 +10,20 @@
 //! gives a viscosity of order 10² Pa·s for any useful h.
 //!
 //! This effect adds a viscous tangential force **in parallel with the slider** (outside its
-//! cap), `F_v = −c_v v_t`, on every element–element and element–wall contact that carries
-//! shear, with a coefficient set from the target plastic viscosity and independent of the
-//! stiffness (so the time step and the viscosity are no longer coupled):
+//! cap), `F_v = −c_v (v_i − v_j)_t`, on every element–element and element–wall contact, with
+//! a coefficient set from the target plastic viscosity and independent of the stiffness (so
+//! the time step and the viscosity are no longer coupled). It acts on the relative velocity of
+//! the **centres**, not of the contact points, and exerts no torque (as the transverse
+//! dissipative force of DPD): two elements rolling on each other still shear the paste between
+//! them. A first version on the contact points (measured in `studies/viscosity-probe`) let
+//! the material flow round it by rolling: from η_p = 30 to 100 Pa·s the funnel time moved
+//! only from 3.9 to 4.2 s.
 //!
 //! `c_v = η_p ℓ_v`,  `ℓ_v = (5π/4) · 2r / (Z0 φ0)`, Z0 = 6, φ0 = 0.6  (ℓ_v = 1.09 · 2r).
 //!
 //! The length ℓ_v is the micromechanical estimate for an isotropic fabric: in simple shear at
-//! rate γ̇ a contact of normal n and length 2r slides at γ̇ 2r n_z (x̂ − n_x n), and the
+//! rate γ̇ the centres of a contact of normal n and length 2r move apart tangentially at
+//! γ̇ 2r n_z (x̂ − n_x n), and the
 //! Love–Weber stress σ_xz = (1/V) Σ f_x l_z averages ⟨n_z² (1 − n_x²)⟩ = 4/15 over Z0 φ0 /
 //! (2 V_p) contacts per unit volume, so η = c_v (2/15) Z0 φ0 (2r)² / V_p. The real fabric of a
 //! sheared packing differs, so the virtual rheometer (`scmflow rheometer`) measures the η_p

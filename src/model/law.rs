@@ -2,8 +2,9 @@
 //!
 //! A contact is evaluated in a fixed order of sub-models, each a function of its own:
 //! 1. [`normal_force`]: spring k_n δ_n plus dashpot c_n v_n, with the tensile joint test;
-//! 2. [`shear_force`]: incremental spring k_s δ_s with history, slider cap A_m f_s, dashpot c_s,
-//!    and the viscous term −c_v v_t of the plastic viscosity, always outside the cap
+//! 2. [`shear_force`]: incremental spring k_s δ_s with history, slider cap A_m f_s, dashpot c_s;
+//! 3. [`viscous_force`]: the plastic viscosity's term −c_v (v_i − v_j)_t on the relative
+//!    velocity of the centres, outside the cap and without torque
 //!    (`crate::effects::plastic_viscosity`; c_v = 0 in the paper's model).
 //!
 //! [`evaluate`] composes them. Geometry (sphere–sphere, sphere–wall) is computed elsewhere and
@@ -63,8 +64,7 @@ pub fn normal_force(p: &ContactParams, overlap: Real, v_n: Real) -> Option<Real>
 /// `dt` \[s\]. The history is first rotated into the current tangent plane (keeping its
 /// length), then incremented by `v_t dt`. Slider (eq. 7): with a parallel dashpot the spring
 /// force is capped, `|k_s δ_s| ≤ A_m f_s`, and `−c_s v_t` is added; with the dashpot inside the
-/// cap the whole force is capped and δ_s set consistently with it. The viscous term
-/// `−c_v v_t_damp` is added after the cap in both readings (a Bingham body's viscosity).
+/// cap the whole force is capped and δ_s set consistently with it.
 #[inline(always)]
 pub fn shear_force(
     p: &ContactParams,
@@ -90,29 +90,42 @@ pub fn shear_force(
         };
     }
     *shear += v_t * dt;
-    let viscous = -p.c_v * v_t_damp;
     if p.dashpot_inside_cap {
         let trial = -p.k_s * *shear - p.c_s * v_t_damp;
         let mag = trial.norm();
         if mag > p.shear_cap {
             let f = trial * (p.shear_cap / mag);
             *shear = -(f + p.c_s * v_t_damp) / p.k_s;
-            f + viscous
+            f
         } else {
-            trial + viscous
+            trial
         }
     } else {
         let s2 = shear.norm_squared();
         if p.k_s * p.k_s * s2 > p.shear_cap * p.shear_cap {
             *shear *= p.shear_cap / (p.k_s * s2.sqrt());
         }
-        -p.k_s * *shear - p.c_s * v_t_damp + viscous
+        -p.k_s * *shear - p.c_s * v_t_damp
     }
+}
+
+/// The plastic viscosity's force on i \[N\]: `−c_v` times the tangential part of the
+/// relative velocity of the centres `v_centre = v_i − v_j` \[m/s\] (not of the contact points:
+/// two elements rolling on each other still shear the paste between them, so rolling is no
+/// way round the viscosity). It acts at the centres and adds no torque, like the transverse
+/// dissipative force of DPD; momentum is conserved. Zero when c_v = 0.
+#[inline(always)]
+pub fn viscous_force(p: &ContactParams, n: &Vector, v_centre: &Vector) -> Vector {
+    if p.c_v == 0.0 {
+        return Vector::zeros();
+    }
+    -(v_centre - n * n.dot(v_centre)) * p.c_v
 }
 
 /// Evaluate one contact: normal then tangential sub-model.
 ///
-/// `v_rel` is the relative contact-point velocity at the middle of the step (velocity Verlet's
+/// `v_centre` is the relative velocity of the centres (the viscous term's); `v_rel` is the
+/// relative contact-point velocity at the middle of the step (velocity Verlet's
 /// half-step velocity, as in LAMMPS): it integrates the shear displacement and drives the
 /// dashpots. (Predicting the end-of-step velocity for the dashpots would make the damping
 /// second-order accurate but is unstable in dense packings, where the prediction feeds back
@@ -123,6 +136,7 @@ pub fn evaluate(
     n: &Vector,
     overlap: Real,
     v_rel: &Vector,
+    v_centre: &Vector,
     shear: &mut Vector,
     dt: Real,
 ) -> ContactOutcome {
@@ -133,7 +147,7 @@ pub fn evaluate(
     let v_t = v_rel - n * v_n;
     let tangential = shear_force(p, n, &v_t, &v_t, shear, dt);
     ContactOutcome::Holds {
-        force: -f_n * n + tangential,
+        force: -f_n * n + tangential + viscous_force(p, n, v_centre),
         tangential,
     }
 }
@@ -188,31 +202,41 @@ mod tests {
         assert!((f.norm() - q.shear_cap).abs() < 1e-12);
     }
 
-    /// The viscous term adds c_v |v_t| beyond the cap in both readings, and nothing at rest.
+    /// The viscous term: −c_v times the tangential part of the centres' relative velocity,
+    /// added beyond the capped force in both readings and kept out of `tangential` (no
+    /// torque). It sees the centres: with them at rest relative to each other (pure rolling)
+    /// it gives nothing, whatever the contact points do.
     #[test]
-    fn viscous_term_acts_outside_the_cap() {
+    fn viscous_term_acts_outside_the_cap_on_the_centres() {
         let mut p = params();
         p.c_v = 0.02;
         let n = Vector::z();
-        let v_t = Vector::new(0.1, 0.0, 0.0);
+        let v = Vector::new(0.1, 0.0, 0.05);
         for inside in [true, false] {
             p.dashpot_inside_cap = inside;
             let mut s = Vector::zeros();
-            let mut f = Vector::zeros();
+            let mut out = None;
             for _ in 0..10_000 {
-                f = shear_force(&p, &n, &v_t, &v_t, &mut s, 1e-5);
+                out = Some(evaluate(&p, &n, 1e-5, &v, &v, &mut s, 1e-5));
             }
+            let Some(ContactOutcome::Holds { force, tangential }) = out else {
+                panic!("parted")
+            };
             let capped = if inside {
                 p.shear_cap
             } else {
                 p.shear_cap + p.c_s * 0.1
             };
-            assert!((f.norm() - (capped + 0.02 * 0.1)).abs() < 1e-9, "{inside}");
-            assert!(f.x < 0.0);
+            assert!((tangential.norm() - capped).abs() < 1e-9, "{inside}");
+            let t = force - n * force.dot(&n);
+            assert!((t.norm() - (capped + 0.02 * 0.1)).abs() < 1e-9, "{inside}");
         }
-        let mut s = Vector::zeros();
-        let f = shear_force(&p, &n, &Vector::zeros(), &Vector::zeros(), &mut s, 1e-5);
-        assert_eq!(f, Vector::zeros());
+        assert_eq!(viscous_force(&p, &n, &Vector::zeros()), Vector::zeros());
+        // Normal relative motion is not the term's business.
+        assert_eq!(
+            viscous_force(&p, &n, &Vector::new(0.0, 0.0, 3.0)),
+            Vector::zeros()
+        );
     }
 
     /// History is rotated into the new tangent plane with its length kept.

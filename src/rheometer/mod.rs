@@ -8,8 +8,8 @@
 //! rotate, so the material meets a rough wall of its own elements through its own contact law
 //! (a smooth wall would let the next layer roll on it and slip). Gravity is off; the top plate
 //! is pressure-controlled (a servo moves it normal to itself so that the material presses it
-//! with `Cell::pressure`, default the mean hydrostatic pressure ρ g H / 2 of a layer of this
-//! height, the pressure scale of the tests), so the layer may dilate as it flows, as the
+//! with `Cell::pressure`, default 100 Pa, the weight of the few-millimetre layer the tests end
+//! with), so the layer may dilate as it flows, as the
 //! mortar in the tests, which has a free surface, does. At constant volume the FCC fill,
 //! compacted to contact (solid fraction 0.71), cannot shear without dilating and its stress is
 //! set by the contact stiffness, not by f_s (measured: 10–40 kPa).
@@ -51,7 +51,9 @@ pub struct Cell {
     pub strain: Real,
     /// Fraction of each rate's strain that is averaged (the end of it) \[-\] (default 0.5).
     pub average: Real,
-    /// Normal stress the top plate sets before shearing \[Pa\]; None = ρ_bulk g H / 2.
+    /// Normal stress the servo holds on the top plate \[Pa\] (default 100 Pa: the weight of a
+    /// 4 mm layer, the thickness of the spreading mortar at the end of the tests; the DEM
+    /// material is granular and its stress grows with the pressure, `docs/rheology.md`).
     pub pressure: Option<Real>,
     /// Velocity-profile slabs across the gap (default 10).
     pub slabs: usize,
@@ -72,8 +74,13 @@ impl Default for Cell {
     }
 }
 
-/// Rates of the default flow curve \[1/s\], highest first: the tests' range (≈ 1–100 1/s).
-pub const DEFAULT_RATES: [Real; 7] = [100.0, 50.0, 20.0, 10.0, 5.0, 2.0, 1.0];
+/// Default normal stress on the plates \[Pa\].
+pub const DEFAULT_PRESSURE: Real = 100.0;
+
+/// Rates of the default flow curve \[1/s\], highest first: the tests' range. (At 100 1/s the
+/// 5 mm elements are in the inertial regime, I = γ̇ d / √(p/ρ) > 1: a granular gas whose
+/// dilation the servo cannot follow; measured, `docs/rheology.md`.)
+pub const DEFAULT_RATES: [Real; 6] = [50.0, 20.0, 10.0, 5.0, 2.0, 1.0];
 
 /// One measured point of the flow curve.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -316,12 +323,7 @@ pub fn measure(
     world.set_kinematic(plates);
     let area = lx * ly;
     let n = world.len();
-    let bulk_density = n as Real * material.mass() / (area * (z_top0 - z_bottom + 2.0 * r));
-    let pressure = cell.pressure.unwrap_or(
-        0.5 * bulk_density
-            * cfg.numerics.gravity.max(crate::units::STANDARD_GRAVITY)
-            * (z_top0 - z_bottom),
-    );
+    let pressure = cell.pressure.unwrap_or(DEFAULT_PRESSURE);
     let is_top = |id: u32| id >= nb as u32 && id < plates;
     let set_top = |world: &mut World, v: Vector| {
         let ids: Vec<u32> = world.ids().to_vec();

@@ -97,7 +97,13 @@ impl World {
                                 body.vel + body.omega.cross(&nrm) * r - wall.velocity,
                             )
                         };
-                        match evaluate(law, &nrm, overlap, &v_rel, &mut wc.shear, dt) {
+                        // A mirror image moves with the element tangentially: no viscous shear.
+                        let v_centre = if mirror {
+                            Vector::zeros()
+                        } else {
+                            body.vel - wall.velocity
+                        };
+                        match evaluate(law, &nrm, overlap, &v_rel, &v_centre, &mut wc.shear, dt) {
                             ContactOutcome::Holds { force, tangential } => {
                                 f += force;
                                 t += (nrm * r).cross(&tangential);

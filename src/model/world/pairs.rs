@@ -138,7 +138,8 @@ impl World {
                             pr.shear = Vector::zeros();
                         }
                         let v_rel = bi.vel - bj.vel + (bi.omega + bj.omega).cross(&nrm) * r;
-                        match evaluate(&p, &nrm, overlap, &v_rel, &mut pr.shear, dt) {
+                        let v_centre = bi.vel - bj.vel;
+                        match evaluate(&p, &nrm, overlap, &v_rel, &v_centre, &mut pr.shear, dt) {
                             ContactOutcome::Holds { force, tangential } => {
                                 pl.force = force;
                                 pl.torque = (nrm * r).cross(&tangential);
