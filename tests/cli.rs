@@ -152,7 +152,13 @@ fn rheometer_json_and_refusals() {
     assert!(v["tau0_pa"].is_f64() && v["eta_p_pa_s"].is_f64(), "{v}");
     assert!(v["herschel_bulkley"]["n"].is_f64(), "{v}");
     let p = &v["points"][0];
-    for k in ["rate_nominal", "rate_bulk", "tau_pa", "tau_std_pa", "tau_se_pa"] {
+    for k in [
+        "rate_nominal",
+        "rate_bulk",
+        "tau_pa",
+        "tau_std_pa",
+        "tau_se_pa",
+    ] {
         assert!(p[k].is_f64(), "{k}: {p}");
     }
     assert_error(&["rheometer", "--rates", "5,0"], &["--rates", "0"]);

@@ -85,7 +85,10 @@ fn effect_values_out_of_range_are_refused_with_the_field() {
         .apply_set("effects.plastic_viscosity=-2")
         .unwrap_err()
         .to_string();
-    assert!(e.contains("effects.plastic_viscosity") && e.contains("-2"), "{e}");
+    assert!(
+        e.contains("effects.plastic_viscosity") && e.contains("-2"),
+        "{e}"
+    );
     let e = s
         .apply_set("effects.plastic_viscosity=nan")
         .unwrap_err()

@@ -116,7 +116,7 @@ fn a_test_the_engine_cannot_build_is_reported_before_running() {
 fn gap_reports_residuals_and_refuses_bad_data() {
     let dir = std::env::temp_dir().join(format!("scmflow-gap-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    let small = "\"apparatus.bottom_diameter=0.05\", \"apparatus.top_diameter=0.05\", \"apparatus.plate_size=0.5\", \"procedure.settle_time=0.05\", \"procedure.lift_speed=0.5\", \"procedure.max_time=0.6\"";
+    let small = "\"effects.plastic_viscosity=0\", \"apparatus.bottom_diameter=0.05\", \"apparatus.top_diameter=0.05\", \"apparatus.plate_size=0.5\", \"procedure.settle_time=0.05\", \"procedure.lift_speed=0.5\", \"procedure.max_time=0.6\"";
     let text = format!(
         "name = \"small\"\n[[test]]\nid = \"short\"\nscenario = \"pipe-3\"\nset = [{small}, \"apparatus.height=0.05\"]\n[test.measured]\nspread_mm = {{ value = 150.0, sigma = 7.5 }}\n\
          [[test.series]]\nquantity = \"spread_mm\"\nt_s = [0.02, 0.3, 5.0]\nvalue = [60.0, 120.0, 150.0]\nsigma = [5.0, 6.0, 7.5]\n\

@@ -14,6 +14,9 @@ const T: Duration = Duration::from_secs(10);
 
 /// The small pipe (≈ 200 elements, quarter).
 pub const SMALL: &[&str] = &[
+    // The paper's model (no viscous term): these tests time their probes on its flow.
+    "--set",
+    "effects.plastic_viscosity=0",
     "--set",
     "apparatus.bottom_diameter=0.05",
     "--set",

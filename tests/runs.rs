@@ -14,6 +14,8 @@ pub fn small_pipe() -> Scenario {
         "procedure.settle_time=0.05",
         "procedure.lift_speed=0.5",
         "f_s=80",
+        // The paper's model: the physics tests check it, not the calibrated default.
+        "effects.plastic_viscosity=0",
     ] {
         s.apply_set(kv).unwrap();
     }

@@ -57,7 +57,10 @@ impl DemCalibration {
         (1..=self.ensemble.max(1) as u64)
             .map(|seed| {
                 Job::new(
-                    format!("{kind}-fs-{fs:.5}-{}-{x:.5}-seed-{seed}", self.second.name()),
+                    format!(
+                        "{kind}-fs-{fs:.5}-{}-{x:.5}-seed-{seed}",
+                        self.second.name()
+                    ),
                     scenario,
                 )
                 .with_all(self.extra.iter().cloned())

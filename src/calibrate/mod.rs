@@ -547,10 +547,33 @@ mod procedure_tests {
             funnel_time: Some(10.0),
             time_rel_tol: 0.01,
         };
-        let a = calibrate(cone, funnel, &targets, (10.0, 0.5), (1.0, 1000.0), 6, FunnelParameter::H).unwrap();
-        let b = calibrate(cone, funnel, &targets, (200.0, 0.2), (1.0, 1000.0), 6, FunnelParameter::H).unwrap();
+        let a = calibrate(
+            cone,
+            funnel,
+            &targets,
+            (10.0, 0.5),
+            (1.0, 1000.0),
+            6,
+            FunnelParameter::H,
+        )
+        .unwrap();
+        let b = calibrate(
+            cone,
+            funnel,
+            &targets,
+            (200.0, 0.2),
+            (1.0, 1000.0),
+            6,
+            FunnelParameter::H,
+        )
+        .unwrap();
         assert!((a.f_s / b.f_s - 1.0).abs() < 0.02, "{} vs {}", a.f_s, b.f_s);
-        assert!((a.second - b.second).abs() < 0.02, "{} vs {}", a.second, b.second);
+        assert!(
+            (a.second - b.second).abs() < 0.02,
+            "{} vs {}",
+            a.second,
+            b.second
+        );
         assert!(
             a.rounds <= 4 && a.trials.len() <= 24,
             "{} rounds, {} trials",

@@ -130,8 +130,8 @@ pub struct Predicted {
 /// The validation: the headline and the sensitivity.
 #[derive(Clone, Debug, Serialize)]
 pub struct Validation {
-    /// Rm = 1.
-    pub headline: Predicted,
+    /// Rm = 1 (None when its calibration failed: the reason is in `failed`).
+    pub headline: Option<Predicted>,
     /// Rm = 0.75 and 1.25 (those that calibrated; failures are in `failed`).
     pub sensitivity: Vec<Predicted>,
     /// Rm values whose calibration failed, with the reason.
@@ -189,7 +189,10 @@ pub fn predict(
         .iter()
         .map(|(t, _, _)| {
             Job::new(
-                format!("validation-{t}-fs-{:.5}-{}-{:.5}", c.f_s, c.second_name, c.second),
+                format!(
+                    "validation-{t}-fs-{:.5}-{}-{:.5}",
+                    c.f_s, c.second_name, c.second
+                ),
                 *t,
             )
             .with_all(spec.extra.iter().cloned())
@@ -245,13 +248,26 @@ pub fn run(
     spec: &ValidationSpec,
     log: &(dyn Fn(&str) + Sync),
 ) -> Result<Validation, CalibrationError> {
-    let headline = predict(trials, runner, spec, spec.rm, log)?;
-    let mut sensitivity = Vec::new();
     let mut failed = Vec::new();
+    let headline = match predict(trials, runner, spec, spec.rm, log) {
+        Ok(p) => Some(p),
+        // A target the model cannot reach is a result, not a crash: report it, go on.
+        Err(e @ CalibrationError::OutOfRange { .. })
+        | Err(e @ CalibrationError::NoConvergence(_)) => {
+            log(&format!("Rm = {}: {e}", spec.rm));
+            failed.push((spec.rm, e.to_string()));
+            None
+        }
+        Err(e) => return Err(e),
+    };
+    let mut sensitivity = Vec::new();
     for &rm in &spec.sensitivity {
         // Start where the headline landed: the neighbouring calibrations are close.
+        let start = headline
+            .as_ref()
+            .map_or(spec.start, |h| (h.calibration.f_s, h.calibration.second));
         let s = ValidationSpec {
-            start: (headline.calibration.f_s, headline.calibration.second),
+            start,
             ..spec.clone()
         };
         match predict(trials, runner, &s, rm, log) {

@@ -48,6 +48,10 @@ pub struct ReproduceArgs {
     /// Skip the sensitivity study (the headline at Rm = 1 only).
     #[arg(long)]
     pub no_sensitivity: bool,
+    /// Accepted funnel-time error of the validation's calibration, relative (a single funnel
+    /// run scatters by ≈ 3–5 % between fills).
+    #[arg(long, default_value_t = 0.04)]
+    pub time_tolerance: f64,
     /// Never run: every run must come from the cache (regenerate the report only).
     #[arg(long)]
     pub offline: bool,
@@ -185,6 +189,11 @@ pub fn reproduce(a: ReproduceArgs) -> anyhow::Result<ExitCode> {
         let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
         let mut trial_runner = Runner::new(&a.runs, 1, &Log).with_threads(threads);
         trial_runner.offline = a.offline;
+        anyhow::ensure!(
+            a.time_tolerance > 0.0 && a.time_tolerance < 0.5,
+            "--time-tolerance must be in (0, 0.5), got {}",
+            a.time_tolerance
+        );
         for &rm in &a.sensitivity {
             anyhow::ensure!(
                 rm.is_finite() && rm > 0.0 && rm <= 10.0,
@@ -193,6 +202,7 @@ pub fn reproduce(a: ReproduceArgs) -> anyhow::Result<ExitCode> {
         }
         let spec = ValidationSpec {
             extra: ctx.extra.clone(),
+            time_tolerance: a.time_tolerance,
             sensitivity: if a.no_sensitivity {
                 Vec::new()
             } else {
@@ -357,6 +367,7 @@ fn test_row(c: &Cached, test: &str) -> serde_json::Value {
     v
 }
 
+#[allow(clippy::too_many_arguments)]
 fn write_report(
     out: &std::path::Path,
     runs: &std::path::Path,
@@ -401,8 +412,8 @@ fn write_report(
     };
     let report = json!({
         "parameters": {"f_s_pa": 10.0, "h": 0.5},
-        "calibration": validation.map(|(v, _)| fig11(&v.headline)),
-        "validation": validation.map(|(v, _)| &v.headline.rows),
+        "calibration": validation.and_then(|(v, _)| v.headline.as_ref().map(fig11)),
+        "validation": validation.and_then(|(v, _)| v.headline.as_ref().map(|h| &h.rows)),
         "validation_sensitivity": validation.map(|(v, _)| v.sensitivity.iter().map(|p| json!({
             "calibration": fig11(p),
             "rows": p.rows,
@@ -456,15 +467,14 @@ fn write_report(
             markers: true,
         });
     }
-    if let Some((v, _)) = validation {
-        let c = &v.headline.calibration;
+    if let Some(h) = validation.and_then(|(v, _)| v.headline.as_ref()) {
+        let c = &h.calibration;
         series.push(Series {
             label: format!(
                 "scmflow Fig. 11, f_s = {:.1} Pa, {} = {:.1}",
                 c.f_s, c.second_name, c.second
             ),
-            points: v
-                .headline
+            points: h
                 .rows
                 .iter()
                 .filter_map(|r| Some((r.measured_mm, r.mean_diameter_mm?)))
@@ -473,8 +483,7 @@ fn write_report(
         });
         series.push(Series {
             label: "Roussel-Coussot continuum".into(),
-            points: v
-                .headline
+            points: h
                 .rows
                 .iter()
                 .filter_map(|r| Some((r.measured_mm, r.continuum_mm?)))
@@ -597,6 +606,20 @@ fn fmt_opt(v: Option<f64>, digits: usize) -> String {
 fn headline(s: &mut String, report: &serde_json::Value) {
     let cal = &report["calibration"];
     if cal.is_null() {
+        if report["validation_failed"].is_array() {
+            let _ = writeln!(
+                s,
+                "## 0. The paper's Fig. 11 procedure, end to end (headline)\n"
+            );
+            for f in report["validation_failed"].as_array().into_iter().flatten() {
+                let _ = writeln!(
+                    s,
+                    "Rm = {}: the calibration failed: {}\n",
+                    f[0],
+                    f[1].as_str().unwrap_or("")
+                );
+            }
+        }
         return;
     }
     let _ = writeln!(
@@ -628,9 +651,8 @@ fn headline(s: &mut String, report: &serde_json::Value) {
     let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|");
     for r in report["validation"].as_array().into_iter().flatten() {
         let m = r["measured_mm"].as_f64().unwrap_or(f64::NAN);
-        let pct = |v: Option<f64>| {
-            v.map_or("—".into(), |v| format!("{:+.1} %", 100.0 * (v / m - 1.0)))
-        };
+        let pct =
+            |v: Option<f64>| v.map_or("—".into(), |v| format!("{:+.1} %", 100.0 * (v / m - 1.0)));
         let _ = writeln!(
             s,
             "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",

@@ -15,7 +15,7 @@ pub struct RheometerArgs {
     /// Scenario overrides (`material.f_s=93`, `effects.plastic_viscosity=10`, …).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
-    /// Nominal shear rates [1/s], run in this order (default 50,20,10,5,2,1).
+    /// Nominal shear rates [1/s], run in this order (default 20,10,5,2,1).
     #[arg(long, value_delimiter = ',')]
     pub rates: Vec<f64>,
     /// Strain per rate (the second half is averaged).

@@ -173,11 +173,22 @@ fn print_human(o: &RunOutcome) {
         o.scenario, o.symmetry, o.elements
     );
     println!(
-        "model        f_s = {} Pa, h = {}, stiffness {} (k_n = {:.4e} N/m), shear dashpot {}",
-        o.f_s, o.h, o.stiffness, o.k_n, o.shear_dashpot
+        "model        f_s = {} Pa, h = {}, plastic viscosity {} Pa s, stiffness {} (k_n = {:.4e} N/m), shear dashpot {}",
+        o.f_s, o.h, o.plastic_viscosity, o.stiffness, o.k_n, o.shear_dashpot
     );
     if let (Some([d1, d2]), Some(g)) = (o.spread_mm, o.gamma_m) {
         println!("spread       d1 = {d1:.1} mm, d2 = {d2:.1} mm, Gamma_m = {g:.3}");
+        // A Table 2 test: the measured spread beside the simulated one.
+        if let Some((_, measured, paper)) = scmflow::calibrate::validation::TABLE2
+            .iter()
+            .find(|(t, _, _)| *t == o.scenario)
+        {
+            let d = (d1 * d2).sqrt();
+            println!(
+                "measured     {measured} mm (paper's Table 2; the paper's DEM {paper} mm): simulated sqrt(d1 d2) = {d:.0} mm, {:+.1} %",
+                100.0 * (d / measured - 1.0)
+            );
+        }
         if o.disintegrated == Some(true) {
             println!(
                 "             the spread broke up into loose elements (largest cluster {:.0} % of them): \

@@ -77,10 +77,10 @@ impl Default for Cell {
 /// Default normal stress on the plates \[Pa\].
 pub const DEFAULT_PRESSURE: Real = 100.0;
 
-/// Rates of the default flow curve \[1/s\], highest first: the tests' range. (At 100 1/s the
-/// 5 mm elements are in the inertial regime, I = γ̇ d / √(p/ρ) > 1: a granular gas whose
-/// dilation the servo cannot follow; measured, `docs/rheology.md`.)
-pub const DEFAULT_RATES: [Real; 6] = [50.0, 20.0, 10.0, 5.0, 2.0, 1.0];
+/// Rates of the default flow curve \[1/s\], highest first. Above ≈ 20 1/s the 5 mm elements
+/// at 100 Pa are in the inertial regime (I = γ̇ d / √(p/ρ) > 0.6 at 20 1/s, 1.5 at 50 1/s):
+/// a dilated granular gas, not a paste (`docs/rheology.md`).
+pub const DEFAULT_RATES: [Real; 5] = [20.0, 10.0, 5.0, 2.0, 1.0];
 
 /// One measured point of the flow curve.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -357,17 +357,21 @@ pub fn measure(
     };
 
     // The top plate is pressure-controlled: after every step it moves normal to itself at
-    // v_z = (σ_zz − p) A / c_servo (up when the material presses harder than p), with c_servo
-    // set so that the packing relaxes in ≈ 2 ms (its stiffness: one column of contacts per
-    // (2r)² of plate, in series over the layers), and at most 0.05 m/s or a fifth of the
-    // plate's sliding speed.
-    let stiffness = world.contact_params().k_n * area / (4.0 * r * r) / (layers as Real - 1.0);
-    let c_servo = stiffness * 0.002;
+    // v_z = v_ref · clamp((σ̄ − p) / p, −1, 1), up when the material presses harder than p,
+    // down when less (and at full speed when it has lost contact), with σ̄ the plate's normal
+    // stress smoothed over 2 ms and v_ref = 0.02 m/s + 5 % of the plate's sliding speed
+    // (a dilating flow needs the plate to follow it). A stiffness-based servo (v ∝ Δσ / k)
+    // could not bring the plate back to a layer that had dilated into a loose, contactless
+    // state: measured, the plate stayed detached at τ ≈ 0.
+    let smoothed = std::cell::Cell::new(0.0);
+    let relax = (dt / 0.002).min(1.0);
     let servo = |world: &mut World, vx: Real| -> (Vector, Vector) {
         let (fb, ft) = plate_forces(world);
         let sigma = 0.5 * (ft.z - fb.z) / area;
-        let vmax = 0.05f64.max(0.2 * vx.abs());
-        let vz = ((sigma - pressure) * area / c_servo).clamp(-vmax, vmax);
+        let sm = smoothed.get() + (sigma - smoothed.get()) * relax;
+        smoothed.set(sm);
+        let v_ref = 0.02 + 0.05 * vx.abs();
+        let vz = v_ref * ((sm - pressure) / pressure).clamp(-1.0, 1.0);
         set_top(world, Vector::new(vx, 0.0, vz));
         (fb, ft)
     };

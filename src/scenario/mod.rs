@@ -43,6 +43,10 @@ pub const BUILTINS: &[(&str, &str)] = &[
         include_str!("../apparatus/scenarios/mortar-cone.toml"),
     ),
     (
+        "mortar-cone-paper",
+        include_str!("../apparatus/scenarios/mortar-cone-paper.toml"),
+    ),
+    (
         "mortar-funnel",
         include_str!("../apparatus/scenarios/mortar-funnel.toml"),
     ),

@@ -597,6 +597,7 @@ impl Simulation {
             h: mat.h,
             stiffness: name(&mat.stiffness),
             shear_dashpot: name(&mat.shear_dashpot),
+            plastic_viscosity: mat.plastic_viscosity,
             k_n: mat.k_n(),
             threads: rayon::current_num_threads(),
             history: self

@@ -83,6 +83,10 @@ pub struct RunOutcome {
     pub stiffness: String,
     /// Shear dashpot reading.
     pub shear_dashpot: String,
+    /// Plastic viscosity of the viscous term \[Pa·s\] (0 = the paper's model; absent in
+    /// results cached before it existed).
+    #[serde(default)]
+    pub plastic_viscosity: f64,
     /// k_n \[N/m\].
     pub k_n: Real,
     /// Threads used.
