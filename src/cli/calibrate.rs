@@ -35,7 +35,7 @@ pub struct CalibrateArgs {
     pub h: f64,
     /// The parameter the funnel time calibrates: `h` (the paper's reading) or
     /// `plastic-viscosity` (η_p of the viscous term, Pa s).
-    #[arg(long, value_enum, default_value = "h")]
+    #[arg(long, value_enum, default_value = "plastic-viscosity")]
     pub funnel_param: FunnelParam,
     /// Where the funnel's search starts (default: --h, or 10 Pa s for the viscosity).
     #[arg(long)]

@@ -274,7 +274,11 @@ pub fn reproduce(a: ReproduceArgs) -> anyhow::Result<ExitCode> {
                 jobs.push(ctx.job(
                     &format!("reading-{reading}-fs-{f}"),
                     "mortar-cone",
-                    &[text(&format!("shear_dashpot={reading}")), Override::Fs(f)],
+                    &[
+                        text(&format!("shear_dashpot={reading}")),
+                        Override::Fs(f),
+                        no_viscosity(),
+                    ],
                 ));
             }
         }
@@ -287,7 +291,11 @@ pub fn reproduce(a: ReproduceArgs) -> anyhow::Result<ExitCode> {
             ("symmetry-quarter", "symmetry=quarter"),
             ("dt-half", "dt_safety=0.05"),
         ] {
-            jobs.push(ctx.job(key, "mortar-cone", &[text(option), Override::Fs(fs_c)]));
+            jobs.push(ctx.job(
+                key,
+                "mortar-cone",
+                &[text(option), Override::Fs(fs_c), no_viscosity()],
+            ));
         }
         let trend_fs = [fs_c / 2.0, fs_c, fs_c * 2.0];
         let trend_h = [0.2, 0.5, 0.8];
@@ -296,12 +304,12 @@ pub fn reproduce(a: ReproduceArgs) -> anyhow::Result<ExitCode> {
                 jobs.push(ctx.job(
                     &format!("trend-cone-fs-{f:.3}-h-{h}"),
                     "mortar-cone",
-                    &[Override::Fs(f), Override::H(h)],
+                    &[Override::Fs(f), Override::H(h), no_viscosity()],
                 ));
                 jobs.push(ctx.job(
                     &format!("trend-funnel-fs-{f:.3}-h-{h}"),
                     "mortar-funnel",
-                    &[Override::Fs(f), Override::H(h)],
+                    &[Override::Fs(f), Override::H(h), no_viscosity()],
                 ));
             }
         }
