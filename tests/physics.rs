@@ -380,3 +380,72 @@ fn surface_tension_pulls_a_lone_pair_to_the_closed_form_overlap() {
         "{overlap} vs {expect}"
     );
 }
+
+/// Periodic x and y (the rheometer's cell): two elements that overlap only through the
+/// boundary push each other apart across it, with the force of the same overlap inside the
+/// box (nearest image), and a wrap-around in y holds too.
+#[test]
+fn periodic_boundaries_act_through_the_nearest_image() {
+    let material = MaterialParams::paper();
+    let r = material.radius;
+    let l = 0.05;
+    let world_with = |a: Vector, b: Vector| {
+        let params = WorldParams {
+            dt: scmflow::model::auto_dt(&material, 0.1),
+            material: material.clone(),
+            gravity: Vector::zeros(),
+            skin: 0.3 * r,
+            limits: StabilityLimits::default(),
+            domain: Aabb {
+                min: Vector::zeros(),
+                max: Vector::new(l, l, l),
+            },
+            periodic: true,
+        };
+        let mut w = World::new(params, vec![]).unwrap();
+        w.add_elements(&[a, b]);
+        w.step().unwrap();
+        w
+    };
+    let overlap = 1e-4;
+    let gap = 2.0 * r - overlap;
+    // Across the x boundary: centres at 0.2 gap and l − 0.8 gap.
+    let w = world_with(
+        Vector::new(0.2 * gap, 0.02, 0.02),
+        Vector::new(l - 0.8 * gap, 0.02, 0.02),
+    );
+    // The same pair inside the box.
+    let inside = world_with(
+        Vector::new(0.02 + gap, 0.02, 0.02),
+        Vector::new(0.02, 0.02, 0.02),
+    );
+    let f_in = inside.loads().iter().map(|l| l.force.x.abs()).fold(0.0, f64::max);
+    assert!(f_in > 0.0);
+    for (b, ld) in w.bodies().iter().zip(w.loads()) {
+        // The element near x = 0 is pushed toward +x, the one near x = l toward −x.
+        let expect = if b.pos.x < 0.5 * l { 1.0 } else { -1.0 };
+        assert!(ld.force.x * expect > 0.0, "{:?}", w.loads());
+        assert!((ld.force.x.abs() / f_in - 1.0).abs() < 1e-9);
+    }
+    // Across the y boundary.
+    let w = world_with(
+        Vector::new(0.02, 0.3 * gap, 0.02),
+        Vector::new(0.02, l - 0.7 * gap, 0.02),
+    );
+    assert!(w.loads().iter().all(|ld| ld.force.y.abs() > 0.5 * f_in));
+    // A periodic box shorter than three neighbour cells is refused.
+    let params = WorldParams {
+        dt: 1e-5,
+        material: material.clone(),
+        gravity: Vector::zeros(),
+        skin: 0.3 * r,
+        limits: StabilityLimits::default(),
+        domain: Aabb {
+            min: Vector::zeros(),
+            max: Vector::new(0.01, l, l),
+        },
+        periodic: true,
+    };
+    let e = World::new(params, vec![]).unwrap_err().to_string();
+    assert!(e.contains("periodic") && e.contains("x"), "{e}");
+}

@@ -19,6 +19,15 @@ struct BlockLists {
     lost: u64,
 }
 
+/// The cell `c + d` along an axis of `n` cells: wrapped round on a periodic axis, None past
+/// the edge of a bounded one.
+#[inline]
+fn neighbour_cell(c: u64, d: i64, n: u64, periodic: bool) -> Option<u64> {
+    let v = c as i64 + d;
+    let v = if periodic { v.rem_euclid(n as i64) } else { v };
+    (0..n as i64).contains(&v).then_some(v as u64)
+}
+
 impl World {
     /// Rebuild the Verlet list: remove escaped elements, reorder by cell, find candidate pairs
     /// and wall contacts, carry contact history over.
@@ -188,24 +197,15 @@ impl World {
                         if periodic {
                             // Nine (x, y) cells with wrap-around, each its own key range.
                             for dy in -1i64..=1 {
-                                let y = if period[1] > 0.0 {
-                                    (cy as i64 + dy).rem_euclid(ny as i64)
-                                } else {
-                                    cy as i64 + dy
-                                };
-                                if y < 0 || y >= ny as i64 {
+                                let Some(y) = neighbour_cell(cy, dy, ny, period[1] > 0.0) else {
                                     continue;
-                                }
+                                };
                                 for dx in -1i64..=1 {
-                                    let x = if period[0] > 0.0 {
-                                        (cx as i64 + dx).rem_euclid(nx as i64)
-                                    } else {
-                                        cx as i64 + dx
-                                    };
-                                    if x < 0 || x >= nx as i64 {
+                                    let Some(x) = neighbour_cell(cx, dx, nx, period[0] > 0.0)
+                                    else {
                                         continue;
-                                    }
-                                    let key = key_of((x as u64, y as u64, z as u64));
+                                    };
+                                    let key = key_of((x, y, z as u64));
                                     let s = keys.partition_point(|&k| k < key);
                                     let e = keys.partition_point(|&k| k <= key);
                                     let from = s.max(i + 1);
