@@ -419,7 +419,11 @@ fn periodic_boundaries_act_through_the_nearest_image() {
         Vector::new(0.02 + gap, 0.02, 0.02),
         Vector::new(0.02, 0.02, 0.02),
     );
-    let f_in = inside.loads().iter().map(|l| l.force.x.abs()).fold(0.0, f64::max);
+    let f_in = inside
+        .loads()
+        .iter()
+        .map(|l| l.force.x.abs())
+        .fold(0.0, f64::max);
     assert!(f_in > 0.0);
     for (b, ld) in w.bodies().iter().zip(w.loads()) {
         // The element near x = 0 is pushed toward +x, the one near x = l toward −x.

@@ -238,6 +238,18 @@ pub const CATALOGUE: &[Variable] = &[
         "procedure.max_time",
         "Simulated time after which the run stops",
     ),
+    var(
+        8,
+        "plastic_viscosity",
+        "Pa.s",
+        Parameter,
+        Fixed,
+        0.0,
+        0.0,
+        1.0e3,
+        "effects.plastic_viscosity",
+        "Target plastic viscosity of the viscous shear term between elements (0 = the paper's model)",
+    ),
     // Outputs.
     var(
         100,
