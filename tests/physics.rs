@@ -389,20 +389,20 @@ fn periodic_boundaries_act_through_the_nearest_image() {
     let material = MaterialParams::paper();
     let r = material.radius;
     let l = 0.05;
+    let params = |max: Vector| WorldParams {
+        dt: scmflow::model::auto_dt(&material, 0.1),
+        material: material.clone(),
+        gravity: Vector::zeros(),
+        skin: 0.3 * r,
+        limits: StabilityLimits::default(),
+        domain: Aabb {
+            min: Vector::zeros(),
+            max,
+        },
+        periodic: true,
+    };
     let world_with = |a: Vector, b: Vector| {
-        let params = WorldParams {
-            dt: scmflow::model::auto_dt(&material, 0.1),
-            material: material.clone(),
-            gravity: Vector::zeros(),
-            skin: 0.3 * r,
-            limits: StabilityLimits::default(),
-            domain: Aabb {
-                min: Vector::zeros(),
-                max: Vector::new(l, l, l),
-            },
-            periodic: true,
-        };
-        let mut w = World::new(params, vec![]).unwrap();
+        let mut w = World::new(params(Vector::new(l, l, l)), vec![]).unwrap();
         w.add_elements(&[a, b]);
         w.step().unwrap();
         w
@@ -438,18 +438,8 @@ fn periodic_boundaries_act_through_the_nearest_image() {
     );
     assert!(w.loads().iter().all(|ld| ld.force.y.abs() > 0.5 * f_in));
     // A periodic box shorter than three neighbour cells is refused.
-    let params = WorldParams {
-        dt: 1e-5,
-        material: material.clone(),
-        gravity: Vector::zeros(),
-        skin: 0.3 * r,
-        limits: StabilityLimits::default(),
-        domain: Aabb {
-            min: Vector::zeros(),
-            max: Vector::new(0.01, l, l),
-        },
-        periodic: true,
-    };
-    let e = World::new(params, vec![]).unwrap_err().to_string();
+    let e = World::new(params(Vector::new(0.01, l, l)), vec![])
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("periodic") && e.contains("x"), "{e}");
 }
