@@ -611,6 +611,52 @@ fn fmt_opt(v: Option<f64>, digits: usize) -> String {
 
 /// The headline: the Fig. 11 calibration and the pipes predicted from it, with the
 /// continuum and the paper's DEM beside them, and the sensitivity to the assumed Rm.
+/// The sensitivity table: every calibration that held, by Rm (the headline's among them).
+fn sensitivity(s: &mut String, report: &serde_json::Value) {
+    let sens = report["validation_sensitivity"].as_array();
+    if sens.is_some_and(|v| !v.is_empty()) {
+        let _ = writeln!(
+            s,
+            "\nSensitivity to the assumed Rm (each a full Fig. 11 calibration and Table 2):\n\n\
+             | Rm | f_s [Pa] | η_p [Pa·s] | h | cone [mm] | pipe-1 [mm] | pipe-2 [mm] | pipe-3 [mm] | pipe-4 [mm] |\n|---|---|---|---|---|---|---|---|---|"
+        );
+        let cal = &report["calibration"];
+        let mut all: Vec<(&serde_json::Value, &serde_json::Value)> = Vec::new();
+        if !cal.is_null() {
+            all.push((cal, &report["validation"]));
+        }
+        for p in sens.into_iter().flatten() {
+            all.push((&p["calibration"], &p["rows"]));
+        }
+        all.sort_by(|a, b| {
+            let (x, y) = (a.0["rm_assumed"].as_f64(), b.0["rm_assumed"].as_f64());
+            x.partial_cmp(&y).unwrap_or(std::cmp::Ordering::Equal)
+        });
+        for (c, rows) in all {
+            let d = |k: usize| {
+                let r = &rows[k];
+                match (r["mean_diameter_mm"].as_f64(), r["measured_mm"].as_f64()) {
+                    (Some(v), Some(m)) => format!("{v:.0} ({:+.1} %)", 100.0 * (v / m - 1.0)),
+                    _ => "—".into(),
+                }
+            };
+            let _ = writeln!(
+                s,
+                "| {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+                fmt_opt(c["rm_assumed"].as_f64(), 2),
+                fmt_opt(c["f_s_pa"].as_f64(), 2),
+                fmt_opt(c["plastic_viscosity_pa_s"].as_f64(), 2),
+                fmt_opt(c["h"].as_f64(), 2),
+                d(0),
+                d(1),
+                d(2),
+                d(3),
+                d(4)
+            );
+        }
+    }
+}
+
 fn headline(s: &mut String, report: &serde_json::Value) {
     let cal = &report["calibration"];
     if cal.is_null() {
@@ -627,6 +673,7 @@ fn headline(s: &mut String, report: &serde_json::Value) {
                     f[1].as_str().unwrap_or("")
                 );
             }
+            sensitivity(s, report);
         }
         return;
     }
@@ -683,45 +730,7 @@ fn headline(s: &mut String, report: &serde_json::Value) {
             fmt_opt(r["wall_time_s"].as_f64(), 0),
         );
     }
-    let sens = report["validation_sensitivity"].as_array();
-    if sens.is_some_and(|v| !v.is_empty()) {
-        let _ = writeln!(
-            s,
-            "\nSensitivity to the assumed Rm (each a full Fig. 11 calibration and Table 2):\n\n\
-             | Rm | f_s [Pa] | η_p [Pa·s] | h | cone [mm] | pipe-1 [mm] | pipe-2 [mm] | pipe-3 [mm] | pipe-4 [mm] |\n|---|---|---|---|---|---|---|---|---|"
-        );
-        let mut all: Vec<(&serde_json::Value, &serde_json::Value)> =
-            vec![(cal, &report["validation"])];
-        for p in sens.into_iter().flatten() {
-            all.push((&p["calibration"], &p["rows"]));
-        }
-        all.sort_by(|a, b| {
-            let (x, y) = (a.0["rm_assumed"].as_f64(), b.0["rm_assumed"].as_f64());
-            x.partial_cmp(&y).unwrap_or(std::cmp::Ordering::Equal)
-        });
-        for (c, rows) in all {
-            let d = |k: usize| {
-                let r = &rows[k];
-                match (r["mean_diameter_mm"].as_f64(), r["measured_mm"].as_f64()) {
-                    (Some(v), Some(m)) => format!("{v:.0} ({:+.1} %)", 100.0 * (v / m - 1.0)),
-                    _ => "—".into(),
-                }
-            };
-            let _ = writeln!(
-                s,
-                "| {} | {} | {} | {} | {} | {} | {} | {} | {} |",
-                fmt_opt(c["rm_assumed"].as_f64(), 2),
-                fmt_opt(c["f_s_pa"].as_f64(), 2),
-                fmt_opt(c["plastic_viscosity_pa_s"].as_f64(), 2),
-                fmt_opt(c["h"].as_f64(), 2),
-                d(0),
-                d(1),
-                d(2),
-                d(3),
-                d(4)
-            );
-        }
-    }
+    sensitivity(s, report);
     for f in report["validation_failed"].as_array().into_iter().flatten() {
         let _ = writeln!(
             s,
