@@ -326,8 +326,8 @@ pub fn measure(
     let pressure = cell.pressure.unwrap_or(DEFAULT_PRESSURE);
     let is_top = |id: u32| id >= nb as u32 && id < plates;
     let set_top = |world: &mut World, v: Vector| {
-        let ids: Vec<u32> = world.ids().to_vec();
-        for (b, id) in world.bodies_mut().iter_mut().zip(ids) {
+        let (bodies, ids) = world.bodies_and_ids_mut();
+        for (b, &id) in bodies.iter_mut().zip(ids) {
             if is_top(id) {
                 b.vel = v;
             }
@@ -397,8 +397,8 @@ pub fn measure(
             servo(&mut world, rate * gap);
             world.step()?;
             if k + 1 < steps {
-                let ids: Vec<u32> = world.ids().to_vec();
-                for (b, id) in world.bodies_mut().iter_mut().zip(ids) {
+                let (bodies, ids) = world.bodies_and_ids_mut();
+                for (b, &id) in bodies.iter_mut().zip(ids) {
                     if id >= plates {
                         let target = Vector::new(rate * (b.pos.z - z_bottom), 0.0, 0.0);
                         b.vel += (target - b.vel) * pull;
@@ -431,7 +431,7 @@ pub fn measure(
             if k >= total - averaged && (k - (total - averaged)) % every == 0 {
                 gap_sum += gap;
                 tau.push(0.5 * (fb.x - ft.x) / area);
-                fabric += contact_fabric(&world, plates);
+                fabric += fabric_sums(&world, plates).1;
                 normal += 0.5 * (-fb.z + ft.z) / area;
                 for (b, &id) in world.bodies().iter().zip(world.ids()) {
                     if id < plates {
@@ -500,7 +500,8 @@ pub fn measure(
             normal_stress_pa: normal / m,
             gap_m: gap,
             tau_affine_viscous_pa: tau_affine_viscous,
-            coordination: 2.0 * fabric_count(&world, plates) / (n as Real - plates as Real),
+            coordination: 2.0 * fabric_sums(&world, plates).0 as Real
+                / (n as Real - plates as Real),
             profile,
             steps: world.steps - steps0,
             wall_s: t0.elapsed().as_secs_f64(),
@@ -564,14 +565,6 @@ fn fabric_sums(world: &World, plates: u32) -> (usize, Real) {
         }
     }
     (count, sum)
-}
-
-fn contact_fabric(world: &World, plates: u32) -> Real {
-    fabric_sums(world, plates).1
-}
-
-fn fabric_count(world: &World, plates: u32) -> Real {
-    fabric_sums(world, plates).0 as Real
 }
 
 /// The flow curve as a chart: measured points (bulk rate) and the two fits.

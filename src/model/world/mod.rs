@@ -461,6 +461,10 @@ impl World {
     pub fn bodies_mut(&mut self) -> &mut [Body] {
         &mut self.bodies
     }
+    /// Mutable element states with their stable ids (set a velocity by id, between steps).
+    pub fn bodies_and_ids_mut(&mut self) -> (&mut [Body], &[u32]) {
+        (&mut self.bodies, &self.ids)
+    }
     /// Stable ids, aligned with [`World::bodies`].
     pub fn ids(&self) -> &[u32] {
         &self.ids
