@@ -44,6 +44,17 @@ pub enum Kind {
     },
 }
 
+impl Kind {
+    /// The apparatus in a word: `cone`, `funnel` or `block`.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Kind::Cone { .. } => "cone",
+            Kind::Funnel { .. } => "funnel",
+            Kind::Block { .. } => "block",
+        }
+    }
+}
+
 /// A built apparatus: the world and the roles of its walls.
 #[derive(Clone, Debug)]
 pub struct Apparatus {

@@ -67,9 +67,39 @@ enum Command {
     Rheometer(rheometer::RheometerArgs),
 }
 
+/// An error that exits with 1 rather than 2: nothing answered (`ctl` with no engine).
+#[derive(Debug)]
+pub struct NoAnswer(pub String);
+
+impl std::fmt::Display for NoAnswer {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for NoAnswer {}
+
+/// The exit code of an error (docs/reliability.md): 1 when nothing answered, 2 otherwise.
+pub fn exit_code_of(e: &anyhow::Error) -> ExitCode {
+    if e.downcast_ref::<NoAnswer>().is_some() {
+        ExitCode::from(1)
+    } else {
+        ExitCode::from(2)
+    }
+}
+
 /// Parse arguments and run; errors propagate to `main`.
 pub fn main() -> anyhow::Result<ExitCode> {
     let cli = Cli::parse();
+    if !matches!(cli.command, Command::Serve(_) | Command::Replay(_)) {
+        // A closed pipe (`scmflow scenarios | head -1`) ends the process quietly, as it ends
+        // `cat`, instead of a panic. The long-lived engines keep ignoring SIGPIPE: a closed
+        // stdout must not take a running engine down.
+        // SAFETY: restoring a signal's default disposition before any thread is started.
+        unsafe {
+            libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+        }
+    }
     match cli.command {
         Command::Run(a) => run::run(a),
         Command::Scenarios => scenarios::list(),

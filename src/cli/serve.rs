@@ -45,12 +45,12 @@ pub struct ServeArgs {
 
 pub fn run_serve(a: ServeArgs) -> anyhow::Result<ExitCode> {
     super::set_threads(a.threads)?;
-    anyhow::ensure!(
-        a.frame_interval.is_finite() && a.frame_interval >= 0.0,
-        "--frame-interval must be a non-negative number of seconds, got {}",
-        a.frame_interval
-    );
     let sc = super::run::load(&a.scenario, &a.set)?;
+    match &a.record {
+        Some(p) => scmflow::record::check_frame_budget(p, sc.config(), a.frame_interval, a.until),
+        None => scmflow::record::check_frame_interval(sc.config(), a.frame_interval),
+    }
+    .map_err(|e| anyhow::anyhow!("--frame-interval: {e}"))?;
     let o = ServeOptions {
         instance: a.instance.clone(),
         pace: a.pace,
@@ -156,6 +156,12 @@ fn json_of(m: &Metrics) -> serde_json::Value {
 }
 
 pub fn run_watch(a: WatchArgs) -> anyhow::Result<ExitCode> {
+    if let Some(t) = a.timeout {
+        anyhow::ensure!(
+            t.is_finite() && t > 0.0,
+            "--timeout must be a positive number of seconds, got {t}"
+        );
+    }
     let c = Client::connect(&a.instance)?;
     let mut n = 0u64;
     let mut last_seen = Instant::now();
@@ -255,14 +261,22 @@ pub fn run_ctl(a: CtlArgs) -> anyhow::Result<ExitCode> {
     );
     let mut c = Client::connect(&a.instance)?;
     let t = Duration::from_secs_f64(a.timeout);
+    // Exit 1 when no engine answers (docs/live.md), 2 for a rejected command or an error.
+    let no_engine = |e: scmflow::service::ServiceError| -> anyhow::Error {
+        if matches!(e, scmflow::service::ServiceError::NoEngine(_)) {
+            anyhow::Error::new(super::NoAnswer(e.to_string()))
+        } else {
+            e.into()
+        }
+    };
     let simple = |kind: u32| Command {
         kind,
         ..Default::default()
     };
     let ans = match a.what {
-        CtlCommand::Set { name, value } => c.set(&name, value, t)?,
-        CtlCommand::Pause => c.command(simple(command::PAUSE), t)?,
-        CtlCommand::Resume => c.command(simple(command::RESUME), t)?,
+        CtlCommand::Set { name, value } => c.set(&name, value, t).map_err(no_engine)?,
+        CtlCommand::Pause => c.command(simple(command::PAUSE), t).map_err(no_engine)?,
+        CtlCommand::Resume => c.command(simple(command::RESUME), t).map_err(no_engine)?,
         CtlCommand::Step { n } => c.command(
             Command {
                 kind: command::STEP,
@@ -279,9 +293,9 @@ pub fn run_ctl(a: CtlArgs) -> anyhow::Result<ExitCode> {
             },
             t,
         )?,
-        CtlCommand::Stop => c.command(simple(command::STOP), t)?,
-        CtlCommand::Status => c.command(simple(command::STATUS), t)?,
-        CtlCommand::Shutdown => c.command(simple(command::SHUTDOWN), t)?,
+        CtlCommand::Stop => c.command(simple(command::STOP), t).map_err(no_engine)?,
+        CtlCommand::Status => c.command(simple(command::STATUS), t).map_err(no_engine)?,
+        CtlCommand::Shutdown => c.command(simple(command::SHUTDOWN), t).map_err(no_engine)?,
     };
     if a.json {
         println!(

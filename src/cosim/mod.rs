@@ -335,13 +335,25 @@ impl Component {
             )));
         }
         let target = current + step_size;
+        if target <= current {
+            return Err(FmiError::BadStep(format!(
+                "communication step size {step_size:e} s does not advance the time {current} s \
+                 (below its floating-point resolution)"
+            )));
+        }
         let before = sim.phase();
         let chunk = sim.config().procedure.output_interval;
         let mut early = false;
         let run = (|| -> Result<(), crate::model::ModelError> {
             while !sim.phase().is_final() && sim.time() < target - 0.5 * dt {
                 let next = (sim.time() + chunk).min(target);
+                let steps = sim.world().steps;
                 sim.advance_to(next)?;
+                if sim.world().steps == steps && !sim.phase().is_final() {
+                    // `next` was within half a step (a chunk shorter than dt): take the step,
+                    // so that every pass of this loop progresses.
+                    sim.step()?;
+                }
                 if sim.time() < target - 0.5 * dt
                     && !sim.phase().is_final()
                     && intermediate(sim.time()) == Intermediate::ReturnEarly

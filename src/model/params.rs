@@ -168,10 +168,22 @@ impl MaterialParams {
 
     /// Check every value and say which field is wrong, with its value.
     pub fn validate(&self) -> Result<(), ParamError> {
-        let pos = |name: &str, v: Real| ParamError::positive(&format!("material.{name}"), v);
-        pos("radius", self.radius)?;
-        pos("density", self.density)?;
-        pos("elastic_modulus", self.elastic_modulus)?;
+        // Upper bounds far beyond any mortar, so that a typo (1e300) is refused here rather
+        // than turned into a time step of 1e145 s or a fill of zero elements.
+        let bounded = |name: &str, v: Real, hi: Real, unit: &str| {
+            if v.is_finite() && v > 0.0 && v <= hi {
+                Ok(())
+            } else {
+                Err(ParamError::new(
+                    &format!("material.{name}"),
+                    v,
+                    &format!("in (0, {hi:e}] {unit}"),
+                ))
+            }
+        };
+        bounded("radius", self.radius, 1.0, "m")?;
+        bounded("density", self.density, 1.0e5, "kg/m³")?;
+        bounded("elastic_modulus", self.elastic_modulus, 1.0e12, "Pa")?;
         if !(self.poisson_ratio.is_finite()
             && self.poisson_ratio > -1.0
             && self.poisson_ratio <= 0.5)
@@ -194,7 +206,7 @@ impl MaterialParams {
 /// option), the value and the range, as in "material.h (damping coefficient) must be in
 /// [0, 1), got 1.3".
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
-#[error("{field}{} must be {range}, got {value}", .what.map(|w| format!(" ({w})")).unwrap_or_default())]
+#[error("{field}{} must be {range}, got {}", .what.map(|w| format!(" ({w})")).unwrap_or_default(), crate::math::short_number(*.value))]
 pub struct ParamError {
     /// The field as the user named it.
     pub field: String,
@@ -251,12 +263,15 @@ impl ParamError {
     }
 }
 
-/// f_s must be finite and non-negative \[Pa\].
+/// Largest accepted shear strength \[Pa\] (a cured concrete is ~10⁷ Pa).
+pub const MAX_F_S: Real = 1.0e9;
+
+/// f_s must be finite and in [0, [`MAX_F_S`]] \[Pa\].
 pub fn check_f_s(field: &str, v: Real) -> Result<(), ParamError> {
-    if v.is_finite() && v >= 0.0 {
+    if v.is_finite() && (0.0..=MAX_F_S).contains(&v) {
         Ok(())
     } else {
-        Err(ParamError::new(field, v, ">= 0 Pa").described("shear strength"))
+        Err(ParamError::new(field, v, "in [0, 1e9] Pa").described("shear strength"))
     }
 }
 

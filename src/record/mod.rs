@@ -295,6 +295,76 @@ fn ns(t: f64) -> u64 {
     (t.max(0.0) * 1e9).round() as u64
 }
 
+/// Compressed bytes of one element in one frame, as estimated for the disk check (measured
+/// 6.1, docs/recordings.md).
+pub const FRAME_BYTES_PER_ELEMENT: u64 = 8;
+
+/// Check a frame interval before recording: 0 (no frames) or at least one time step, and the
+/// frames' estimated size (elements × frames × [`FRAME_BYTES_PER_ELEMENT`]) within the free
+/// space of the file's disk. The message states the estimate.
+pub fn check_frame_budget(
+    path: &Path,
+    cfg: &crate::scenario::ScenarioConfig,
+    frame_interval: f64,
+    until: Option<f64>,
+) -> Result<(), String> {
+    check_frame_interval(cfg, frame_interval)?;
+    if frame_interval == 0.0 {
+        return Ok(());
+    }
+    let end = until
+        .unwrap_or(cfg.procedure.max_time)
+        .min(cfg.procedure.max_time);
+    let frames = (end / frame_interval).ceil() + 1.0;
+    let bytes = frames * cfg.estimate().elements as f64 * FRAME_BYTES_PER_ELEMENT as f64;
+    if let Some(free) = free_space(path) {
+        if bytes > free as f64 {
+            return Err(format!(
+                "≈ {frames:.0} frames of ≈ {} elements need ≈ {} on disk, and {} is free there; \
+                 record frames less often (--frame-interval) or elsewhere",
+                cfg.estimate().elements,
+                crate::scenario::human_bytes(bytes as u64),
+                crate::scenario::human_bytes(free)
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// A frame interval must be 0 (no frames) or a finite time of at least one step.
+pub fn check_frame_interval(
+    cfg: &crate::scenario::ScenarioConfig,
+    frame_interval: f64,
+) -> Result<(), String> {
+    if !(frame_interval.is_finite() && frame_interval >= 0.0) {
+        return Err(format!(
+            "the frame interval must be a non-negative number of seconds, got {frame_interval}"
+        ));
+    }
+    let dt = cfg.time_step();
+    if frame_interval > 0.0 && frame_interval < dt {
+        return Err(format!(
+            "the frame interval {frame_interval:e} s is shorter than the time step {dt:.4e} s; \
+             record at most one frame a step (or 0 for none)"
+        ));
+    }
+    Ok(())
+}
+
+/// Free bytes on the file system that holds `path` (its directory), if known.
+fn free_space(path: &Path) -> Option<u64> {
+    use std::os::unix::ffi::OsStrExt;
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
+    let c = std::ffi::CString::new(dir.as_os_str().as_bytes()).ok()?;
+    let mut st: libc::statvfs = unsafe { std::mem::zeroed() };
+    // SAFETY: `c` is a NUL-terminated path and `st` a properly sized, writable struct.
+    let rc = unsafe { libc::statvfs(c.as_ptr(), &mut st) };
+    (rc == 0).then(|| st.f_bavail as u64 * st.f_frsize as u64)
+}
+
 /// Writes a recording as a run goes.
 pub struct Recorder {
     w: mcap::Writer<BufWriter<std::fs::File>>,
@@ -332,6 +402,12 @@ impl Recorder {
         until: Option<f64>,
     ) -> Result<Self, RecordError> {
         let p = path.display().to_string();
+        check_frame_budget(path, sc.config(), frame_interval, until).map_err(|why| {
+            RecordError::Bad {
+                path: p.clone(),
+                why,
+            }
+        })?;
         let io = |err| RecordError::Io {
             path: p.clone(),
             err,

@@ -69,6 +69,13 @@ pub struct NumericsConfig {
     pub max_speed: Real,
     /// Gravitational acceleration \[m/s²\] (default 9.81).
     pub gravity: Real,
+    /// Largest model accepted, in elements; absent = what a quarter of this machine's memory
+    /// holds (`crate::scenario::default_max_elements`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub max_elements: Option<u64>,
+    /// Largest number of DEM steps of one run; absent = 10⁹.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub max_steps: Option<u64>,
 }
 
 impl Default for NumericsConfig {
@@ -80,6 +87,8 @@ impl Default for NumericsConfig {
             max_overlap_ratio: 0.5,
             max_speed: 20.0,
             gravity: crate::units::STANDARD_GRAVITY,
+            max_elements: None,
+            max_steps: None,
         }
     }
 }
@@ -371,6 +380,18 @@ fn non_negative(field: &str, v: Real) -> Result<(), ParamError> {
     ParamError::non_negative(field, v)
 }
 
+/// Largest apparatus dimension accepted \[m\].
+pub const MAX_LENGTH: Real = 100.0;
+
+/// A length: finite, > 0 and at most [`MAX_LENGTH`] \[m\].
+fn length(field: &str, v: Real) -> Result<(), ParamError> {
+    if v.is_finite() && v > 0.0 && v <= MAX_LENGTH {
+        Ok(())
+    } else {
+        Err(ParamError::new(field, v, "in (0, 100] m"))
+    }
+}
+
 /// Why a scenario's values were refused.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum ConfigError {
@@ -422,15 +443,33 @@ impl ScenarioConfig {
             );
         }
         positive("numerics.skin_ratio", n.skin_ratio)?;
+        if n.skin_ratio > 10.0 {
+            return Err(ParamError::new("numerics.skin_ratio", n.skin_ratio, "in (0, 10]").into());
+        }
         positive("numerics.max_overlap_ratio", n.max_overlap_ratio)?;
         positive("numerics.max_speed", n.max_speed)?;
-        non_negative("numerics.gravity", n.gravity)?;
+        ParamError::within("numerics.gravity", n.gravity, 0.0, 1000.0)?;
+        if n.max_elements == Some(0) || n.max_steps == Some(0) {
+            return Err(ConfigError::Relation(
+                "numerics.max_elements and numerics.max_steps must be at least 1".into(),
+            ));
+        }
+        // The time step against the stability bound (the same bound dt_safety <= 0.5 keeps).
+        if let Some(dt) = n.dt {
+            let bound = self.stable_time_step();
+            if dt > bound {
+                return Err(ConfigError::Relation(format!(
+                    "numerics.dt = {dt} s is above the stability bound 0.5 √(m/k_n) = {bound:.4e} s \
+                     of this material; leave numerics.dt out for the automatic step"
+                )));
+            }
+        }
         match &self.apparatus {
             ApparatusConfig::Cone(c) => {
-                positive("apparatus.bottom_diameter", c.bottom_diameter)?;
-                positive("apparatus.top_diameter", c.top_diameter)?;
-                positive("apparatus.height", c.height)?;
-                positive("apparatus.plate_size", c.plate_size)?;
+                length("apparatus.bottom_diameter", c.bottom_diameter)?;
+                length("apparatus.top_diameter", c.top_diameter)?;
+                length("apparatus.height", c.height)?;
+                length("apparatus.plate_size", c.plate_size)?;
                 if c.plate_size < 2.0 * c.bottom_diameter {
                     return Err(ConfigError::Relation(format!(
                         "apparatus.plate_size ({}) must be at least twice apparatus.bottom_diameter ({})",
@@ -463,12 +502,24 @@ impl ScenarioConfig {
                 }
             }
             ApparatusConfig::Funnel(f) => {
-                positive("apparatus.top_width", f.top_width)?;
-                positive("apparatus.outlet_width", f.outlet_width)?;
-                positive("apparatus.depth", f.depth)?;
-                positive("apparatus.taper_height", f.taper_height)?;
+                length("apparatus.top_width", f.top_width)?;
+                length("apparatus.outlet_width", f.outlet_width)?;
+                length("apparatus.depth", f.depth)?;
+                length("apparatus.taper_height", f.taper_height)?;
                 non_negative("apparatus.outlet_length", f.outlet_length)?;
+                length(
+                    "apparatus.outlet_length",
+                    f.outlet_length.max(f64::MIN_POSITIVE),
+                )?;
                 positive("apparatus.gate_speed", f.gate_speed)?;
+                if f.gate_speed > 10.0 {
+                    return Err(ParamError::new(
+                        "apparatus.gate_speed",
+                        f.gate_speed,
+                        "in (0, 10] m/s",
+                    )
+                    .into());
+                }
                 if f.outlet_width >= f.top_width {
                     return Err(ConfigError::Relation(format!(
                         "apparatus.outlet_width ({}) must be smaller than apparatus.top_width ({})",
@@ -497,10 +548,16 @@ impl ScenarioConfig {
                         b.counts
                     )));
                 }
-                positive("apparatus.spacing", b.spacing)?;
+                length("apparatus.spacing", b.spacing)?;
                 non_negative("apparatus.jitter", b.jitter)?;
-                positive("apparatus.base_height", b.base_height)?;
-                positive("apparatus.plate_size", b.plate_size)?;
+                if b.jitter > b.spacing {
+                    return Err(ConfigError::Relation(format!(
+                        "apparatus.jitter ({}) must not exceed apparatus.spacing ({})",
+                        b.jitter, b.spacing
+                    )));
+                }
+                length("apparatus.base_height", b.base_height)?;
+                length("apparatus.plate_size", b.plate_size)?;
             }
         }
         let p = &self.procedure;
@@ -517,12 +574,39 @@ impl ScenarioConfig {
                 p.gate_opening
             )));
         }
-        positive("procedure.max_time", p.max_time)?;
-        positive("procedure.output_interval", p.output_interval)?;
-        let q = &self.metrics;
-        if q.bins < 4 || q.bins % 4 != 0 {
+        if p.gate_opening != 1.0 && !matches!(self.apparatus, ApparatusConfig::Funnel(_)) {
             return Err(ConfigError::Relation(format!(
-                "metrics.bins must be a multiple of 4, >= 4, got {}",
+                "procedure.gate_opening = {} applies to the V-funnel's gate; a cone or block has none \
+                 (leave it at 1)",
+                p.gate_opening
+            )));
+        }
+        positive("procedure.max_time", p.max_time)?;
+        if p.max_time > 1.0e6 {
+            return Err(ParamError::new("procedure.max_time", p.max_time, "in (0, 1e6] s").into());
+        }
+        positive("procedure.output_interval", p.output_interval)?;
+        let dt = self.time_step();
+        if p.output_interval < dt {
+            return Err(ConfigError::Relation(format!(
+                "procedure.output_interval = {} s is shorter than the time step {dt:.4e} s \
+                 (numerics.dt or its automatic value); sample at most once a step",
+                crate::math::short_number(p.output_interval)
+            )));
+        }
+        for (f, v) in [
+            ("procedure.settle_time", p.settle_time),
+            ("procedure.rest_time", p.rest_time),
+        ] {
+            if v > p.max_time.max(1e3) {
+                return Err(ParamError::new(f, v, "at most 1000 s or procedure.max_time").into());
+            }
+        }
+        let q = &self.metrics;
+        if q.bins < 4 || q.bins % 4 != 0 || q.bins > super::MAX_BINS {
+            return Err(ConfigError::Relation(format!(
+                "metrics.bins must be a multiple of 4 in [4, {}], got {}",
+                super::MAX_BINS,
                 q.bins
             )));
         }
@@ -536,6 +620,7 @@ impl ScenarioConfig {
             )));
         }
         positive("metrics.jam_time", q.jam_time)?;
+        self.check_resources()?;
         Ok(())
     }
 

@@ -7,7 +7,12 @@
 use std::path::Path;
 
 mod config;
+mod resources;
 pub use config::*;
+pub use resources::*;
+
+/// Largest scenario file read \[bytes\] (the built-ins are ≈ 2 kB).
+pub const MAX_SCENARIO_BYTES: u64 = 1 << 20;
 
 /// Errors reading or checking a scenario.
 #[derive(Debug, thiserror::Error)]
@@ -122,9 +127,8 @@ impl Scenario {
         }
         let p = Path::new(name_or_path);
         if p.exists() {
-            let text = std::fs::read_to_string(p).map_err(|e| {
-                ScenarioError::NotFound(format!("cannot read scenario file `{name_or_path}`: {e}"))
-            })?;
+            let text = read_bounded(p, MAX_SCENARIO_BYTES, "scenario file")
+                .map_err(ScenarioError::NotFound)?;
             return Self::from_toml(name_or_path, &text);
         }
         Self::builtin(name_or_path).map_err(|_| {
@@ -247,6 +251,11 @@ pub(crate) fn display_value(v: &toml::Value) -> String {
                 && format!("v = {s}").parse::<toml::Table>().is_err() =>
         {
             s.clone()
+        }
+        // Exponent form for the very large and small (`1e300`, not 301 digits); the rest as
+        // TOML writes them (manifests and reports keep their text).
+        toml::Value::Float(f) if f.is_finite() && *f != 0.0 && !(1e-5..1e16).contains(&f.abs()) => {
+            format!("{f:e}")
         }
         other => other.to_string(),
     }

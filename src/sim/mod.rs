@@ -117,6 +117,9 @@ pub struct Simulation {
     thix: Real,
     /// f_s before the thixotropic factor \[Pa\].
     thix_base_fs: Real,
+    /// The levelled fill held no element.
+    #[serde(default)]
+    failed_empty: bool,
     /// Front radius at the last breakdown update \[m\].
     thix_front: Real,
 }
@@ -131,6 +134,12 @@ impl Simulation {
     pub fn from_config(cfg: ScenarioConfig) -> Result<Self, ModelError> {
         let app = apparatus::build(&cfg)?;
         let fill = app.world.len();
+        if fill == 0 {
+            return Err(ModelError::Invalid(format!(
+                "scenario `{}`: the apparatus holds no element of radius {} m",
+                cfg.name, cfg.material.radius
+            )));
+        }
         Ok(Self {
             lift_speed: cfg.procedure.lift_speed,
             gate_opening: cfg.procedure.gate_opening,
@@ -153,6 +162,7 @@ impl Simulation {
             thix: 1.0,
             thix_base_fs: cfg.material.f_s,
             thix_front: 0.0,
+            failed_empty: false,
             cfg,
         })
     }
@@ -218,6 +228,13 @@ impl Simulation {
                 "gate_opening must be in [0, 1], got {g}"
             )));
         }
+        if !matches!(self.kind, Kind::Funnel { .. }) && g != self.gate_opening {
+            // Setting the value it has is fine (FMI hosts set every input's start value).
+            return Err(ModelError::Invalid(format!(
+                "gate_opening applies to the V-funnel's gate; this apparatus ({}) has none, got {g}",
+                self.kind.name()
+            )));
+        }
         self.gate_opening = g;
         Ok(())
     }
@@ -273,6 +290,23 @@ impl Simulation {
         }
         self.drive_walls();
         self.world.step()?;
+        if self.failed_empty || (self.world.is_empty() && !matches!(self.kind, Kind::Funnel { .. }))
+        {
+            // A run with nothing left to measure must not end as a success with zeros.
+            return Err(ModelError::Invalid(format!(
+                "no elements left in the domain at t = {:.4} s ({} removed below, {} at the sides): \
+                 nothing to measure; check the apparatus size, material.radius and numerics.gravity",
+                self.world.time, self.world.removed.below, self.world.removed.sides
+            )));
+        }
+        if self.world.time <= t {
+            // t + dt rounds back to t: the run could never end (validation bounds dt and
+            // max_time so that this cannot happen; this is the guard behind it).
+            return Err(ModelError::Invalid(format!(
+                "no progress: a step of {:e} s does not advance the simulated time {t} s",
+                self.world.dt()
+            )));
+        }
         if self.world.time + 0.5 * self.world.dt() >= self.next_sample {
             self.sample();
             self.next_sample += self.cfg.procedure.output_interval;
@@ -299,6 +333,9 @@ impl Simulation {
             self.world.retain(|b| b.pos.z <= rim);
         }
         self.fill_elements = self.world.len();
+        if self.fill_elements == 0 {
+            self.failed_empty = true;
+        }
         let m = self.world.element_mass() * self.fill_elements as Real * self.symmetry_factor();
         self.discharge = Discharge::new(
             m,
@@ -521,7 +558,8 @@ impl Simulation {
         }
     }
 
-    /// Step until simulated time `t` or the end of the test, whichever comes first.
+    /// Step until simulated time `t` or the end of the test, whichever comes first (to within
+    /// half a step: a target closer than that takes no step).
     pub fn advance_to(&mut self, t: Real) -> Result<(), ModelError> {
         let start = std::time::Instant::now();
         let r = (|| {
@@ -541,7 +579,12 @@ impl Simulation {
     ) -> Result<RunOutcome, ModelError> {
         while !self.phase.is_final() {
             let next = (self.world.time + self.cfg.procedure.output_interval).min(self.until);
+            let before = self.world.steps;
             self.advance_to(next)?;
+            if self.world.steps == before && !self.phase.is_final() {
+                // The target was within half a step: one step, so that every pass progresses.
+                self.step()?;
+            }
             progress(&self);
         }
         Ok(self.outcome())

@@ -1,0 +1,38 @@
+#!/usr/bin/env bash
+# Hostile-input probes of issue 17: each runs with a wall-clock limit and prints one row
+# (probe id, exit code, seconds, first line of stderr). rc 124 = killed by the limit (a hang),
+# rc 134 = SIGABRT, rc 139 = SIGSEGV.
+#   studies/reliability/probes.sh [BINARY] > studies/reliability/probes-<label>.tsv
+set -u
+BIN=${1:-target/release/scmflow}
+LIMIT=${LIMIT:-20}
+TMP=$(mktemp -d)
+trap 'rm -rf "$TMP"' EXIT
+probe() {
+  local id=$1; shift
+  local t0=$(date +%s.%N)
+  ( ulimit -v 8000000; timeout -s KILL "$LIMIT" "$@" >"$TMP/out" 2>"$TMP/err" </dev/null ) 2>/dev/null
+  local rc=$?
+  local t1=$(date +%s.%N)
+  local msg=$(grep -v '^\s*$' "$TMP/err" | grep -v 'RUST_BACKTRACE' | head -1 | cut -c1-160)
+  printf '%s\t%s\t%.1f\t%s\n' "$id" "$rc" "$(echo "$t1 - $t0" | bc)" "$msg"
+}
+printf 'probe\trc\tseconds\tstderr (first line)\n'
+probe 1a-dt-huge          "$BIN" run mortar-cone --set numerics.dt=0.02 --until 0.01 -q
+probe 1b-output-interval  "$BIN" run mortar-cone --set procedure.output_interval=1e-12 --until 0.01 -q
+probe 1c-density-huge     "$BIN" run mortar-cone --set material.density=1e300 --until 0.01 -q
+probe 1d-frame-interval   "$BIN" run mortar-cone --frame-interval 1e-300 --record "$TMP/f.mcap" --until 0.01 -q
+probe 2a-huge-model       "$BIN" run pipe-2 --set apparatus.height=2 --set material.radius=0.0001 --set symmetry=full -q
+probe 2b-huge-bins        "$BIN" run mortar-cone --set metrics.bins=1000000000 --until 0.01 -q
+probe 2c-dev-zero         "$BIN" run /dev/zero -q
+probe 6a-height-1e300     "$BIN" run mortar-cone --set apparatus.height=1e300 -q
+probe 6b-gravity-1e300    "$BIN" run mortar-cone --set numerics.gravity=1e300 --until 0.05 -q
+
+# A pipe whose reader is gone before the first write (deterministic, unlike `| true`).
+probe 9b-broken-pipe      python3 -c 'import os,subprocess,sys
+r,w=os.pipe(); os.close(r)
+p=subprocess.run([sys.argv[1],"scenarios"],stdout=w,stderr=subprocess.PIPE)
+sys.stderr.write(p.stderr.decode()); sys.exit(p.returncode if p.returncode>=0 else 128-p.returncode)' "$BIN"
+probe 9c-watch-nan        "$BIN" watch --instance probe-none --timeout nan
+probe 9d-ctl-no-engine    "$BIN" ctl --instance probe-none status
+probe 9e-gate-on-cone     "$BIN" run mortar-cone --set procedure.gate_opening=0.5 --until 0.01 -q
