@@ -111,15 +111,18 @@ fn scenarios_are_listed_and_printed() {
     assert!(ok && out.contains("height = 0.6"));
 }
 
-/// A time step far beyond the stable one stops the run with an error that says what happened
-/// and what to change, instead of writing NaNs.
+/// A time step within the single-contact bound that validation checks (0.5 √(m/k_n)) but
+/// unstable with h = 0.95 stops the run with an error that says what happened and what to
+/// change, instead of writing NaNs. (A step beyond the bound is refused before the run.)
 #[test]
 fn unstable_run_stops_with_advice() {
     let (ok, _, err) = scmflow(&[
         "run",
         "mortar-cone",
         "--set",
-        "dt=0.002",
+        "h=0.95",
+        "--set",
+        "dt=1.05e-4",
         "--until",
         "0.2",
         "-q",

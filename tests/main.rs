@@ -10,5 +10,6 @@ mod lab;
 mod live;
 mod physics;
 mod python;
+mod reliability;
 mod rheometer;
 pub mod runs;

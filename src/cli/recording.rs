@@ -2,11 +2,8 @@
 
 use anyhow::Context;
 use clap::Args;
-use scmflow::cosim::Component;
-use scmflow::record::{decode_frame, recover, MetricsRecord, Recording};
-use scmflow::service::{new_metrics, Replayer};
-use scmflow_interface::catalogue::VariableType;
-use scmflow_interface::ipc::command;
+use scmflow::record::{decode_frame, recover, Recording};
+use scmflow::service::Replayer;
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
@@ -36,7 +33,9 @@ pub fn inspect(a: InspectArgs) -> anyhow::Result<ExitCode> {
     let last = r.metrics.last();
     if a.json {
         let v = serde_json::json!({
-            "file": a.file, "indexed": r.indexed, "truncated": r.truncated,
+            "file": a.file, "indexed": r.indexed, "truncated": r.truncated, "intact": r.is_intact(),
+            "damaged": r.damaged.iter().map(|d| serde_json::json!({"offset": d.offset, "why": d.why,
+                "time_range_s": d.time_range_ns.map(|(a, b)| [a as f64 / 1e9, b as f64 / 1e9])})).collect::<Vec<_>>(),
             "channels": r.channels.iter().map(|(t, e, s)| serde_json::json!({"topic": t, "encoding": e, "schema": s, "messages": r.counts.get(t).copied().unwrap_or(0)})).collect::<Vec<_>>(),
             "time_range_s": [t0 as f64 / 1e9, t1 as f64 / 1e9],
             "scenario": r.metadata.get("scenario_name"), "scmflow_version": r.metadata.get("scmflow_version"),
@@ -48,8 +47,10 @@ pub fn inspect(a: InspectArgs) -> anyhow::Result<ExitCode> {
         println!("file       {}", a.file.display());
         println!(
             "state      {}{}",
-            if r.indexed {
-                "complete, indexed"
+            if r.is_intact() {
+                "complete, indexed, every CRC checks"
+            } else if r.indexed {
+                "indexed, DAMAGED (see below)"
             } else {
                 "NOT indexed (no summary: the writer did not finish)"
             },
@@ -58,6 +59,20 @@ pub fn inspect(a: InspectArgs) -> anyhow::Result<ExitCode> {
                 .map(|t| format!("; read up to the damage: {t}"))
                 .unwrap_or_default()
         );
+        for d in &r.damaged {
+            println!(
+                "DAMAGED    at byte {}{}: {} (skipped: its messages are not used)",
+                d.offset,
+                d.time_range_ns
+                    .map(|(a, b)| format!(
+                        ", messages {:.4} .. {:.4} s",
+                        a as f64 / 1e9,
+                        b as f64 / 1e9
+                    ))
+                    .unwrap_or_default(),
+                d.why
+            );
+        }
         println!(
             "scenario   {} (scmflow {}, seed {})",
             r.metadata.get("scenario_name").map_or("?", |s| s),
@@ -118,12 +133,7 @@ pub fn replay(a: ReplayArgs) -> anyhow::Result<ExitCode> {
         a.speed
     );
     let r = Recording::read(&a.file)?;
-    if let Some(t) = &r.truncated {
-        eprintln!(
-            "note: {} is truncated ({t}); replaying what is readable",
-            a.file.display()
-        );
-    }
+    warn_damage(&r, &a.file, "replaying what is intact");
     let from = a.from.unwrap_or(f64::NEG_INFINITY);
     let to = a.to.unwrap_or(f64::INFINITY);
     anyhow::ensure!(from <= to, "--from {from} is after --to {to}");
@@ -181,108 +191,36 @@ pub struct ResimArgs {
     pub json: bool,
 }
 
-fn first_divergence(a: &MetricsRecord, b: &MetricsRecord) -> Option<String> {
-    for ((n, x), (_, y)) in a.fields().iter().zip(b.fields()) {
-        if *x != y {
-            return Some(format!(
-                "{n}: recorded {} vs re-simulated {}",
-                f64::from_bits(*x),
-                f64::from_bits(y)
-            ));
-        }
-    }
-    None
-}
-
 pub fn resim(a: ResimArgs) -> anyhow::Result<ExitCode> {
     let r = Recording::read(&a.file)?;
+    warn_damage(&r, &a.file, "comparing the samples that are intact");
+    anyhow::ensure!(
+        !r.metrics.is_empty(),
+        "{} holds no readable metric sample: nothing to compare",
+        a.file.display()
+    );
     let sc = r.scenario().map_err(anyhow::Error::msg)?;
-    let mut c = Component::new(&sc);
-    c.enter_initialization_mode(0.0, r.until())?;
-    c.exit_initialization_mode()?;
-    let dt = c.simulation().map(|s| s.world().dt()).unwrap_or(1e-5);
-    // Controls that changed the run, by the step they took effect.
-    let mut controls: Vec<_> = r
-        .controls
-        .iter()
-        .filter(|x| x.accepted && matches!(x.kind, command::SET | command::STOP))
-        .collect();
-    controls.sort_by_key(|x| x.step);
-    let mut got = Vec::new();
-    let mut next = 0;
-    let steps = |c: &Component| c.simulation().map_or(0, |s| s.world().steps);
-    loop {
-        while next < controls.len() && controls[next].step <= steps(&c) {
-            let x = controls[next];
-            match x.kind {
-                command::SET => {
-                    let v = scmflow_interface::catalogue::by_value_reference(x.vr)
-                        .context("recorded set of an unknown variable")?;
-                    anyhow::ensure!(
-                        v.kind == VariableType::Float64,
-                        "recorded set of {}",
-                        v.name
-                    );
-                    c.set_float64(&[x.vr], &[x.value])?;
-                }
-                _ => {
-                    if let Some(s) = c.simulation_mut() {
-                        s.stop();
-                    }
-                }
-            }
-            next += 1;
-        }
-        if c.phase().is_none_or(|p| p.is_final()) {
-            break;
-        }
-        let until = controls.get(next).map(|x| x.step);
-        let n = until.map_or(1000, |u| u.saturating_sub(steps(&c)).clamp(1, 1000));
-        c.do_step(c.time(), n as f64 * dt)?;
-        if let Some(u) = until {
-            anyhow::ensure!(
-                steps(&c) <= u,
-                "stepping passed the control at step {u} (at {})",
-                steps(&c)
-            );
-        }
-    }
-    for m in new_metrics(&c, 0, 0) {
-        got.push(MetricsRecord::from_metrics(&m));
-    }
-    let n = r.metrics.len().min(got.len());
-    let mut divergence = None;
-    for (k, (rec, sim)) in r.metrics.iter().zip(&got).enumerate() {
-        if let Some(d) = first_divergence(rec, sim) {
-            divergence = Some(format!("sample {k} (t = {} s): {d}", r.metrics[k].time));
-            break;
-        }
-    }
-    if divergence.is_none() && r.metrics.len() != got.len() && r.truncated.is_none() {
-        divergence = Some(format!(
-            "{} samples recorded, {} re-simulated",
-            r.metrics.len(),
-            got.len()
-        ));
-    }
-    let ok = divergence.is_none();
+    let v = scmflow::record::resim(&r, &sc).map_err(anyhow::Error::msg)?;
     if a.json {
+        println!("{}", serde_json::to_string(&v)?);
+    } else if v.reproduced {
         println!(
-            "{}",
-            serde_json::json!({"reproduced": ok, "samples_compared": n, "controls_applied": controls.len(), "first_divergence": divergence})
-        );
-    } else if ok {
-        println!(
-            "reproduced: {n} metric samples bit-identical, {} controls applied",
-            controls.len()
+            "reproduced: {} metric samples bit-identical{}, {} controls applied",
+            v.samples_compared,
+            if v.interrupted {
+                " (the recorded run was interrupted: re-simulated to its last sample)"
+            } else {
+                ""
+            },
+            v.controls_applied
         );
     } else {
         println!(
             "NOT reproduced: first divergence at {}",
-            divergence.unwrap_or_default()
+            v.first_divergence.clone().unwrap_or_default()
         );
     }
-    Ok(if ok {
+    Ok(if v.reproduced {
         ExitCode::SUCCESS
     } else {
         ExitCode::from(1)
@@ -298,8 +236,31 @@ pub struct ExportArgs {
     pub vtk: PathBuf,
 }
 
+/// A note on stderr when a recording is truncated or damaged (what is used is intact).
+fn warn_damage(r: &Recording, file: &std::path::Path, what: &str) {
+    if let Some(t) = &r.truncated {
+        eprintln!("note: {} is truncated ({t}); {what}", file.display());
+    }
+    for d in &r.damaged {
+        eprintln!(
+            "note: {}: damaged at byte {}{}: {}; {what}",
+            file.display(),
+            d.offset,
+            d.time_range_ns
+                .map(|(a, b)| format!(
+                    " (messages {:.4} .. {:.4} s skipped)",
+                    a as f64 / 1e9,
+                    b as f64 / 1e9
+                ))
+                .unwrap_or_default(),
+            d.why
+        );
+    }
+}
+
 pub fn export(a: ExportArgs) -> anyhow::Result<ExitCode> {
     let r = Recording::read(&a.file)?;
+    warn_damage(&r, &a.file, "exporting the intact frames");
     anyhow::ensure!(
         !r.frames.is_empty(),
         "{} holds no particle frames",

@@ -689,6 +689,212 @@ pub struct Recording {
     pub indexed: bool,
     /// Why reading stopped early (a truncated or damaged file), if it did.
     pub truncated: Option<String>,
+    /// Damaged parts, skipped: their messages are not in this recording (never returned as
+    /// valid). A chunk is used only when its CRC checks.
+    pub damaged: Vec<Damage>,
+}
+
+/// A damaged part of a recording.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Damage {
+    /// Byte offset of the damaged record in the file.
+    pub offset: u64,
+    /// Log-time range of the messages lost \[ns\], as the chunk header states it.
+    pub time_range_ns: Option<(u64, u64)>,
+    /// What failed (a CRC, a decompression, a record).
+    pub why: String,
+}
+
+impl Recording {
+    /// Nothing damaged, nothing truncated, and the summary checks.
+    pub fn is_intact(&self) -> bool {
+        self.indexed && self.truncated.is_none() && self.damaged.is_empty()
+    }
+
+    /// The data section's CRC fails while every chunk checks: a record outside the chunks
+    /// (metadata, schema, channel) is damaged, and which one cannot be told.
+    pub fn damaged_outside_chunks(&self) -> bool {
+        self.damaged
+            .iter()
+            .any(|d| d.why.starts_with(OUTSIDE_CHUNKS))
+    }
+}
+
+/// How a damage outside the chunks is reported (and recognised).
+const OUTSIDE_CHUNKS: &str = "data section CRC";
+
+/// A record-length limit for every reader: a damaged length field cannot make one allocate
+/// more than 256 MiB (the plain readers would try, and abort the process).
+const RECORD_LIMIT: usize = 1 << 28;
+
+/// The file's summary, if its CRC checks (a damaged summary is reported, not trusted).
+fn trusted_summary(buf: &[u8]) -> (Option<mcap::Summary>, Option<Damage>) {
+    let footer_len = 1 + 8 + 8 + 8 + 4;
+    if buf.len() < 8 + footer_len + 8 || &buf[buf.len() - 8..] != mcap::MAGIC {
+        return (None, None);
+    }
+    let damage = |offset: u64, why: String| Damage {
+        offset,
+        time_range_ns: None,
+        why,
+    };
+    let footer = match mcap::read::footer(buf) {
+        Ok(f) => f,
+        Err(e) => {
+            let at = (buf.len() - 8 - footer_len) as u64;
+            return (None, Some(damage(at, format!("footer: {e}"))));
+        }
+    };
+    if footer.summary_start == 0 {
+        return (None, None);
+    }
+    let end = buf.len() - 8 - 4;
+    let start = footer.summary_start as usize;
+    if start < 8 || start > end {
+        return (
+            None,
+            Some(damage(
+                footer.summary_start,
+                "the footer points outside the file".into(),
+            )),
+        );
+    }
+    if footer.summary_crc != 0 {
+        let crc = crc32fast::hash(&buf[start..end]);
+        if crc != footer.summary_crc {
+            return (
+                None,
+                Some(damage(
+                    footer.summary_start,
+                    format!(
+                        "summary section CRC {crc:08x} != {:08x} stored: the index is not used",
+                        footer.summary_crc
+                    ),
+                )),
+            );
+        }
+    }
+    match mcap::Summary::read(buf) {
+        Ok(Some(s)) => (Some(s), None),
+        Ok(None) => (None, None),
+        Err(e) => (
+            None,
+            Some(damage(footer.summary_start, format!("summary: {e}"))),
+        ),
+    }
+}
+
+/// The top-level records (offset, opcode, body) in file order, chunks undecoded, and where
+/// and why the scan stopped early. The data section's CRC is checked at its end.
+#[allow(clippy::type_complexity)]
+fn scan_top_level(buf: &[u8]) -> (Vec<(u64, u8, Vec<u8>)>, Option<(u64, ScanStop)>) {
+    use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
+    let opts = LinearReaderOptions::default()
+        .with_record_length_limit(RECORD_LIMIT)
+        .with_emit_chunks(true)
+        .with_validate_data_section_crc(true);
+    let mut rd = LinearReader::new_with_options(opts);
+    let mut pos = 0usize;
+    let mut offset = 8u64;
+    let mut out = Vec::new();
+    loop {
+        match rd.next_event() {
+            None => return (out, None),
+            Some(Ok(LinearReadEvent::ReadRequest(need))) => {
+                let n = need.min(buf.len() - pos);
+                rd.insert(n).copy_from_slice(&buf[pos..pos + n]);
+                rd.notify_read(n);
+                pos += n;
+            }
+            Some(Ok(LinearReadEvent::Record { data, opcode })) => {
+                let len = data.len() as u64;
+                out.push((offset, opcode, data.to_vec()));
+                offset += 9 + len;
+            }
+            Some(Err(mcap::McapError::BadDataCrc { saved, calculated })) => {
+                return (out, Some((offset, ScanStop::DataCrc { saved, calculated })))
+            }
+            Some(Err(e)) => return (out, Some((offset, ScanStop::Framing(e.to_string())))),
+        }
+    }
+}
+
+/// Why the top-level scan stopped before the end of the file.
+enum ScanStop {
+    /// Every record of the data section was read, but its CRC does not check.
+    DataCrc { saved: u32, calculated: u32 },
+    /// A record could not be framed (damaged length or opcode, or the file ends early).
+    Framing(String),
+}
+
+/// The body of the chunk record at `offset` (as a chunk index states it), if one is there.
+fn chunk_at(buf: &[u8], offset: u64, length: u64) -> Option<&[u8]> {
+    let o = usize::try_from(offset).ok()?;
+    let head = buf.get(o..o.checked_add(9)?)?;
+    let len = u64::from_le_bytes(head[1..9].try_into().ok()?);
+    if head[0] != mcap::records::op::CHUNK || len.checked_add(9)? != length {
+        return None;
+    }
+    buf.get(o + 9..o + 9 + usize::try_from(len).ok()?)
+}
+
+/// The records inside one chunk, only if the chunk decompresses and its CRC checks;
+/// otherwise the chunk's time range (from its header) and why.
+#[allow(clippy::type_complexity)]
+fn chunk_records(body: &[u8]) -> Result<Vec<(u8, Vec<u8>)>, (Option<(u64, u64)>, String)> {
+    use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
+    let header = match mcap::parse_record(mcap::records::op::CHUNK, body) {
+        Ok(mcap::records::Record::Chunk { header, data }) => {
+            // A damaged header can claim any uncompressed size, and a decompressor would try
+            // to allocate it: check it against the compressed size first.
+            let sane = header.uncompressed_size <= (1 << 32)
+                && header.uncompressed_size <= 256 * data.len() as u64 + (1 << 20)
+                && matches!(header.compression.as_str(), "" | "zstd" | "lz4");
+            if !sane {
+                return Err((
+                    Some((header.message_start_time, header.message_end_time)),
+                    format!(
+                        "damaged chunk header: {} bytes uncompressed from {} ({:?})",
+                        header.uncompressed_size,
+                        data.len(),
+                        header.compression
+                    ),
+                ));
+            }
+            header
+        }
+        Ok(_) => return Err((None, "not a chunk".into())),
+        Err(e) => return Err((None, format!("damaged chunk: {e}"))),
+    };
+    let range = Some((header.message_start_time, header.message_end_time));
+    if header.uncompressed_crc == 0 {
+        return Err((range, "the chunk has no CRC to check it by".into()));
+    }
+    let mut framed = Vec::with_capacity(body.len() + 9);
+    framed.push(mcap::records::op::CHUNK);
+    framed.extend_from_slice(&(body.len() as u64).to_le_bytes());
+    framed.extend_from_slice(body);
+    let opts = LinearReaderOptions::default()
+        .with_skip_start_magic(true)
+        .with_skip_end_magic(true)
+        .with_prevalidate_chunk_crcs(true)
+        .with_record_length_limit(RECORD_LIMIT);
+    let mut rd = LinearReader::new_with_options(opts);
+    let mut pos = 0usize;
+    let mut out = Vec::new();
+    loop {
+        match rd.next_event() {
+            None => return Ok(out),
+            Some(Ok(LinearReadEvent::ReadRequest(need))) => {
+                let n = need.min(framed.len() - pos);
+                rd.insert(n).copy_from_slice(&framed[pos..pos + n]);
+                rd.notify_read(n);
+                pos += n;
+            }
+            Some(Ok(LinearReadEvent::Record { data, opcode })) => out.push((opcode, data.to_vec())),
+            Some(Err(e)) => return Err((range, e.to_string())),
+        }
+    }
 }
 
 impl Recording {
@@ -712,79 +918,100 @@ impl Recording {
         if buf.len() < 8 || &buf[..8] != mcap::MAGIC {
             return Err(bad("not an MCAP file (no MCAP magic at the start)".into()));
         }
+        let (summary, summary_damage) = trusted_summary(buf);
         let mut r = Recording {
-            indexed: buf.len() >= 8
-                && &buf[buf.len() - 8..] == mcap::MAGIC
-                && matches!(mcap::Summary::read(buf), Ok(Some(_))),
+            indexed: summary.is_some(),
             ..Default::default()
         };
-        // A damaged chunk header can claim any uncompressed size, and the MCAP reader would
-        // try to allocate it (an abort, not a panic): check every chunk first.
-        if let Ok(lr) = mcap::read::LinearReader::new(buf) {
-            for rec in lr {
-                let Ok(rec) = rec else { break };
-                if let mcap::records::Record::Chunk { header, data } = rec {
-                    let sane = header.uncompressed_size <= (1 << 32)
-                        && header.uncompressed_size <= 256 * data.len() as u64 + (1 << 20)
-                        && matches!(header.compression.as_str(), "" | "zstd" | "lz4");
-                    if !sane {
-                        return Err(bad(format!(
-                            "damaged chunk: it claims {} bytes uncompressed from {} bytes ({:?})",
-                            header.uncompressed_size,
-                            data.len(),
-                            header.compression
-                        )));
-                    }
-                }
-            }
-        }
+        r.damaged.extend(summary_damage);
         let mut topics: BTreeMap<u16, String> = BTreeMap::new();
         let mut schemas: BTreeMap<u16, String> = BTreeMap::new();
-        // The sans-io reader with a record-length limit: a damaged length field cannot make it
-        // allocate more than 256 MiB (the plain readers would try, and abort the process).
-        let opts = mcap::sans_io::LinearReaderOptions::default().with_record_length_limit(1 << 28);
-        let mut rd = mcap::sans_io::LinearReader::new_with_options(opts);
-        let mut pos = 0usize;
-        let mut records: Vec<(u8, Vec<u8>)> = Vec::new();
-        let mut next_batch = |rd: &mut mcap::sans_io::LinearReader,
-                              records: &mut Vec<(u8, Vec<u8>)>,
-                              truncated: &mut Option<String>|
-         -> bool {
-            records.clear();
-            while records.len() < 256 {
-                match rd.next_event() {
-                    None => return false,
-                    Some(Ok(mcap::sans_io::LinearReadEvent::ReadRequest(need))) => {
-                        let n = need.min(buf.len() - pos);
-                        rd.insert(n).copy_from_slice(&buf[pos..pos + n]);
-                        rd.notify_read(n);
-                        pos += n;
-                    }
-                    Some(Ok(mcap::sans_io::LinearReadEvent::Record { data, opcode })) => {
-                        records.push((opcode, data.to_vec()));
-                    }
-                    Some(Err(e)) => {
-                        *truncated = Some(e.to_string());
-                        return false;
-                    }
+        // Channels as the summary declares them, for messages whose declaration was in a
+        // damaged chunk.
+        let mut summary_channels: BTreeMap<u16, (String, String, String)> = BTreeMap::new();
+        if let Some(s) = &summary {
+            for (id, c) in &s.channels {
+                let schema = c
+                    .schema
+                    .as_ref()
+                    .map(|s| s.name.clone())
+                    .unwrap_or_default();
+                summary_channels.insert(*id, (c.topic.clone(), c.message_encoding.clone(), schema));
+            }
+        }
+        // 1. The top-level records in file order, chunks undecoded; the scan stops at the first
+        //    record it cannot frame (a damaged length or opcode).
+        let (top, stop) = scan_top_level(buf);
+        let mut data_crc = None;
+        let scan_error = match stop {
+            Some((off, ScanStop::Framing(why))) => {
+                r.truncated = Some(format!("{why} (at byte {off})"));
+                Some((off, why))
+            }
+            Some((off, ScanStop::DataCrc { saved, calculated })) => {
+                data_crc = Some((off, saved, calculated));
+                None
+            }
+            None => None,
+        };
+        let mut items: Vec<(u64, u8, std::borrow::Cow<[u8]>)> = top
+            .into_iter()
+            .map(|(o, op, d)| (o, op, std::borrow::Cow::Owned(d)))
+            .collect();
+        // 2. Where the scan stopped early, the summary's chunk index (if it checks) locates the
+        //    chunks after the damage.
+        if let (Some((stop, _)), Some(s)) = (&scan_error, &summary) {
+            for ci in &s.chunk_indexes {
+                if ci.chunk_start_offset < *stop {
+                    continue;
+                }
+                match chunk_at(buf, ci.chunk_start_offset, ci.chunk_length) {
+                    Some(body) => items.push((
+                        ci.chunk_start_offset,
+                        mcap::records::op::CHUNK,
+                        std::borrow::Cow::Borrowed(body),
+                    )),
+                    None => r.damaged.push(Damage {
+                        offset: ci.chunk_start_offset,
+                        time_range_ns: Some((ci.message_start_time, ci.message_end_time)),
+                        why: "the chunk index points at no chunk record".into(),
+                    }),
                 }
             }
-            true
-        };
-        let mut more = true;
-        while more {
-            let mut trunc = None;
-            more = next_batch(&mut rd, &mut records, &mut trunc);
-            if trunc.is_some() {
-                r.truncated = trunc;
-            }
+            r.truncated = Some(format!(
+                "{}; read on through the summary's chunk index",
+                r.truncated.take().unwrap_or_default()
+            ));
+        }
+        // 3. Every record, each chunk only after its CRC checks.
+        let mut chunk_damaged = false;
+        for (offset, opcode, data) in &items {
+            let records: Vec<(u8, Vec<u8>)> = if *opcode == mcap::records::op::CHUNK {
+                match chunk_records(data) {
+                    Ok(recs) => recs,
+                    Err((range, why)) => {
+                        chunk_damaged = true;
+                        r.damaged.push(Damage {
+                            offset: *offset,
+                            time_range_ns: range,
+                            why,
+                        });
+                        continue;
+                    }
+                }
+            } else {
+                vec![(*opcode, data.to_vec())]
+            };
             for (opcode, raw) in &records {
                 let rec = match mcap::parse_record(*opcode, raw) {
                     Ok(x) => x,
                     Err(e) => {
-                        r.truncated = Some(e.to_string());
-                        more = false;
-                        break;
+                        r.damaged.push(Damage {
+                            offset: *offset,
+                            time_range_ns: None,
+                            why: format!("record 0x{opcode:02x}: {e}"),
+                        });
+                        continue;
                     }
                 };
                 use mcap::records::Record;
@@ -803,11 +1030,19 @@ impl Recording {
                         topics.insert(c.id, c.topic);
                     }
                     Record::Message { header, data } => {
-                        let Some(t) = topics.get(&header.channel_id) else {
-                            return Err(bad(format!(
-                                "message on undeclared channel {}",
-                                header.channel_id
-                            )));
+                        let t = match topics.entry(header.channel_id) {
+                            std::collections::btree_map::Entry::Occupied(e) => e.into_mut(),
+                            std::collections::btree_map::Entry::Vacant(e) => {
+                                // Declared in a damaged chunk: the (checked) summary knows it.
+                                let Some(c) = summary_channels.get(&header.channel_id) else {
+                                    return Err(bad(format!(
+                                        "message on undeclared channel {}",
+                                        header.channel_id
+                                    )));
+                                };
+                                r.channels.push(c.clone());
+                                e.insert(c.0.clone())
+                            }
                         };
                         *r.counts.entry(t.clone()).or_default() += 1;
                         let lt = header.log_time;
@@ -847,6 +1082,21 @@ impl Recording {
                     }
                     _ => {}
                 }
+            }
+        }
+        if let Some((off, saved, calculated)) = data_crc {
+            // Damage inside a chunk also fails the data section's CRC; only say so on its own
+            // when no chunk explains it (then a record outside the chunks is damaged).
+            if !chunk_damaged {
+                r.damaged.push(Damage {
+                    offset: off,
+                    time_range_ns: None,
+                    why: format!(
+                        "{OUTSIDE_CHUNKS} {calculated:08x} != {saved:08x} stored, while every chunk \
+                         checks: a record outside the chunks (header, schema, channel, metadata or \
+                         index) is damaged"
+                    ),
+                });
             }
         }
         if r.metadata.is_empty() {
@@ -892,9 +1142,28 @@ impl Recording {
 
 /// Rewrite a (truncated) recording into a valid, indexed file with everything readable.
 pub fn recover(input: &Path, output: &Path) -> Result<Recording, RecordError> {
-    let r = Recording::read(input)?;
+    let p = input.display().to_string();
+    let buf = std::fs::read(input).map_err(|err| RecordError::Io {
+        path: p.clone(),
+        err,
+    })?;
+    recover_bytes(&p, &buf, output)
+}
+
+/// [`recover`] from bytes (`name` for messages): only what reads intact (CRC-checked chunks)
+/// is rewritten; a damaged chunk's messages are left out, never re-emitted with fresh CRCs.
+pub fn recover_bytes(name: &str, buf: &[u8], output: &Path) -> Result<Recording, RecordError> {
+    let r = Recording::parse(name, buf)?;
+    if r.damaged_outside_chunks() {
+        return Err(RecordError::Bad {
+            path: name.to_string(),
+            why: "damaged outside the chunks (a metadata, schema or channel record): which \
+                  record is wrong cannot be told, so nothing is rewritten as valid"
+                .into(),
+        });
+    }
     let sc = r.scenario().map_err(|why| RecordError::Bad {
-        path: input.display().to_string(),
+        path: name.to_string(),
         why,
     })?;
     let fi = r
@@ -929,3 +1198,128 @@ pub fn recover(input: &Path, output: &Path) -> Result<Recording, RecordError> {
 /// Make the writer's `W: Seek` bound visible in docs (a recording needs a seekable file).
 #[allow(dead_code)]
 fn _seekable<W: Write + Seek>(_: W) {}
+
+/// The verdict of a re-simulation ([`resim`]).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Resim {
+    /// Every recorded sample was re-simulated bit for bit (and at least one was compared).
+    pub reproduced: bool,
+    /// Recorded samples compared.
+    pub samples_compared: usize,
+    /// Recorded controls applied (SET and STOP that were accepted).
+    pub controls_applied: usize,
+    /// The recorded run did not end its test (a SIGTERM'd or killed engine): re-simulated only
+    /// to its last recorded sample, and the sample counts are not compared.
+    pub interrupted: bool,
+    /// Where the first difference is.
+    pub first_divergence: Option<String>,
+}
+
+/// Re-run a recording's scenario with its recorded controls, and compare every recorded metric
+/// sample with the re-simulated one of the same step, bit for bit. Samples lost to damage are
+/// not compared (the others still are); a recording without samples is an error. A run that
+/// did not end its test is re-simulated to its last recorded sample only.
+pub fn resim(r: &Recording, sc: &Scenario) -> Result<Resim, String> {
+    use crate::cosim::Component;
+    use scmflow_interface::catalogue::VariableType;
+    let last = r
+        .metrics
+        .last()
+        .ok_or("the recording holds no readable metric sample: nothing to compare")?;
+    let interrupted = !r.metrics.iter().any(|m| m.test_ended);
+    let stop_step = interrupted.then_some(last.step);
+    let mut c = Component::new(sc);
+    let e = |e: crate::cosim::FmiError| e.to_string();
+    c.enter_initialization_mode(0.0, r.until()).map_err(e)?;
+    c.exit_initialization_mode().map_err(e)?;
+    let dt = c.simulation().map(|s| s.world().dt()).unwrap_or(1e-5);
+    let mut controls: Vec<&ControlRecord> = r
+        .controls
+        .iter()
+        .filter(|x| x.accepted && matches!(x.kind, command::SET | command::STOP))
+        .collect();
+    controls.sort_by_key(|x| x.step);
+    let steps = |c: &Component| c.simulation().map_or(0, |s| s.world().steps);
+    let mut next = 0;
+    loop {
+        while next < controls.len() && controls[next].step <= steps(&c) {
+            let x = controls[next];
+            if x.kind == command::SET {
+                let v = catalogue::by_value_reference(x.vr)
+                    .ok_or_else(|| format!("recorded set of an unknown variable (vr {})", x.vr))?;
+                if v.kind != VariableType::Float64 {
+                    return Err(format!("recorded set of {}", v.name));
+                }
+                c.set_float64(&[x.vr], &[x.value]).map_err(e)?;
+            } else if let Some(s) = c.simulation_mut() {
+                s.stop();
+            }
+            next += 1;
+        }
+        if c.phase().is_none_or(|p| p.is_final()) || stop_step.is_some_and(|u| steps(&c) >= u) {
+            break;
+        }
+        let mut until = controls.get(next).map(|x| x.step);
+        if let Some(u) = stop_step {
+            until = Some(until.map_or(u, |x| x.min(u)));
+        }
+        let n = until.map_or(1000, |u| u.saturating_sub(steps(&c)).clamp(1, 1000));
+        let before = steps(&c);
+        c.do_step(c.time(), n as f64 * dt).map_err(e)?;
+        if steps(&c) == before && !c.phase().is_none_or(|p| p.is_final()) {
+            return Err(format!("re-simulation made no progress at step {before}"));
+        }
+        if let Some(u) = until {
+            if steps(&c) > u {
+                return Err(format!(
+                    "stepping passed step {u} of a control or the last sample (at {})",
+                    steps(&c)
+                ));
+            }
+        }
+    }
+    let got: Vec<MetricsRecord> = crate::service::new_metrics(&c, 0, 0)
+        .iter()
+        .map(MetricsRecord::from_metrics)
+        .collect();
+    let by_step: BTreeMap<u64, &MetricsRecord> = got.iter().map(|m| (m.step, m)).collect();
+    let mut divergence = None;
+    for (k, rec) in r.metrics.iter().enumerate() {
+        let d = match by_step.get(&rec.step) {
+            None => Some(format!("no re-simulated sample at step {}", rec.step)),
+            Some(sim) => first_divergence(rec, sim),
+        };
+        if let Some(d) = d {
+            divergence = Some(format!("sample {k} (t = {} s): {d}", rec.time));
+            break;
+        }
+    }
+    let complete = r.truncated.is_none() && r.damaged.is_empty();
+    if divergence.is_none() && !interrupted && complete && r.metrics.len() != got.len() {
+        divergence = Some(format!(
+            "{} samples recorded, {} re-simulated",
+            r.metrics.len(),
+            got.len()
+        ));
+    }
+    Ok(Resim {
+        reproduced: divergence.is_none(),
+        samples_compared: r.metrics.len(),
+        controls_applied: controls.len(),
+        interrupted,
+        first_divergence: divergence,
+    })
+}
+
+fn first_divergence(a: &MetricsRecord, b: &MetricsRecord) -> Option<String> {
+    for ((n, x), (_, y)) in a.fields().iter().zip(b.fields()) {
+        if *x != y {
+            return Some(format!(
+                "{n}: recorded {} vs re-simulated {}",
+                f64::from_bits(*x),
+                f64::from_bits(y)
+            ));
+        }
+    }
+    None
+}

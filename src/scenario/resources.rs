@@ -85,6 +85,20 @@ pub fn nominal_volume(cfg: &ScenarioConfig) -> Real {
     }
 }
 
+/// Volume of the fill before levelling \[m³\]: the apparatus extended by `extra` above its rim.
+fn overfilled_volume(cfg: &ScenarioConfig, extra: Real) -> Real {
+    match &cfg.apparatus {
+        ApparatusConfig::Cone(c) => {
+            let (r0, r1) = (c.bottom_diameter / 2.0, c.top_diameter / 2.0);
+            let h = c.height + extra;
+            let r1 = r1 + (r1 - r0) * extra / c.height;
+            std::f64::consts::PI * h / 3.0 * (r0 * r0 + r0 * r1 + r1 * r1)
+        }
+        ApparatusConfig::Funnel(f) => nominal_volume(cfg) + f.top_width * f.depth * extra,
+        ApparatusConfig::Block(_) => nominal_volume(cfg),
+    }
+}
+
 impl ScenarioConfig {
     /// The time step the run will use \[s\]: `numerics.dt`, or `dt_safety · √(m_m/k_n)`.
     pub fn time_step(&self) -> Real {
@@ -108,10 +122,10 @@ impl ScenarioConfig {
         let quarter = self.symmetry() == Symmetry::Quarter;
         let elements = match &self.apparatus {
             ApparatusConfig::Block(b) => b.counts.iter().map(|&n| n as Real).product::<Real>(),
-            // The fill overfills by two lattice layers before levelling: ≈ 15 % on the flow
-            // cone; 25 % covers the shallow ones.
+            // The fill overfills by two lattice layers (≤ 10 r) above the rim before
+            // levelling; 10 % more covers the denser interior of the mass-targeted fill.
             _ => {
-                let whole = nominal_volume(self) * solid / v_el * 1.25;
+                let whole = overfilled_volume(self, 10.0 * r) * solid / v_el * 1.1;
                 if quarter {
                     whole / 4.0
                 } else {
@@ -235,7 +249,7 @@ mod tests {
     use super::*;
     use crate::scenario::Scenario;
 
-    /// The estimate is within 25 % of the elements the built-ins really hold, and above them.
+    /// The estimate is above the elements the built-ins really hold, and within 1.75× of them.
     #[test]
     fn estimate_brackets_the_builtins() {
         for name in ["mortar-cone", "pipe-3", "mortar-funnel"] {
@@ -244,7 +258,11 @@ mod tests {
             let app = crate::apparatus::build(sc.config()).unwrap();
             let n = app.world.len() as Real;
             let ratio = e.elements as Real / n;
-            assert!((1.0..1.6).contains(&ratio), "{name}: {} vs {n}", e.elements);
+            assert!(
+                (1.0..1.75).contains(&ratio),
+                "{name}: {} vs {n}",
+                e.elements
+            );
         }
     }
 
