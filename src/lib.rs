@@ -34,6 +34,7 @@ pub mod report;
 pub mod rheometer;
 pub mod scenario;
 pub mod service;
+pub mod signals;
 pub mod sim;
 pub mod study;
 pub mod units;

@@ -517,3 +517,118 @@ fn resim_compares_the_samples_present_and_fails_without_any() {
     none.metrics.clear();
     assert!(scmflow::record::resim(&none, &sc).is_err());
 }
+
+/// Probe 5: a second engine under a name that a running engine holds is refused, naming the
+/// running one; once that one is shut down (or killed) the name is free again. Probe 9: `ctl`
+/// with no engine exits 1, as docs/live.md says.
+#[test]
+fn one_engine_per_instance_name() {
+    let inst = format!("rel{}-dup", std::process::id());
+    let args = [
+        "serve",
+        "mortar-cone",
+        "--instance",
+        &inst,
+        "--paused",
+        "--linger",
+        "--frame-interval",
+        "0",
+    ];
+    let mut first = Command::new(BIN)
+        .args(args)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    // Wait until it answers.
+    let t0 = Instant::now();
+    loop {
+        let (code, _) = run_limited(
+            &["ctl", "--instance", &inst, "--timeout", "1", "status"],
+            Duration::from_secs(20),
+        );
+        if code == 0 {
+            break;
+        }
+        assert!(
+            t0.elapsed() < Duration::from_secs(30),
+            "the engine never answered"
+        );
+    }
+    let (code, err) = run_limited(&args, Duration::from_secs(20));
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("already served") && err.contains(&first.id().to_string()),
+        "{err}"
+    );
+    // Killed without cleaning up: the next engine takes the name over.
+    first.kill().unwrap();
+    first.wait().unwrap();
+    let mut second = Command::new(BIN)
+        .args(args)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let t0 = Instant::now();
+    loop {
+        let (code, _) = run_limited(
+            &["ctl", "--instance", &inst, "--timeout", "1", "status"],
+            Duration::from_secs(20),
+        );
+        if code == 0 {
+            break;
+        }
+        assert!(
+            t0.elapsed() < Duration::from_secs(30) && second.try_wait().unwrap().is_none(),
+            "the restarted engine did not take the name over"
+        );
+    }
+    let (code, _) = run_limited(
+        &["ctl", "--instance", &inst, "shutdown"],
+        Duration::from_secs(20),
+    );
+    assert_eq!(code, 0);
+    assert!(second.wait().unwrap().success());
+    let (code, err) = run_limited(
+        &[
+            "ctl",
+            "--instance",
+            &format!("{inst}-none"),
+            "--timeout",
+            "0.5",
+            "status",
+        ],
+        Duration::from_secs(20),
+    );
+    assert_eq!(code, 1, "{err}");
+}
+
+/// Probe 8: `run --record` interrupted by SIGINT or SIGTERM finalises its recording (indexed,
+/// every CRC checks, the signal recorded as an event) and exits 128 + signal.
+#[test]
+fn an_interrupted_run_finalises_its_recording() {
+    for (sig, name) in [(libc::SIGINT, "int"), (libc::SIGTERM, "term")] {
+        let f = tmp(&format!("sig-{name}.mcap"));
+        let mut child = Command::new(BIN)
+            .args(["run", "pipe-2", "--record", f.to_str().unwrap(), "-q"])
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        // Until the recording has its first flush (0.25 s simulated).
+        let t0 = Instant::now();
+        while std::fs::metadata(&f).map_or(0, |m| m.len()) < 10_000 {
+            assert!(t0.elapsed() < Duration::from_secs(60), "no recording");
+            std::thread::sleep(Duration::from_millis(50));
+        }
+        // SAFETY: signalling our own child.
+        unsafe { libc::kill(child.id() as i32, sig) };
+        let status = child.wait().unwrap();
+        assert_eq!(status.code(), Some(128 + sig), "{status:?}");
+        let r = Recording::read(&f).unwrap();
+        assert!(r.is_intact(), "{:?} {:?}", r.truncated, r.damaged);
+        assert!(r.events.iter().any(|v| v["event"] == "termination signal"));
+        assert!(!r.metrics.is_empty());
+    }
+}

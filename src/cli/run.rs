@@ -93,13 +93,21 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
     } else {
         step
     };
+    // SIGINT/SIGTERM end the run at the next step boundary with its outputs finished (the
+    // recording finalised and indexed), then exit 128 + signal.
+    scmflow::signals::catch_termination();
+    let mut interrupted = None;
     let result = (|| -> anyhow::Result<RunOutcome> {
         loop {
+            if let Some(sig) = scmflow::signals::received() {
+                interrupted = Some(sig);
+                break;
+            }
             let r = comp.do_step(comp.time(), step)?;
             record(&comp, &mut rec);
             let sim = comp.simulation().expect("stepping");
-            let phase = format!("{:?}", sim.phase()).to_lowercase();
-            bar.update(sim.time(), sim.end_time(), sim.world().steps, &phase);
+            let phase = sim.phase().name();
+            bar.update(sim.time(), sim.end_time(), sim.world().steps, phase);
             if r.terminate_simulation {
                 break;
             }
@@ -107,7 +115,21 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
         Ok(comp.outcome().expect("stepping"))
     })();
     bar.finish();
-    if let Some(r) = rec {
+    if let Some(mut r) = rec {
+        if let Some(sig) = interrupted {
+            use scmflow::service::Observer;
+            let steps = comp.simulation().map_or(0, |s| s.world().steps);
+            r.event(comp.time(), steps, "termination signal");
+            eprintln!(
+                "interrupted by {} at t = {:.4} s: {} finalised",
+                scmflow::signals::name(sig),
+                comp.time(),
+                a.record
+                    .as_ref()
+                    .map(|p| p.display().to_string())
+                    .unwrap_or_default()
+            );
+        }
         r.finish()?;
     }
     let sim = comp.simulation().expect("stepping");
@@ -115,6 +137,16 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
         write_outputs(dir, sim, result.as_ref().ok())?;
     }
     let out = result?;
+    if let Some(sig) = interrupted {
+        if a.record.is_none() {
+            eprintln!(
+                "interrupted by {} at t = {:.4} s",
+                scmflow::signals::name(sig),
+                comp.time()
+            );
+        }
+        return Ok(ExitCode::from(128 + sig as u8));
+    }
     if a.json {
         println!("{}", serde_json::to_string_pretty(&out)?);
     } else {
@@ -206,7 +238,7 @@ fn print_human(o: &RunOutcome) {
         }
     }
     println!(
-        "run          ended: {:?}; {} steps of {:.3e} s = {:.3} s simulated in {:.1} s ({:.0} steps/s, {} threads)",
+        "run          ended: {}; {} steps of {:.3e} s = {:.3} s simulated in {:.1} s ({:.0} steps/s, {} threads)",
         o.end_reason, o.steps, o.dt_s, o.sim_time_s, o.wall_time_s, o.steps_per_s, o.threads
     );
     println!(

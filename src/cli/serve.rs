@@ -69,7 +69,7 @@ pub fn run_serve(a: ServeArgs) -> anyhow::Result<ExitCode> {
         None => None,
     };
     eprintln!(
-        "scmflow serve: instance {} ({}), pace {:?}; services scmflow/{}/{{frames,metrics,control,lockstep,events}}",
+        "scmflow serve: instance {} ({}), pace {}; services scmflow/{}/{{frames,metrics,control,lockstep,events}}",
         a.instance,
         sc.config().name,
         a.pace,
@@ -87,9 +87,9 @@ pub fn run_serve(a: ServeArgs) -> anyhow::Result<ExitCode> {
             if !quiet && last.elapsed() > Duration::from_secs(2) {
                 last = Instant::now();
                 eprintln!(
-                    "  t = {:.3} s, phase {:?}{}",
+                    "  t = {:.3} s, phase {}{}",
                     c.time(),
-                    c.phase(),
+                    scmflow::sim::Phase::name_of(c.phase()),
                     if paused { " (paused)" } else { "" }
                 );
             }
@@ -132,17 +132,6 @@ pub struct WatchArgs {
     pub timeout: Option<f64>,
 }
 
-const PHASES: [&str; 8] = [
-    "filling",
-    "resting",
-    "releasing",
-    "flowing",
-    "arrested",
-    "empty",
-    "jammed",
-    "stopped",
-];
-
 fn json_of(m: &Metrics) -> serde_json::Value {
     serde_json::json!({
         "run_id": format!("{:016x}", m.run_id), "step": m.step, "time": m.time, "phase": m.phase,
@@ -180,7 +169,9 @@ pub fn run_watch(a: WatchArgs) -> anyhow::Result<ExitCode> {
                     m.run_id,
                     m.step,
                     m.time,
-                    PHASES.get(m.phase as usize).copied().unwrap_or("?"),
+                    scmflow::sim::Phase::ALL
+                        .get(m.phase as usize)
+                        .map_or("?", |p| p.name()),
                     m.d1 * 1e3,
                     m.d2 * 1e3,
                     m.gamma_m,

@@ -12,7 +12,7 @@
 )]
 
 use super::types::*;
-use super::{c_str, cstring, guard, into_ptr, load_resource, slice, slice_mut, Instance, Logger};
+use super::{c_str, cstring, guard, load_resource, slice, slice_mut, Instance, Logger};
 use crate::cosim::{Component, ComponentSnapshot, FmiError};
 use scmflow_interface::catalogue::{self, VariableType};
 use std::ffi::c_char;
@@ -56,7 +56,10 @@ pub(crate) struct Fmu2 {
 type Inst = Fmu2;
 
 unsafe fn with(c: fmi2Component, f: impl FnOnce(&mut Inst) -> fmi2Status) -> fmi2Status {
-    if c.is_null() {
+    if c.is_null() || !super::is_live(super::Handle::Instance, c) {
+        if !c.is_null() {
+            eprintln!("scmflow FMU: call on component {c:p}, which is not live (freed?)");
+        }
         return FMI2_ERROR;
     }
     guard(FMI2_FATAL, || f(&mut *(c as *mut Inst)))
@@ -216,22 +219,25 @@ pub unsafe extern "C" fn fmi2Instantiate(
                 ))
             }
         }
-        into_ptr(Fmu2 {
-            inst: Instance {
-                comp: Component::new(&sc),
-                name,
-                logger: log,
-                logging_on: logging_on != 0,
-                last_error: None,
+        super::register(
+            super::Handle::Instance,
+            Fmu2 {
+                inst: Instance {
+                    comp: Component::new(&sc),
+                    name,
+                    logger: log,
+                    logging_on: logging_on != 0,
+                    last_error: None,
+                },
+                terminated: false,
             },
-            terminated: false,
-        })
+        )
     })
 }
 
 #[no_mangle]
 pub unsafe extern "C" fn fmi2FreeInstance(c: fmi2Component) {
-    if !c.is_null() {
+    if !c.is_null() && super::unregister(super::Handle::Instance, c) {
         guard((), || drop(Box::from_raw(c as *mut Inst)));
     }
 }
@@ -423,10 +429,10 @@ pub unsafe extern "C" fn fmi2GetFMUstate(c: fmi2Component, state: *mut fmi2FMUst
         }
         match i.inst.comp.get_state() {
             Ok(s) => {
-                if !(*state).is_null() {
+                if !(*state).is_null() && super::is_live(super::Handle::State, *state) {
                     *((*state) as *mut ComponentSnapshot) = s;
                 } else {
-                    *state = into_ptr(s);
+                    *state = super::register(super::Handle::State, s);
                 }
                 FMI2_OK
             }
@@ -438,7 +444,7 @@ pub unsafe extern "C" fn fmi2GetFMUstate(c: fmi2Component, state: *mut fmi2FMUst
 #[no_mangle]
 pub unsafe extern "C" fn fmi2SetFMUstate(c: fmi2Component, state: fmi2FMUstate) -> fmi2Status {
     with(c, |i| {
-        if state.is_null() {
+        if state.is_null() || !super::is_live(super::Handle::State, state) {
             return bad_args(i, "fmi2SetFMUstate");
         }
         let r = i.inst.comp.set_state(&*(state as *const ComponentSnapshot));
@@ -453,7 +459,10 @@ pub unsafe extern "C" fn fmi2FreeFMUstate(
     state: *mut fmi2FMUstate,
 ) -> fmi2Status {
     with(c, |_| {
-        if !state.is_null() && !(*state).is_null() {
+        if !state.is_null()
+            && !(*state).is_null()
+            && super::unregister(super::Handle::State, *state)
+        {
             drop(Box::from_raw(*state as *mut ComponentSnapshot));
             *state = std::ptr::null_mut();
         }
@@ -468,7 +477,7 @@ pub unsafe extern "C" fn fmi2SerializedFMUstateSize(
     size: *mut usize,
 ) -> fmi2Status {
     with(c, |i| {
-        if state.is_null() || size.is_null() {
+        if state.is_null() || size.is_null() || !super::is_live(super::Handle::State, state) {
             return bad_args(i, "fmi2SerializedFMUstateSize");
         }
         match Component::serialize_state(&*(state as *const ComponentSnapshot)) {
@@ -489,7 +498,7 @@ pub unsafe extern "C" fn fmi2SerializeFMUstate(
     size: usize,
 ) -> fmi2Status {
     with(c, |i| {
-        if state.is_null() {
+        if state.is_null() || !super::is_live(super::Handle::State, state) {
             return bad_args(i, "fmi2SerializeFMUstate");
         }
         match Component::serialize_state(&*(state as *const ComponentSnapshot)) {
@@ -523,10 +532,10 @@ pub unsafe extern "C" fn fmi2DeSerializeFMUstate(
         };
         match Component::deserialize_state(b) {
             Ok(s) => {
-                if !(*state).is_null() {
+                if !(*state).is_null() && super::is_live(super::Handle::State, *state) {
                     *((*state) as *mut ComponentSnapshot) = s;
                 } else {
-                    *state = into_ptr(s);
+                    *state = super::register(super::Handle::State, s);
                 }
                 FMI2_OK
             }

@@ -12,7 +12,7 @@
 )]
 
 use super::types::*;
-use super::{c_str, cstring, guard, into_ptr, load_resource, slice, slice_mut, Instance, Logger};
+use super::{c_str, cstring, guard, load_resource, slice, slice_mut, Instance, Logger};
 use crate::cosim::{Component, ComponentSnapshot, Intermediate};
 use std::ffi::{c_char, c_void};
 
@@ -41,7 +41,10 @@ type Inst = Fmu3;
 
 /// Run `f` on the instance; null instance → Error, panic → Fatal.
 unsafe fn with(instance: fmi3Instance, f: impl FnOnce(&mut Inst) -> fmi3Status) -> fmi3Status {
-    if instance.is_null() {
+    if instance.is_null() || !super::is_live(super::Handle::Instance, instance) {
+        if !instance.is_null() {
+            eprintln!("scmflow FMU: call on instance {instance:p}, which is not live (freed?)");
+        }
         return FMI3_ERROR;
     }
     guard(FMI3_FATAL, || f(&mut *(instance as *mut Inst)))
@@ -138,23 +141,26 @@ pub unsafe extern "C" fn fmi3InstantiateCoSimulation(
                 ))
             }
         }
-        into_ptr(Fmu3 {
-            inst: Instance {
-                comp: Component::new(&sc),
-                name,
-                logger: log,
-                logging_on,
-                last_error: None,
+        super::register(
+            super::Handle::Instance,
+            Fmu3 {
+                inst: Instance {
+                    comp: Component::new(&sc),
+                    name,
+                    logger: log,
+                    logging_on,
+                    last_error: None,
+                },
+                intermediate: intermediate_update,
+                early_return_allowed,
             },
-            intermediate: intermediate_update,
-            early_return_allowed,
-        })
+        )
     })
 }
 
 #[no_mangle]
 pub unsafe extern "C" fn fmi3FreeInstance(instance: fmi3Instance) {
-    if !instance.is_null() {
+    if !instance.is_null() && super::unregister(super::Handle::Instance, instance) {
         guard((), || drop(Box::from_raw(instance as *mut Inst)));
     }
 }
@@ -426,11 +432,11 @@ pub unsafe extern "C" fn fmi3GetFMUState(
         }
         match i.inst.comp.get_state() {
             Ok(s) => {
-                if !(*state).is_null() {
+                if !(*state).is_null() && super::is_live(super::Handle::State, *state) {
                     // FMI: a non-null state is overwritten in place.
                     *((*state) as *mut ComponentSnapshot) = s;
                 } else {
-                    *state = into_ptr(s);
+                    *state = super::register(super::Handle::State, s);
                 }
                 FMI3_OK
             }
@@ -445,7 +451,7 @@ pub unsafe extern "C" fn fmi3SetFMUState(
     state: fmi3FMUState,
 ) -> fmi3Status {
     with(instance, |i| {
-        if state.is_null() {
+        if state.is_null() || !super::is_live(super::Handle::State, state) {
             return bad_args(i, "fmi3SetFMUState");
         }
         let s = &*(state as *const ComponentSnapshot);
@@ -460,7 +466,10 @@ pub unsafe extern "C" fn fmi3FreeFMUState(
     state: *mut fmi3FMUState,
 ) -> fmi3Status {
     with(instance, |_| {
-        if !state.is_null() && !(*state).is_null() {
+        if !state.is_null()
+            && !(*state).is_null()
+            && super::unregister(super::Handle::State, *state)
+        {
             drop(Box::from_raw(*state as *mut ComponentSnapshot));
             *state = std::ptr::null_mut();
         }
@@ -475,7 +484,7 @@ pub unsafe extern "C" fn fmi3SerializedFMUStateSize(
     size: *mut usize,
 ) -> fmi3Status {
     with(instance, |i| {
-        if state.is_null() || size.is_null() {
+        if state.is_null() || size.is_null() || !super::is_live(super::Handle::State, state) {
             return bad_args(i, "fmi3SerializedFMUStateSize");
         }
         match Component::serialize_state(&*(state as *const ComponentSnapshot)) {
@@ -496,7 +505,7 @@ pub unsafe extern "C" fn fmi3SerializeFMUState(
     size: usize,
 ) -> fmi3Status {
     with(instance, |i| {
-        if state.is_null() {
+        if state.is_null() || !super::is_live(super::Handle::State, state) {
             return bad_args(i, "fmi3SerializeFMUState");
         }
         match Component::serialize_state(&*(state as *const ComponentSnapshot)) {
@@ -527,10 +536,10 @@ pub unsafe extern "C" fn fmi3DeserializeFMUState(
         };
         match Component::deserialize_state(b) {
             Ok(s) => {
-                if !(*state).is_null() {
+                if !(*state).is_null() && super::is_live(super::Handle::State, *state) {
                     *((*state) as *mut ComponentSnapshot) = s;
                 } else {
-                    *state = into_ptr(s);
+                    *state = super::register(super::Handle::State, s);
                 }
                 FMI3_OK
             }

@@ -172,3 +172,46 @@ pub(crate) fn cstring(s: &str) -> CString {
 pub(crate) fn into_ptr<T>(x: T) -> *mut c_void {
     Box::into_raw(Box::new(x)) as *mut c_void
 }
+
+/// What a live pointer handed to the host is.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub(crate) enum Handle {
+    /// An FMU instance (`fmi3Instance`, `fmi2Component`).
+    Instance,
+    /// A saved FMU state.
+    State,
+}
+
+/// The pointers this library has handed out and not yet freed. A host that frees an instance
+/// twice, or calls into one after freeing it, gets an error instead of a crash (FMI leaves
+/// such calls undefined; hosts make them by mistake).
+static LIVE: std::sync::Mutex<std::collections::BTreeSet<(Handle, usize)>> =
+    std::sync::Mutex::new(std::collections::BTreeSet::new());
+
+fn live() -> std::sync::MutexGuard<'static, std::collections::BTreeSet<(Handle, usize)>> {
+    LIVE.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+/// Box `x`, hand out its pointer and remember it as live.
+pub(crate) fn register<T>(kind: Handle, x: T) -> *mut c_void {
+    let p = into_ptr(x);
+    live().insert((kind, p as usize));
+    p
+}
+
+/// Whether `p` is a live pointer of this kind.
+pub(crate) fn is_live(kind: Handle, p: *const c_void) -> bool {
+    live().contains(&(kind, p as usize))
+}
+
+/// Forget `p`; true if it was live (then the caller frees it), false for a pointer freed
+/// before or never handed out (then it must not be touched).
+pub(crate) fn unregister(kind: Handle, p: *const c_void) -> bool {
+    let was = live().remove(&(kind, p as usize));
+    if !was && !p.is_null() {
+        eprintln!(
+            "scmflow FMU: {kind:?} {p:p} is not live (freed before, or not from this FMU): call ignored"
+        );
+    }
+    was
+}

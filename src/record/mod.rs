@@ -220,8 +220,12 @@ impl MetricsRecord {
 /// A control as recorded.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ControlRecord {
-    /// Client sequence number.
+    /// Order of the control in the recording: 1, 2, 3, … (recordings before 2026-12-16 hold
+    /// the client's number here).
     pub seq: u64,
+    /// The sequence number the client gave it (each `ctl` process starts at 1).
+    #[serde(default)]
+    pub client_seq: u64,
     /// Command kind name.
     pub command: String,
     /// Command kind number.
@@ -377,6 +381,7 @@ pub struct Recorder {
     frame_interval: f64,
     next_frame: f64,
     next_flush: f64,
+    controls_recorded: u64,
     last_time: f64,
     /// Bytes of encoded frames and elements recorded (for the overhead figure).
     pub frame_bytes: u64,
@@ -480,6 +485,7 @@ impl Recorder {
             frame_interval,
             next_frame: 0.0,
             next_flush: FLUSH_EVERY_S,
+            controls_recorded: 0,
             last_time: 0.0,
             frame_bytes: 0,
             frame_elements: 0,
@@ -637,8 +643,10 @@ impl Observer for Recorder {
     }
 
     fn control(&mut self, c: &Command, a: &Answer) {
+        self.controls_recorded += 1;
         let r = ControlRecord {
-            seq: c.seq,
+            seq: self.controls_recorded,
+            client_seq: c.seq,
             command: command_name(c.kind).into(),
             kind: c.kind,
             vr: c.vr,

@@ -13,7 +13,7 @@
 
 use crate::cosim::{Component, FmiError};
 use crate::scenario::Scenario;
-use crate::sim::{Sample, Simulation};
+use crate::sim::{Phase, Sample, Simulation};
 use iceoryx2::prelude::*;
 use scmflow_interface::catalogue::{self, by_value_reference};
 use scmflow_interface::ipc as wire;
@@ -58,6 +58,14 @@ pub enum ServiceError {
     /// No engine answers.
     #[error("no scmflow engine answers on {0} (is `scmflow serve --instance ...` running?)")]
     NoEngine(String),
+    /// Another engine holds the instance name.
+    #[error("instance `{instance}` is already served by a running engine (process {pid}); stop it (`scmflow ctl --instance {instance} shutdown`) or choose another --instance")]
+    InstanceTaken {
+        /// The instance name.
+        instance: String,
+        /// The running engine's process id.
+        pid: u32,
+    },
     /// The component refused.
     #[error(transparent)]
     Component(#[from] FmiError),
@@ -87,6 +95,16 @@ pub enum Pace {
     Realtime,
     /// Only when an external master sends a step request.
     Lockstep,
+}
+
+impl std::fmt::Display for Pace {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Pace::Free => "free",
+            Pace::Realtime => "realtime",
+            Pace::Lockstep => "lockstep",
+        })
+    }
 }
 
 /// Options of [`serve`].
@@ -195,6 +213,54 @@ fn service_name(instance: &str, k: &str) -> Result<ServiceName, ServiceError> {
         .map_err(ipc_err(format!("service name {n}")))
 }
 
+/// The node of an engine (`serve` or `replay`) that claims `instance`: the resources of dead
+/// engines are cleaned up first, and an engine alive under the name is an error naming its
+/// process, so that one name is held by one engine (a second one would interleave its runs on
+/// every `watch` and take the other's `ctl` commands).
+fn engine_node(instance: &str) -> Result<Node<Ipc>, ServiceError> {
+    wire::check_instance(instance).map_err(ServiceError::Invalid)?;
+    set_log_level_from_env_or(LogLevel::Error);
+    let name = engine_node_name(instance);
+    let node_name = NodeName::new(&name)
+        .map_err(|e| ServiceError::Invalid(format!("instance name `{instance}`: {e:?}")))?;
+    let node = tri!(
+        NodeBuilder::new().name(&node_name).create::<Ipc>(),
+        "cannot create an iceoryx2 node"
+    );
+    let _ = node.try_cleanup_dead_nodes();
+    if let Some(pid) = other_engine(&node, &name) {
+        return Err(ServiceError::InstanceTaken {
+            instance: instance.to_string(),
+            pid,
+        });
+    }
+    Ok(node)
+}
+
+fn engine_node_name(instance: &str) -> String {
+    format!("scmflow-engine/{instance}")
+}
+
+/// The process id of another alive node named `name`, if there is one.
+fn other_engine(node: &Node<Ipc>, name: &str) -> Option<u32> {
+    use iceoryx2::node::NodeView;
+    let mut found = None;
+    let _ = Node::<Ipc>::list(node.config(), |state| {
+        if let NodeState::Alive(v) = &state {
+            if v.id() != node.id() {
+                if let Some(d) = v.details() {
+                    if d.name().as_str() == name {
+                        found = Some(d.process_id().value() as u32);
+                        return CallbackProgression::Stop;
+                    }
+                }
+            }
+        }
+        CallbackProgression::Continue
+    });
+    found
+}
+
 fn node() -> Result<Node<iceoryx2::service::ipc::Service>, ServiceError> {
     set_log_level_from_env_or(LogLevel::Error);
     Ok(tri!(
@@ -261,7 +327,7 @@ fn open(node: &Node<Ipc>, instance: &str) -> Result<Services, ServiceError> {
         node.service_builder(&service_name(instance, kind::CONTROL)?)
             .request_response::<Command, Answer>()
             .max_clients(MAX_CLIENTS)
-            .max_servers(2)
+            .max_servers(1)
             .max_active_requests_per_client(4)
             .max_response_buffer_size(4)
             .open_or_create(),
@@ -541,8 +607,8 @@ fn handle(c: &mut Component, ctl: &mut Control, cmd: &Command, run_id: u64, pace
             cmd,
             code::ACCEPTED,
             &format!(
-                "phase {:?}{}",
-                c.phase(),
+                "phase {}{}",
+                Phase::name_of(c.phase()),
                 if ctl.paused { ", paused" } else { "" }
             ),
             ctl.paused,
@@ -576,7 +642,7 @@ pub fn serve(
     if o.frame_interval > 0.0 {
         check_shared_memory(n)?;
     }
-    let node = node()?;
+    let node = engine_node(&o.instance)?;
     let sv = open(&node, &o.instance)?;
     let frame_pub = tri!(
         sv.frames
@@ -591,10 +657,25 @@ pub fn serve(
         sv.metrics.publisher_builder().create(),
         "cannot create the metrics publisher"
     );
-    let control = tri!(
-        sv.control.server_builder().create(),
-        "cannot create the control server"
-    );
+    // One server per instance (the service allows one): the claim is atomic, so of two
+    // engines started at once only one gets it.
+    let control = match sv.control.server_builder().create() {
+        Ok(s) => s,
+        Err(
+            iceoryx2::service::port_factory::server::ServerCreateError::ExceedsMaxSupportedServers,
+        ) => {
+            return Err(ServiceError::InstanceTaken {
+                instance: o.instance.clone(),
+                pid: other_engine(&node, &engine_node_name(&o.instance)).unwrap_or(0),
+            })
+        }
+        Err(e) => {
+            return Err(ServiceError::Ipc {
+                what: "cannot create the control server".into(),
+                detail: format!("{e:?}"),
+            })
+        }
+    };
     let lockstep = tri!(
         sv.lockstep.server_builder().create(),
         "cannot create the lockstep server"
@@ -677,7 +758,7 @@ pub fn serve(
             0.0,
             0,
             &format!(
-                "serving instance {} (run id {run_id:016x}, pace {:?})",
+                "serving instance {} (run id {run_id:016x}, pace {})",
                 o.instance, o.pace
             ),
         );
@@ -818,7 +899,7 @@ pub fn serve(
                 ob.event(
                     c.time(),
                     c.simulation().map_or(0, |s| s.world().steps),
-                    &format!("phase {:?}", c.phase()),
+                    &format!("phase {}", Phase::name_of(c.phase())),
                 );
             }
             if c.phase().is_some_and(|p| p.is_final()) {
@@ -1032,7 +1113,7 @@ impl Replayer {
     /// Open `instance` for publishing; frames start at `initial_len` elements and grow.
     pub fn open(instance: &str, initial_len: usize) -> Result<Self, ServiceError> {
         check_shared_memory(initial_len)?;
-        let node = node()?;
+        let node = engine_node(instance)?;
         let sv = open(&node, instance)?;
         Ok(Self {
             frames: tri!(

@@ -38,12 +38,49 @@ pub enum Phase {
 }
 
 impl Phase {
+    /// Every phase in the order of its number.
+    pub const ALL: [Phase; 8] = [
+        Phase::Filling,
+        Phase::Resting,
+        Phase::Releasing,
+        Phase::Flowing,
+        Phase::Arrested,
+        Phase::Empty,
+        Phase::Jammed,
+        Phase::Stopped,
+    ];
+
+    /// The phase as a word (its serde name): `filling` … `stopped`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Phase::Filling => "filling",
+            Phase::Resting => "resting",
+            Phase::Releasing => "releasing",
+            Phase::Flowing => "flowing",
+            Phase::Arrested => "arrested",
+            Phase::Empty => "empty",
+            Phase::Jammed => "jammed",
+            Phase::Stopped => "stopped",
+        }
+    }
+
+    /// The word of an optional phase (`not started` before initialisation).
+    pub fn name_of(p: Option<Phase>) -> &'static str {
+        p.map_or("not started", Phase::name)
+    }
+
     /// Whether the test has ended.
     pub fn is_final(self) -> bool {
         matches!(
             self,
             Phase::Arrested | Phase::Empty | Phase::Jammed | Phase::Stopped
         )
+    }
+}
+
+impl std::fmt::Display for Phase {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
     }
 }
 

@@ -19,6 +19,17 @@ pub enum EndReason {
     TimeLimit,
 }
 
+impl std::fmt::Display for EndReason {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            EndReason::Arrested => "front arrested",
+            EndReason::Empty => "funnel empty",
+            EndReason::Jammed => "funnel jammed",
+            EndReason::TimeLimit => "time limit",
+        })
+    }
+}
+
 /// Summary of a finished run (the JSON of `scmflow run --json`). It round-trips through serde:
 /// a study's cache stores it and the analyses read it back typed (fields added after a run was
 /// cached default to None).

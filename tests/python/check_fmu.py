@@ -97,9 +97,27 @@ restored = deser(blob)
 slave.setFMUState(restored)
 third = continue_from(t)
 assert first == third, f"deserialized rollback diverged: {first} vs {third}"
+# A host's mistakes (issue 17): a state freed twice, the instance freed twice, a call after
+# the free. Each must be ignored or come back as an error, never crash the host. (The raw
+# entry points: FMPy's freeInstance also unloads the library.)
+import ctypes
+stale = type(state)(state.value)
 slave.freeFMUState(state)
+v = "3" if version.startswith("3") else "2"
+free_state = getattr(slave, "fmi3FreeFMUState" if v == "3" else "fmi2FreeFMUstate")
+free_state(slave.component, ctypes.byref(stale))
 slave.terminate()
-slave.freeInstance()
+free = getattr(slave, f"fmi{v}FreeInstance")
+free(slave.component)
+free(slave.component)
+try:
+    slave.doStep(t, step)
+    raise AssertionError("doStep after freeInstance was accepted")
+except AssertionError:
+    raise
+except Exception:
+    pass
+slave.freeLibrary()
 print(json.dumps({"fmi_version": version, "spread_mm": [d1, d2], "slow_spread_mm": [slow["d1"][-1] * 1000.0, slow["d2"][-1] * 1000.0],
                   "simulate_wall_s": wall, "get_state_s": t_get, "serialize_s": t_ser, "set_state_s": t_set,
                   "state_bytes": len(blob)}))
