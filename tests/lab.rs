@@ -85,6 +85,19 @@ fn bad_lab_files_are_refused_with_the_test_and_field() {
             &ONE.replace("[[test]]", "[[test]]\nset = [\"h=3\"]"),
             &["`a`", "h=3"],
         ),
+        // Issue 17: a negative spread, and 1e300 ± 1e-300 (once z = -inf in the report).
+        (
+            &ONE.replace("value = 317.5", "value = -317.5"),
+            &["`a`", "measured.spread_mm.value", "-317.5"],
+        ),
+        (
+            &ONE.replace("value = 317.5, sigma = 15.9", "value = 1e300, sigma = 1e-300"),
+            &["`a`", "measured.spread_mm.value", "1e300"],
+        ),
+        (
+            &ONE.replace("sigma = 15.9", "sigma = 1e-300"),
+            &["`a`", "sigma", "1e-300"],
+        ),
     ];
     for (text, needles) in cases {
         let e = parse(text).expect_err(text);

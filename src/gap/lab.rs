@@ -25,6 +25,24 @@ use serde::Deserialize;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
+/// Largest lab file read \[bytes\].
+pub const MAX_LAB_BYTES: u64 = 4 << 20;
+
+/// Smallest accepted σ relative to its value: below it a z-score is beyond any meaning (and
+/// 1e300 ± 1e-300 would make it infinite).
+pub const MIN_RELATIVE_SIGMA: f64 = 1e-6;
+
+/// The physical range of a measured quantity: (exclusive low, high, unit).
+fn range_of(q: &str) -> (f64, f64, &'static str) {
+    match q {
+        "spread_mm" | "d1_mm" | "d2_mm" => (0.0, 10_000.0, "mm"),
+        "funnel_time_s" => (0.0, 3600.0, "s"),
+        "r_m" => (0.0, 1000.0, "1/s"),
+        "discharged_mass_kg" => (0.0, 10_000.0, "kg"),
+        _ => (f64::NEG_INFINITY, f64::INFINITY, ""),
+    }
+}
+
 /// A measured value with its 1σ uncertainty.
 #[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -209,10 +227,11 @@ impl LabData {
     /// Read and validate `path`.
     pub fn load(path: &Path) -> Result<Self, LabError> {
         let origin = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| LabError {
-            origin: origin.clone(),
-            what: format!("cannot read: {e}"),
-        })?;
+        let text = crate::scenario::read_bounded(path, MAX_LAB_BYTES, "lab file")
+            .map_err(|what| LabError {
+                origin: origin.clone(),
+                what,
+            })?;
         Self::parse(path, &text)
     }
 
@@ -279,10 +298,17 @@ impl LabData {
                         m.value
                     )));
                 }
-                if !(m.sigma.is_finite() && m.sigma > 0.0) {
+                let (lo, hi, unit) = range_of(q);
+                if !(m.value > lo && m.value <= hi) {
                     return Err(err(format!(
-                        "test `{id}`: measured.{q}.sigma must be > 0, got {}",
-                        m.sigma
+                        "test `{id}`: measured.{q}.value must be in ({lo}, {hi}] {unit}, got {}",
+                        crate::math::short_number(m.value)
+                    )));
+                }
+                if !(m.sigma.is_finite() && m.sigma >= MIN_RELATIVE_SIGMA * m.value.abs()) {
+                    return Err(err(format!(
+                        "test `{id}`: measured.{q}.sigma must be > 0 and at least {MIN_RELATIVE_SIGMA:e} of the value (a finite z-score), got {}",
+                        crate::math::short_number(m.sigma)
                     )));
                 }
             }
@@ -320,7 +346,20 @@ impl LabData {
                         )));
                     }
                 }
-                if let Some(bad) = s.sigma.all().iter().find(|x| !(x.is_finite() && **x > 0.0)) {
+                let (lo, hi, unit) = range_of(&s.quantity);
+                if let Some(bad) = s.value.iter().find(|v| !(**v >= lo && **v <= hi)) {
+                    return Err(err(format!(
+                        "test `{id}`: series {k}: values must be in [{lo}, {hi}] {unit}, got {}",
+                        crate::math::short_number(*bad)
+                    )));
+                }
+                let floor = MIN_RELATIVE_SIGMA * s.value.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+                if let Some(bad) = s
+                    .sigma
+                    .all()
+                    .iter()
+                    .find(|x| !(x.is_finite() && **x > 0.0 && **x >= floor))
+                {
                     return Err(err(format!(
                         "test `{id}`: series {k}: sigma must be > 0, got {bad}"
                     )));
