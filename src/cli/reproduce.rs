@@ -654,6 +654,26 @@ fn sensitivity(s: &mut String, report: &serde_json::Value) {
                 d(4)
             );
         }
+        // The reference: Roussel & Coussot's spreading limit calibrated on the same cone.
+        let c = |t: &str| {
+            let m = scmflow::calibrate::validation::TABLE2
+                .iter()
+                .find(|(n, _, _)| *n == t)
+                .map(|x| x.1);
+            match (scmflow::calibrate::validation::continuum_mm(t), m) {
+                (Some(v), Some(m)) => format!("{v:.0} ({:+.1} %)", 100.0 * (v / m - 1.0)),
+                _ => "—".into(),
+            }
+        };
+        let _ = writeln!(
+            s,
+            "| continuum (Roussel–Coussot) | — | — | — | {} | {} | {} | {} | {} |\n",
+            c("mortar-cone"),
+            c("pipe-1"),
+            c("pipe-2"),
+            c("pipe-3"),
+            c("pipe-4")
+        );
     }
 }
 

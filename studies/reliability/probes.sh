@@ -36,3 +36,28 @@ sys.stderr.write(p.stderr.decode()); sys.exit(p.returncode if p.returncode>=0 el
 probe 9c-watch-nan        "$BIN" watch --instance probe-none --timeout nan
 probe 9d-ctl-no-engine    "$BIN" ctl --instance probe-none status
 probe 9e-gate-on-cone     "$BIN" run mortar-cone --set procedure.gate_opening=0.5 --until 0.01 -q
+# 5: a second engine under a name a running engine holds (rc of the second).
+two_engines() {
+  "$BIN" serve mortar-cone --instance probe-dup --paused --linger --frame-interval 0 >/dev/null 2>&1 &
+  local first=$!
+  sleep 2
+  timeout -s KILL 10 "$BIN" serve mortar-cone --instance probe-dup --paused --linger --frame-interval 0 >/dev/null 2>"$TMP/dup.err" &
+  local second=$!
+  sleep 3
+  # Still running after 3 s: it took the name as well.
+  if kill -0 $second 2>/dev/null; then echo "second engine running" >&2; kill -9 $second; kill -9 $first; return 99; fi
+  wait $second; local rc=$?
+  grep -i error "$TMP/dup.err" >&2
+  kill -9 $first 2>/dev/null
+  return $rc
+}
+probe 5-two-engines       bash -c "$(declare -f two_engines); BIN='$BIN' TMP='$TMP' two_engines"
+# 8: SIGTERM to `run --record` after 3 s: rc, then whether the file is finalised.
+sigterm_run() {
+  "$BIN" run pipe-2 --record "$TMP/sig.mcap" -q >/dev/null 2>&1 &
+  local p=$!
+  sleep 3; kill -TERM $p; wait $p; local rc=$?
+  "$BIN" inspect "$TMP/sig.mcap" 2>&1 | grep '^state' >&2
+  return $rc
+}
+probe 8-run-record-sigterm bash -c "$(declare -f sigterm_run); BIN='$BIN' TMP='$TMP' sigterm_run"
