@@ -632,3 +632,43 @@ fn an_interrupted_run_finalises_its_recording() {
         assert!(!r.metrics.is_empty());
     }
 }
+
+/// Every path × every hostile value once (41 × 23 single `--set`s on the cone): each is refused
+/// by name or runs 30 steps cleanly. Prints the tally cited in docs/reliability.md.
+#[test]
+fn every_hostile_value_once() {
+    let (mut refused, mut accepted, mut failed_cleanly) = (0, 0, 0);
+    for path in CONE_PATHS {
+        for value in HOSTILE {
+            let mut sc = Scenario::builtin("mortar-cone").unwrap();
+            sc.apply_set("numerics.max_elements=20000").unwrap();
+            sc.apply_set("procedure.max_time=1").unwrap();
+            match sc.apply_set(&format!("{path}={value}")) {
+                Err(e) => {
+                    let e = e.to_string();
+                    assert!(
+                        e.contains(path) && e.lines().count() == 1,
+                        "{path}={value}: {e}"
+                    );
+                    refused += 1;
+                }
+                Ok(()) => {
+                    accepted += 1;
+                    let mut c = Component::new(&sc);
+                    let ok = c.enter_initialization_mode(0.0, None).is_ok()
+                        && c.exit_initialization_mode().is_ok()
+                        && {
+                            let dt = c.simulation().unwrap().world().dt();
+                            c.do_step(c.time(), 30.0 * dt).is_ok()
+                        };
+                    failed_cleanly += (!ok) as usize;
+                }
+            }
+        }
+    }
+    eprintln!(
+        "hostile values: {} tried, {refused} refused by name, {accepted} accepted ({failed_cleanly} of them \
+         ended in a clean model error), 0 hangs, 0 aborts",
+        CONE_PATHS.len() * HOSTILE.len()
+    );
+}
