@@ -672,3 +672,69 @@ fn every_hostile_value_once() {
         CONE_PATHS.len() * HOSTILE.len()
     );
 }
+
+/// Probe 9: answers and recorded events speak words, not Rust debug text (`phase
+/// Some(Flowing)`), and recorded controls are numbered in the recording's order even when each
+/// comes from a new `ctl` process (each starts its own count at 1).
+#[test]
+fn answers_are_words_and_recorded_controls_are_numbered() {
+    let inst = format!("rel{}-seq", std::process::id());
+    let f = tmp("seq.mcap");
+    let mut e = Command::new(BIN)
+        .args([
+            "serve",
+            "mortar-cone",
+            "--instance",
+            &inst,
+            "--paused",
+            "--linger",
+            "--frame-interval",
+            "0",
+        ])
+        .args(["--record", f.to_str().unwrap()])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let ctl = |args: &[&str]| {
+        let out = Command::new(BIN)
+            .args(["ctl", "--instance", &inst, "--timeout", "5"])
+            .args(args)
+            .output()
+            .unwrap();
+        (
+            out.status.code(),
+            String::from_utf8_lossy(&out.stdout).to_string(),
+        )
+    };
+    let t0 = Instant::now();
+    let status = loop {
+        let (code, out) = ctl(&["status"]);
+        if code == Some(0) {
+            break out;
+        }
+        assert!(t0.elapsed() < Duration::from_secs(30), "no engine");
+    };
+    assert!(status.contains("phase filling, paused"), "{status}");
+    assert!(!status.contains("Some("), "{status}");
+    assert_eq!(ctl(&["set", "f_s", "3"]).0, Some(0));
+    assert_eq!(ctl(&["set", "f_s", "4"]).0, Some(0));
+    assert_eq!(ctl(&["shutdown"]).0, Some(0));
+    assert!(e.wait().unwrap().success());
+    let r = Recording::read(&f).unwrap();
+    let seqs: Vec<u64> = r.controls.iter().map(|c| c.seq).collect();
+    assert_eq!(
+        seqs,
+        (1..=seqs.len() as u64).collect::<Vec<_>>(),
+        "{seqs:?}"
+    );
+    assert!(seqs.len() >= 3);
+    assert!(
+        r.controls.iter().all(|c| c.client_seq == 1),
+        "each ctl process starts at 1"
+    );
+    for v in &r.events {
+        let t = v["event"].as_str().unwrap_or("");
+        assert!(!t.contains("Some(") && !t.contains("Free"), "{t}");
+    }
+}
