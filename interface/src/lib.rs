@@ -9,5 +9,6 @@
 
 pub mod catalogue;
 pub mod ipc;
+pub mod record;
 
 pub use catalogue::{Causality, Variability, Variable, VariableType, CATALOGUE, FRONT_BINS};
