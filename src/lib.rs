@@ -29,6 +29,7 @@ pub mod gap;
 pub mod math;
 pub mod metrics;
 pub mod model;
+pub mod output;
 pub mod record;
 pub mod report;
 pub mod rheometer;

@@ -4,10 +4,10 @@ use super::progress::Progress;
 use anyhow::Context;
 use clap::Args;
 use scmflow::cosim::Component;
+use scmflow::output::{Driver, Observer};
 use scmflow::record::Recorder;
 use scmflow::report::timeseries;
 use scmflow::scenario::Scenario;
-use scmflow::service::{frame_of, new_metrics, Observer};
 use scmflow::sim::{RunOutcome, Simulation};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -75,24 +75,18 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
         Some(p) => Some(Recorder::create_with(p, &sc, a.frame_interval, a.until)?),
         None => None,
     };
-    let mut recorded = 0;
-    let mut frame = Vec::new();
-    let mut record = |comp: &Component, rec: &mut Option<Recorder>| {
-        if let Some(r) = rec.as_mut() {
-            for m in new_metrics(comp, recorded, 0) {
-                r.metrics(&m);
-                recorded += 1;
-            }
-            let h = frame_of(comp, 0, &mut frame);
-            r.frame(&h, &frame);
-        }
-    };
-    record(&comp, &mut rec);
-    let step = if a.record.is_some() && a.frame_interval > 0.0 {
-        step.min(a.frame_interval)
+    // The one driver (`scmflow::output`): it steps the component and hands every new sample
+    // and each due frame to the observers (here the recorder, if any).
+    let frames = if a.record.is_some() {
+        a.frame_interval
     } else {
-        step
+        0.0
     };
+    let mut driver = Driver::new(0, frames);
+    let mut observers: Vec<&mut dyn Observer> =
+        rec.iter_mut().map(|r| r as &mut dyn Observer).collect();
+    driver.start(&comp, &mut observers);
+    let step = if frames > 0.0 { step.min(frames) } else { step };
     // SIGINT/SIGTERM end the run at the next step boundary with its outputs finished (the
     // recording finalised and indexed), then exit 128 + signal.
     scmflow::signals::catch_termination();
@@ -103,8 +97,8 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
                 interrupted = Some(sig);
                 break;
             }
-            let r = comp.do_step(comp.time(), step)?;
-            record(&comp, &mut rec);
+            let now = comp.time();
+            let r = driver.advance(&mut comp, now, step, &mut observers)?;
             let sim = comp.simulation().expect("stepping");
             let phase = sim.phase().name();
             bar.update(sim.time(), sim.end_time(), sim.world().steps, phase);
@@ -115,23 +109,24 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
         Ok(comp.outcome().expect("stepping"))
     })();
     bar.finish();
-    if let Some(mut r) = rec {
-        if let Some(sig) = interrupted {
-            use scmflow::service::Observer;
-            let steps = comp.simulation().map_or(0, |s| s.world().steps);
-            r.event(comp.time(), steps, "termination signal");
+    // The last state as a frame, whatever the clock says.
+    driver.publisher.publish(&comp, true, &mut observers);
+    if let Some(sig) = interrupted {
+        let steps = comp.simulation().map_or(0, |s| s.world().steps);
+        for o in observers.iter_mut() {
+            o.event(comp.time(), steps, "termination signal");
+        }
+        if let Some(p) = &a.record {
             eprintln!(
                 "interrupted by {} at t = {:.4} s: {} finalised",
                 scmflow::signals::name(sig),
                 comp.time(),
-                a.record
-                    .as_ref()
-                    .map(|p| p.display().to_string())
-                    .unwrap_or_default()
+                p.display()
             );
         }
-        r.finish()?;
     }
+    Driver::finish(&mut observers).map_err(anyhow::Error::msg)?;
+    drop(observers);
     let sim = comp.simulation().expect("stepping");
     if let Some(dir) = &a.out {
         write_outputs(dir, sim, result.as_ref().ok())?;

@@ -13,14 +13,14 @@
 //! the seed, the stop time and the frame interval. Chunks are zstd-compressed and closed at
 //! least every [`FLUSH_EVERY_S`] of simulated time, so a killed writer loses at most that.
 
+use crate::output::Observer;
 use crate::scenario::Scenario;
-use crate::service::Observer;
 use foxglove::Encode;
 use scmflow_interface::catalogue;
+use scmflow_interface::ipc::{command, Answer, Command, Element, FrameHeader, Metrics};
 pub use scmflow_interface::record::{
     command_name, metrics_schema, topic, ControlRecord, MetricsRecord, METADATA,
 };
-use scmflow_interface::ipc::{command, Answer, Command, Element, FrameHeader, Metrics};
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::io::{BufWriter, Seek, Write};
@@ -133,15 +133,16 @@ fn free_space(path: &Path) -> Option<u64> {
 
 /// Writes a recording as a run goes.
 pub struct Recorder {
-    w: mcap::Writer<BufWriter<std::fs::File>>,
+    /// The writer; `None` once finished.
+    w: Option<mcap::Writer<BufWriter<std::fs::File>>>,
     path: PathBuf,
     metrics: u16,
     frames: u16,
     controls: u16,
     events: u16,
     seq: u32,
-    frame_interval: f64,
-    next_frame: f64,
+    frames_clock: crate::output::FrameClock,
+    dt: f64,
     next_flush: f64,
     controls_recorded: u64,
     last_time: f64,
@@ -237,15 +238,15 @@ impl Recorder {
         let events = w.add_channel(0, topic::EVENTS, "json", &none).map_err(me)?;
         w.flush().map_err(me)?;
         Ok(Self {
-            w,
+            w: Some(w),
             path: path.to_path_buf(),
             metrics,
             frames,
             controls,
             events,
             seq: 0,
-            frame_interval,
-            next_frame: 0.0,
+            frames_clock: crate::output::FrameClock::new(frame_interval),
+            dt: sc.config().time_step(),
             next_flush: FLUSH_EVERY_S,
             controls_recorded: 0,
             last_time: 0.0,
@@ -265,13 +266,18 @@ impl Recorder {
             log_time: ns(t),
             publish_time: ns(t),
         };
-        if let Err(e) = self.w.write_to_known_channel(&h, data) {
+        let Some(w) = self.w.as_mut() else {
+            self.error
+                .get_or_insert("a message after the recording was finished".into());
+            return;
+        };
+        if let Err(e) = w.write_to_known_channel(&h, data) {
             self.error.get_or_insert(e.to_string());
         }
         if self.last_time >= self.next_flush {
             self.next_flush =
                 (self.last_time / FLUSH_EVERY_S).floor() * FLUSH_EVERY_S + FLUSH_EVERY_S;
-            if let Err(e) = self.w.flush() {
+            if let Err(e) = w.flush() {
                 self.error.get_or_insert(e.to_string());
             }
         }
@@ -279,19 +285,27 @@ impl Recorder {
 
     /// Finish the file (summary and index); returns its path.
     pub fn finish(mut self) -> Result<PathBuf, RecordError> {
+        self.finalise()?;
+        Ok(self.path)
+    }
+
+    /// Write the summary and index and flush the file; later calls do nothing.
+    pub fn finalise(&mut self) -> Result<(), RecordError> {
         let p = self.path.display().to_string();
         if let Some(e) = self.error.take() {
             return Err(RecordError::Mcap { path: p, err: e });
         }
-        self.w.finish().map_err(|e| RecordError::Mcap {
+        let Some(mut w) = self.w.take() else {
+            return Ok(());
+        };
+        w.finish().map_err(|e| RecordError::Mcap {
             path: p.clone(),
             err: e.to_string(),
         })?;
-        let mut inner = self.w.into_inner();
+        let mut inner = w.into_inner();
         inner
             .flush()
-            .map_err(|err| RecordError::Io { path: p, err })?;
-        Ok(self.path)
+            .map_err(|err| RecordError::Io { path: p, err })
     }
 }
 
@@ -391,12 +405,12 @@ impl Observer for Recorder {
     }
 
     fn frame(&mut self, h: &FrameHeader, elements: &[Element]) {
-        if self.frame_interval <= 0.0 || h.time + 1e-12 < self.next_frame {
+        // The same rule as the live frames (a frame offered twice at one time is kept once).
+        if !self.frames_clock.due(h.time, self.dt) {
             return;
         }
         let t0 = std::time::Instant::now();
-        self.next_frame =
-            (h.time / self.frame_interval).floor() * self.frame_interval + self.frame_interval;
+        self.frames_clock.taken(h.time, self.dt);
         let data = encode_frame(h, elements);
         self.frame_bytes += data.len() as u64;
         self.frame_elements += elements.len() as u64;
@@ -426,6 +440,10 @@ impl Observer for Recorder {
         };
         let text = serde_json::to_vec(&r).expect("serialisable");
         self.write(self.controls, a.time, &text);
+    }
+
+    fn finish(&mut self) -> Result<(), String> {
+        self.finalise().map_err(|e| e.to_string())
     }
 
     fn event(&mut self, time: f64, step: u64, what: &str) {
@@ -1010,6 +1028,10 @@ pub fn resim(r: &Recording, sc: &Scenario) -> Result<Resim, String> {
         .collect();
     controls.sort_by_key(|x| x.step);
     let steps = |c: &Component| c.simulation().map_or(0, |s| s.world().steps);
+    // Through the one driver, as `run` and `serve` step: the metrics arrive at a collector.
+    let mut driver = crate::output::Driver::new(0, 0.0);
+    let mut got = crate::output::Collector::default();
+    driver.start(&c, &mut [&mut got]);
     let mut next = 0;
     loop {
         while next < controls.len() && controls[next].step <= steps(&c) {
@@ -1035,7 +1057,10 @@ pub fn resim(r: &Recording, sc: &Scenario) -> Result<Resim, String> {
         }
         let n = until.map_or(1000, |u| u.saturating_sub(steps(&c)).clamp(1, 1000));
         let before = steps(&c);
-        c.do_step(c.time(), n as f64 * dt).map_err(e)?;
+        let now = c.time();
+        driver
+            .advance(&mut c, now, n as f64 * dt, &mut [&mut got])
+            .map_err(e)?;
         if steps(&c) == before && !c.phase().is_none_or(|p| p.is_final()) {
             return Err(format!("re-simulation made no progress at step {before}"));
         }
@@ -1048,7 +1073,9 @@ pub fn resim(r: &Recording, sc: &Scenario) -> Result<Resim, String> {
             }
         }
     }
-    let got: Vec<MetricsRecord> = crate::service::new_metrics(&c, 0, 0)
+    driver.publisher.publish(&c, false, &mut [&mut got]);
+    let got: Vec<MetricsRecord> = got
+        .metrics
         .iter()
         .map(MetricsRecord::from_metrics)
         .collect();

@@ -12,14 +12,17 @@
 //! step and its answer names that step, so a run is reproducible from its recorded controls.
 
 use crate::cosim::{Component, FmiError};
+pub use crate::output::{
+    elements_of, frame_of, latest_metrics, metrics_from, new_metrics, Observer,
+};
 use crate::scenario::Scenario;
-use crate::sim::{Phase, Sample, Simulation};
+use crate::sim::Phase;
 use iceoryx2::prelude::*;
 use scmflow_interface::catalogue::{self, by_value_reference};
 use scmflow_interface::ipc as wire;
 use scmflow_interface::ipc::{
     code, command, event, kind, Answer, Command, Element, FrameHeader, Metrics, StepReply,
-    StepRequest, FRONT_BINS, METRICS_HISTORY,
+    StepRequest, METRICS_HISTORY,
 };
 use std::time::{Duration, Instant};
 
@@ -124,16 +127,62 @@ pub struct ServeOptions {
     pub linger: bool,
 }
 
-/// What a run hands to a recorder (MCAP) as it goes.
-pub trait Observer {
-    /// Metrics were published.
-    fn metrics(&mut self, m: &Metrics);
-    /// A frame was published.
-    fn frame(&mut self, h: &FrameHeader, elements: &[Element]);
-    /// A command was answered (`applied`: it changed the run at `answer.step`).
-    fn control(&mut self, c: &Command, a: &Answer);
-    /// A status or event line.
-    fn event(&mut self, time: f64, step: u64, what: &str);
+type FramePub = iceoryx2::port::publisher::Publisher<Ipc, [Element], FrameHeader>;
+type MetricsPub = iceoryx2::port::publisher::Publisher<Ipc, Metrics, ()>;
+
+/// The live service as an observer of a run: metrics and frames published over iceoryx2,
+/// each followed by its event notification.
+struct LiveSink<'a> {
+    frames: &'a FramePub,
+    metrics: &'a MetricsPub,
+    notifier: &'a iceoryx2::port::notifier::Notifier<Ipc>,
+    metrics_published: u64,
+    frames_published: u64,
+    frame_publish_s: f64,
+}
+
+impl Observer for LiveSink<'_> {
+    fn metrics(&mut self, m: &Metrics) {
+        if let Ok(s) = self.metrics.loan_uninit() {
+            if s.write_payload(*m).send().is_ok() {
+                self.metrics_published += 1;
+            }
+        }
+        let _ = self
+            .notifier
+            .notify_with_custom_event_id(EventId::new(event::METRICS));
+    }
+
+    fn frame(&mut self, h: &FrameHeader, elements: &[Element]) {
+        let start = Instant::now();
+        if let Ok(mut s) = self.frames.loan_slice_uninit(elements.len()) {
+            *s.user_header_mut() = *h;
+            let s = s.write_from_slice(elements);
+            if s.send().is_ok() {
+                self.frames_published += 1;
+            }
+        }
+        self.frame_publish_s += start.elapsed().as_secs_f64();
+        let _ = self
+            .notifier
+            .notify_with_custom_event_id(EventId::new(event::FRAME));
+    }
+
+    fn control(&mut self, _: &Command, _: &Answer) {}
+
+    fn event(&mut self, _: f64, _: u64, _: &str) {}
+}
+
+/// The observers of a served run: the live service, then the recorder if there is one.
+fn observers<'a>(
+    live: &'a mut LiveSink<'_>,
+    extra: &'a mut Option<&mut dyn Observer>,
+) -> Vec<&'a mut dyn Observer> {
+    let mut v: Vec<&'a mut dyn Observer> = vec![live];
+    if let Some(o) = extra.as_deref_mut() {
+        v.push(o);
+    }
+    v
 }
 
 /// Summary of a served run.
@@ -358,91 +407,6 @@ fn open(node: &Node<Ipc>, instance: &str) -> Result<Services, ServiceError> {
         lockstep,
         events,
     })
-}
-
-/// A metrics payload from one sample of a run: a function of the sample alone, so a live
-/// run, its recording, a replay and a re-simulation agree whatever their stepping chunks.
-pub fn metrics_from(sim: &Simulation, s: &Sample, run_id: u64) -> Metrics {
-    let mut radii = [0.0; FRONT_BINS];
-    for (k, r) in radii.iter_mut().enumerate() {
-        *r = crate::cosim::resample(&s.front_radii, k);
-    }
-    Metrics {
-        run_id,
-        step: s.step,
-        time: s.t,
-        phase: s.phase as i32,
-        test_ended: s.phase.is_final() as u32,
-        elements: s.elements as u64,
-        d1: s.d1,
-        d2: s.d2,
-        gamma_m: s.gamma_m,
-        front_radius: s.front_radius,
-        front_speed: s.front_speed,
-        discharged_mass: s.discharged_mass,
-        funnel_time: s.funnel_time.unwrap_or(0.0),
-        r_m: s.funnel_time.map_or(0.0, |t| 10.0 / t),
-        kinetic_energy: s.kinetic_energy,
-        mould_load: sim.mould_load(s),
-        plate_load: sim.plate_load(s),
-        max_overlap_ratio: s.max_overlap_ratio,
-        lift_speed: s.inputs[0],
-        gate_opening: s.inputs[1],
-        f_s: s.inputs[2],
-        h: s.inputs[3],
-        front_radii: radii,
-    }
-}
-
-/// Metrics of the newest sample (zeros before the first).
-pub fn latest_metrics(c: &Component, run_id: u64) -> Metrics {
-    let n = c.simulation().map_or(0, |s| s.samples().len());
-    new_metrics(c, n.saturating_sub(1), run_id)
-        .pop()
-        .unwrap_or_default()
-}
-
-/// Metrics for every sample after the first `from` of `c`'s run.
-pub fn new_metrics(c: &Component, from: usize, run_id: u64) -> Vec<Metrics> {
-    c.simulation().map_or(Vec::new(), |sim| {
-        sim.samples()
-            .iter()
-            .skip(from)
-            .map(|s| metrics_from(sim, s, run_id))
-            .collect()
-    })
-}
-
-/// Fill `out` with the elements of `w` (single precision, as a viewer takes them).
-pub fn elements_of(w: &crate::model::World, out: &mut Vec<Element>) {
-    out.clear();
-    out.extend(w.bodies().iter().zip(w.ids()).map(|(b, id)| Element {
-        pos: [b.pos.x as f32, b.pos.y as f32, b.pos.z as f32],
-        vel: [b.vel.x as f32, b.vel.y as f32, b.vel.z as f32],
-        id: *id,
-        speed: b.vel.norm() as f32,
-    }));
-}
-
-/// Fill `out` with the elements of the current state and return the frame's header.
-pub fn frame_of(c: &Component, run_id: u64, out: &mut Vec<Element>) -> FrameHeader {
-    out.clear();
-    let Some(sim) = c.simulation() else {
-        return FrameHeader {
-            run_id,
-            ..Default::default()
-        };
-    };
-    elements_of(sim.world(), out);
-    FrameHeader {
-        run_id,
-        step: sim.world().steps,
-        time: sim.time(),
-        count: out.len() as u64,
-        radius: sim.world().radius(),
-        quarter: sim.is_quarter() as u32,
-        phase: sim.phase() as i32,
-    }
 }
 
 /// The engine's control state.
@@ -704,55 +668,24 @@ pub fn serve(
         until_time: None,
         shutdown: false,
     };
-    let mut buf = Vec::with_capacity(n);
-    let mut next_frame = 0.0;
-    let mut published_samples = 0usize;
     let mut last_phase = c.phase();
     let wall0 = Instant::now();
     let mut paused_wall = Duration::ZERO;
     let dt = c.simulation().map_or(1e-5, |s| s.world().dt());
     let mut step_wall = 0.0f64;
 
-    // Publish metrics for every new sample, and a frame when one is due.
-    let mut publish = |c: &Component,
-                       sum: &mut ServeSummary,
-                       force_frame: bool,
-                       observer: &mut Option<&mut dyn Observer>| {
-        let samples = c.simulation().map_or(0, |s| s.samples().len());
-        if samples > published_samples {
-            for m in new_metrics(c, published_samples, run_id) {
-                if let Ok(s) = metrics_pub.loan_uninit() {
-                    if s.write_payload(m).send().is_ok() {
-                        sum.metrics_published += 1;
-                    }
-                }
-                if let Some(ob) = observer.as_deref_mut() {
-                    ob.metrics(&m);
-                }
-            }
-            published_samples = samples;
-            notify(event::METRICS);
-        }
-        let t = c.simulation().map_or(0.0, |s| s.time());
-        if o.frame_interval > 0.0 && (t + 0.5 * dt >= next_frame || force_frame) {
-            let start = Instant::now();
-            next_frame = (t / o.frame_interval).floor() * o.frame_interval + o.frame_interval;
-            let h = frame_of(c, run_id, &mut buf);
-            if let Ok(mut s) = frame_pub.loan_slice_uninit(buf.len()) {
-                *s.user_header_mut() = h;
-                let s = s.write_from_slice(&buf);
-                if s.send().is_ok() {
-                    sum.frames_published += 1;
-                }
-            }
-            sum.frame_publish_s += start.elapsed().as_secs_f64();
-            if let Some(ob) = observer.as_deref_mut() {
-                ob.frame(&h, &buf);
-            }
-            notify(event::FRAME);
-        }
+    // The live service is one observer of the run, the recorder (if any) the other; the
+    // driver steps the component and hands both what is new (`crate::output`).
+    let mut live = LiveSink {
+        frames: &frame_pub,
+        metrics: &metrics_pub,
+        notifier: &notifier,
+        metrics_published: 0,
+        frames_published: 0,
+        frame_publish_s: 0.0,
     };
-    publish(&c, &mut sum, true, &mut observer);
+    let mut driver = crate::output::Driver::new(run_id, o.frame_interval);
+    driver.start(&c, &mut observers(&mut live, &mut observer));
     if let Some(ob) = observer.as_deref_mut() {
         ob.event(
             0.0,
@@ -807,7 +740,14 @@ pub fn serve(
                 };
                 let step = set.and_then(|_| {
                     if r.size > 0.0 || r.size.is_nan() {
-                        c.do_step(r.current, r.size).map(Some)
+                        driver
+                            .advance(
+                                &mut c,
+                                r.current,
+                                r.size,
+                                &mut observers(&mut live, &mut observer),
+                            )
+                            .map(Some)
                     } else {
                         Ok(None)
                     }
@@ -850,7 +790,6 @@ pub fn serve(
                     }
                 }
                 let _ = req.send_copy(reply);
-                publish(&c, &mut sum, false, &mut observer);
             }
         } else if !ctl.paused && !ended {
             let t0 = Instant::now();
@@ -867,7 +806,8 @@ pub fn serve(
             }
             if size > 0.25 * dt {
                 let before = c.simulation().map_or(0, |s| s.world().steps);
-                c.do_step(c.time(), size)?;
+                let now = c.time();
+                driver.advance(&mut c, now, size, &mut observers(&mut live, &mut observer))?;
                 stepped = true;
                 let done = c.simulation().map_or(0, |s| s.world().steps) - before;
                 if done > 0 {
@@ -883,7 +823,6 @@ pub fn serve(
                 ctl.until_step = None;
                 ctl.until_time = None;
             }
-            publish(&c, &mut sum, false, &mut observer);
             if o.pace == Pace::Realtime {
                 let wall = wall0.elapsed().saturating_sub(paused_wall).as_secs_f64();
                 let ahead = c.time() - wall;
@@ -903,7 +842,9 @@ pub fn serve(
                 );
             }
             if c.phase().is_some_and(|p| p.is_final()) {
-                publish(&c, &mut sum, true, &mut observer);
+                driver
+                    .publisher
+                    .publish(&c, true, &mut observers(&mut live, &mut observer));
                 notify(event::ENDED);
             }
         }
@@ -929,6 +870,9 @@ pub fn serve(
     }
     sum.steps = c.simulation().map_or(0, |s| s.world().steps);
     sum.time = c.time();
+    sum.metrics_published = live.metrics_published;
+    sum.frames_published = live.frames_published;
+    sum.frame_publish_s = live.frame_publish_s;
     Ok(sum)
 }
 
