@@ -199,8 +199,8 @@ pub fn resim(a: ResimArgs) -> anyhow::Result<ExitCode> {
         "{} holds no readable metric sample: nothing to compare",
         a.file.display()
     );
-    let sc = r.scenario().map_err(anyhow::Error::msg)?;
-    let v = scmflow::record::resim(&r, &sc).map_err(anyhow::Error::msg)?;
+    let sc = r.scenario()?;
+    let v = scmflow::record::resim(&r, &sc)?;
     if a.json {
         println!("{}", serde_json::to_string(&v)?);
     } else if v.reproduced {

@@ -125,7 +125,7 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
             );
         }
     }
-    Driver::finish(&mut observers).map_err(anyhow::Error::msg)?;
+    Driver::finish(&mut observers).map_err(|e| anyhow::anyhow!(e))?;
     drop(observers);
     let sim = comp.simulation().expect("stepping");
     if let Some(dir) = &a.out {

@@ -227,13 +227,12 @@ impl LabData {
     /// Read and validate `path`.
     pub fn load(path: &Path) -> Result<Self, LabError> {
         let origin = path.display().to_string();
-        let text =
-            crate::scenario::read_bounded(path, MAX_LAB_BYTES, "lab file").map_err(|what| {
-                LabError {
-                    origin: origin.clone(),
-                    what,
-                }
-            })?;
+        let text = crate::scenario::read_bounded(path, MAX_LAB_BYTES, "lab file").map_err(|e| {
+            LabError {
+                origin: origin.clone(),
+                what: e.to_string(),
+            }
+        })?;
         Self::parse(path, &text)
     }
 

@@ -27,10 +27,13 @@ pub trait Observer {
     /// A status or event line.
     fn event(&mut self, time: f64, step: u64, what: &str);
     /// After the last step (a recorder finalises its file here).
-    fn finish(&mut self) -> Result<(), String> {
+    fn finish(&mut self) -> Result<(), OutputError> {
         Ok(())
     }
 }
+
+/// An observer's failure, with its source kept (a recorder's I/O or MCAP error).
+pub type OutputError = Box<dyn std::error::Error + Send + Sync>;
 
 /// A metrics payload from one sample of a run: a function of the sample alone, so a live
 /// run, its recording, a replay and a re-simulation agree whatever their stepping chunks.
@@ -238,7 +241,7 @@ impl Driver {
     }
 
     /// After the last step: `finish` on every observer; the first error is returned.
-    pub fn finish(observers: &mut [&mut dyn Observer]) -> Result<(), String> {
+    pub fn finish(observers: &mut [&mut dyn Observer]) -> Result<(), OutputError> {
         let mut first = Ok(());
         for o in observers.iter_mut() {
             let r = o.finish();

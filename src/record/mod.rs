@@ -55,6 +55,41 @@ pub enum RecordError {
         /// Why.
         why: String,
     },
+    /// The recording has no scenario metadata.
+    #[error("the recording has no scenario")]
+    NoScenario,
+    /// The recorded scenario does not load (a damaged or an older, now invalid scenario).
+    #[error("the recorded scenario: {0}")]
+    Scenario(#[from] crate::scenario::ScenarioError),
+}
+
+/// Why a re-simulation could not be carried out (a negative verdict is not an error: it is
+/// [`Resim::reproduced`] false).
+#[derive(Debug, thiserror::Error)]
+pub enum ResimError {
+    /// Nothing to compare.
+    #[error("the recording holds no readable metric sample: nothing to compare")]
+    NoSamples,
+    /// The component refused a call.
+    #[error(transparent)]
+    Component(#[from] crate::cosim::FmiError),
+    /// A recorded set of a variable the catalogue does not know.
+    #[error("recorded set of an unknown variable (value reference {0})")]
+    UnknownVariable(u32),
+    /// A recorded set of a variable that is not a Float64 input.
+    #[error("recorded set of {0}, which is not a Float64 input")]
+    NotSettable(&'static str),
+    /// A chunk of stepping took no step.
+    #[error("re-simulation made no progress at step {0}")]
+    NoProgress(u64),
+    /// Stepping went past the step of a control or of the last sample.
+    #[error("stepping passed step {target} of a control or the last sample (at {at})")]
+    Passed {
+        /// The step to stop at.
+        target: u64,
+        /// The step reached.
+        at: u64,
+    },
 }
 
 fn ns(t: f64) -> u64 {
@@ -65,6 +100,34 @@ fn ns(t: f64) -> u64 {
 /// 6.1, docs/recordings.md).
 pub const FRAME_BYTES_PER_ELEMENT: u64 = 8;
 
+/// Why frames cannot be recorded as asked.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum FrameError {
+    /// Not a time.
+    #[error("the frame interval must be a non-negative number of seconds, got {0}")]
+    NotATime(f64),
+    /// Shorter than one step.
+    #[error("the frame interval {interval:e} s is shorter than the time step {dt:.4e} s; record at most one frame a step (or 0 for none)")]
+    BelowStep {
+        /// The interval asked for \[s\].
+        interval: f64,
+        /// The time step \[s\].
+        dt: f64,
+    },
+    /// More than the disk holds.
+    #[error("≈ {frames} frames of ≈ {elements} elements need ≈ {} on disk, and {} is free there; record frames less often (--frame-interval) or elsewhere", crate::scenario::human_bytes(*.need), crate::scenario::human_bytes(*.free))]
+    Disk {
+        /// Frames to record.
+        frames: u64,
+        /// Elements per frame (estimated).
+        elements: u64,
+        /// Bytes needed (estimated).
+        need: u64,
+        /// Bytes free.
+        free: u64,
+    },
+}
+
 /// Check a frame interval before recording: 0 (no frames) or at least one time step, and the
 /// frames' estimated size (elements × frames × [`FRAME_BYTES_PER_ELEMENT`]) within the free
 /// space of the file's disk. The message states the estimate.
@@ -73,7 +136,7 @@ pub fn check_frame_budget(
     cfg: &crate::scenario::ScenarioConfig,
     frame_interval: f64,
     until: Option<f64>,
-) -> Result<(), String> {
+) -> Result<(), FrameError> {
     check_frame_interval(cfg, frame_interval)?;
     if frame_interval == 0.0 {
         return Ok(());
@@ -85,13 +148,12 @@ pub fn check_frame_budget(
     let bytes = frames * cfg.estimate().elements as f64 * FRAME_BYTES_PER_ELEMENT as f64;
     if let Some(free) = free_space(path) {
         if bytes > free as f64 {
-            return Err(format!(
-                "≈ {frames:.0} frames of ≈ {} elements need ≈ {} on disk, and {} is free there; \
-                 record frames less often (--frame-interval) or elsewhere",
-                cfg.estimate().elements,
-                crate::scenario::human_bytes(bytes as u64),
-                crate::scenario::human_bytes(free)
-            ));
+            return Err(FrameError::Disk {
+                frames: frames as u64,
+                elements: cfg.estimate().elements,
+                need: bytes as u64,
+                free,
+            });
         }
     }
     Ok(())
@@ -101,18 +163,16 @@ pub fn check_frame_budget(
 pub fn check_frame_interval(
     cfg: &crate::scenario::ScenarioConfig,
     frame_interval: f64,
-) -> Result<(), String> {
+) -> Result<(), FrameError> {
     if !(frame_interval.is_finite() && frame_interval >= 0.0) {
-        return Err(format!(
-            "the frame interval must be a non-negative number of seconds, got {frame_interval}"
-        ));
+        return Err(FrameError::NotATime(frame_interval));
     }
     let dt = cfg.time_step();
     if frame_interval > 0.0 && frame_interval < dt {
-        return Err(format!(
-            "the frame interval {frame_interval:e} s is shorter than the time step {dt:.4e} s; \
-             record at most one frame a step (or 0 for none)"
-        ));
+        return Err(FrameError::BelowStep {
+            interval: frame_interval,
+            dt,
+        });
     }
     Ok(())
 }
@@ -170,10 +230,10 @@ impl Recorder {
         until: Option<f64>,
     ) -> Result<Self, RecordError> {
         let p = path.display().to_string();
-        check_frame_budget(path, sc.config(), frame_interval, until).map_err(|why| {
+        check_frame_budget(path, sc.config(), frame_interval, until).map_err(|e| {
             RecordError::Bad {
                 path: p.clone(),
-                why,
+                why: e.to_string(),
             }
         })?;
         let io = |err| RecordError::Io {
@@ -442,8 +502,8 @@ impl Observer for Recorder {
         self.write(self.controls, a.time, &text);
     }
 
-    fn finish(&mut self) -> Result<(), String> {
-        self.finalise().map_err(|e| e.to_string())
+    fn finish(&mut self) -> Result<(), crate::output::OutputError> {
+        Ok(self.finalise()?)
     }
 
     fn event(&mut self, time: f64, step: u64, what: &str) {
@@ -914,12 +974,12 @@ impl Recording {
     }
 
     /// The recorded scenario.
-    pub fn scenario(&self) -> Result<Scenario, String> {
+    pub fn scenario(&self) -> Result<Scenario, RecordError> {
         let text = self
             .metadata
             .get("scenario")
-            .ok_or("the recording has no scenario")?;
-        Scenario::from_toml("recording", text).map_err(|e| e.to_string())
+            .ok_or(RecordError::NoScenario)?;
+        Ok(Scenario::from_toml("recording", text)?)
     }
 
     /// The recorded stop time.
@@ -950,10 +1010,7 @@ pub fn recover_bytes(name: &str, buf: &[u8], output: &Path) -> Result<Recording,
                 .into(),
         });
     }
-    let sc = r.scenario().map_err(|why| RecordError::Bad {
-        path: name.to_string(),
-        why,
-    })?;
+    let sc = r.scenario()?;
     let fi = r
         .metadata
         .get("frame_interval")
@@ -1007,19 +1064,15 @@ pub struct Resim {
 /// sample with the re-simulated one of the same step, bit for bit. Samples lost to damage are
 /// not compared (the others still are); a recording without samples is an error. A run that
 /// did not end its test is re-simulated to its last recorded sample only.
-pub fn resim(r: &Recording, sc: &Scenario) -> Result<Resim, String> {
+pub fn resim(r: &Recording, sc: &Scenario) -> Result<Resim, ResimError> {
     use crate::cosim::Component;
     use scmflow_interface::catalogue::VariableType;
-    let last = r
-        .metrics
-        .last()
-        .ok_or("the recording holds no readable metric sample: nothing to compare")?;
+    let last = r.metrics.last().ok_or(ResimError::NoSamples)?;
     let interrupted = !r.metrics.iter().any(|m| m.test_ended);
     let stop_step = interrupted.then_some(last.step);
     let mut c = Component::new(sc);
-    let e = |e: crate::cosim::FmiError| e.to_string();
-    c.enter_initialization_mode(0.0, r.until()).map_err(e)?;
-    c.exit_initialization_mode().map_err(e)?;
+    c.enter_initialization_mode(0.0, r.until())?;
+    c.exit_initialization_mode()?;
     let dt = c.simulation().map(|s| s.world().dt()).unwrap_or(1e-5);
     let mut controls: Vec<&ControlRecord> = r
         .controls
@@ -1037,12 +1090,12 @@ pub fn resim(r: &Recording, sc: &Scenario) -> Result<Resim, String> {
         while next < controls.len() && controls[next].step <= steps(&c) {
             let x = controls[next];
             if x.kind == command::SET {
-                let v = catalogue::by_value_reference(x.vr)
-                    .ok_or_else(|| format!("recorded set of an unknown variable (vr {})", x.vr))?;
+                let v =
+                    catalogue::by_value_reference(x.vr).ok_or(ResimError::UnknownVariable(x.vr))?;
                 if v.kind != VariableType::Float64 {
-                    return Err(format!("recorded set of {}", v.name));
+                    return Err(ResimError::NotSettable(v.name));
                 }
-                c.set_float64(&[x.vr], &[x.value]).map_err(e)?;
+                c.set_float64(&[x.vr], &[x.value])?;
             } else if let Some(s) = c.simulation_mut() {
                 s.stop();
             }
@@ -1058,18 +1111,16 @@ pub fn resim(r: &Recording, sc: &Scenario) -> Result<Resim, String> {
         let n = until.map_or(1000, |u| u.saturating_sub(steps(&c)).clamp(1, 1000));
         let before = steps(&c);
         let now = c.time();
-        driver
-            .advance(&mut c, now, n as f64 * dt, &mut [&mut got])
-            .map_err(e)?;
+        driver.advance(&mut c, now, n as f64 * dt, &mut [&mut got])?;
         if steps(&c) == before && !c.phase().is_none_or(|p| p.is_final()) {
-            return Err(format!("re-simulation made no progress at step {before}"));
+            return Err(ResimError::NoProgress(before));
         }
         if let Some(u) = until {
             if steps(&c) > u {
-                return Err(format!(
-                    "stepping passed step {u} of a control or the last sample (at {})",
-                    steps(&c)
-                ));
+                return Err(ResimError::Passed {
+                    target: u,
+                    at: steps(&c),
+                });
             }
         }
     }

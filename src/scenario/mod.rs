@@ -33,9 +33,12 @@ pub enum ScenarioError {
         /// The field and its value (in the message, so not also a `source()`).
         error: ConfigError,
     },
-    /// An unknown built-in name or unreadable file.
+    /// An unknown built-in name.
     #[error("{0}")]
     NotFound(String),
+    /// A scenario file that cannot be read (or is too large to be one).
+    #[error(transparent)]
+    Read(#[from] ReadError),
     /// A malformed `--set KEY=VALUE`.
     #[error("--set {0}")]
     BadSet(String),
@@ -127,8 +130,7 @@ impl Scenario {
         }
         let p = Path::new(name_or_path);
         if p.exists() {
-            let text = read_bounded(p, MAX_SCENARIO_BYTES, "scenario file")
-                .map_err(ScenarioError::NotFound)?;
+            let text = read_bounded(p, MAX_SCENARIO_BYTES, "scenario file")?;
             return Self::from_toml(name_or_path, &text);
         }
         Self::builtin(name_or_path).map_err(|_| {

@@ -223,25 +223,63 @@ pub fn human_bytes(b: u64) -> String {
     }
 }
 
+/// Why a bounded read failed.
+#[derive(Debug, thiserror::Error)]
+pub enum ReadError {
+    /// The file cannot be opened or read.
+    #[error("cannot read {what} `{path}`: {source}")]
+    Io {
+        /// What the file is ("scenario file").
+        what: String,
+        /// The path.
+        path: String,
+        /// The I/O error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// The file is larger than the limit (or endless, as `/dev/zero`).
+    #[error("{what} `{path}` is larger than {} (is it the right file?)", human_bytes(*.limit))]
+    TooLarge {
+        /// What the file is.
+        what: String,
+        /// The path.
+        path: String,
+        /// The limit \[bytes\].
+        limit: u64,
+    },
+    /// The file is not UTF-8 text.
+    #[error("{what} `{path}` is not UTF-8 text: {source}")]
+    NotText {
+        /// What the file is.
+        what: String,
+        /// The path.
+        path: String,
+        /// Where the decoding failed.
+        #[source]
+        source: std::string::FromUtf8Error,
+    },
+}
+
 /// Read a text file of at most `limit` bytes; a larger one (or `/dev/zero`) is refused without
 /// reading past the limit. `what` names the file in the message ("scenario file").
-pub fn read_bounded(path: &std::path::Path, limit: u64, what: &str) -> Result<String, String> {
+pub fn read_bounded(path: &std::path::Path, limit: u64, what: &str) -> Result<String, ReadError> {
     use std::io::Read;
-    let f = std::fs::File::open(path)
-        .map_err(|e| format!("cannot read {what} `{}`: {e}", path.display()))?;
+    let shown = || (what.to_string(), path.display().to_string());
+    let io = |source| {
+        let (what, path) = shown();
+        ReadError::Io { what, path, source }
+    };
+    let f = std::fs::File::open(path).map_err(io)?;
     let mut buf = Vec::new();
-    f.take(limit + 1)
-        .read_to_end(&mut buf)
-        .map_err(|e| format!("cannot read {what} `{}`: {e}", path.display()))?;
+    f.take(limit + 1).read_to_end(&mut buf).map_err(io)?;
     if buf.len() as u64 > limit {
-        return Err(format!(
-            "{what} `{}` is larger than {} (is it the right file?)",
-            path.display(),
-            human_bytes(limit)
-        ));
+        let (what, path) = shown();
+        return Err(ReadError::TooLarge { what, path, limit });
     }
-    String::from_utf8(buf)
-        .map_err(|e| format!("{what} `{}` is not UTF-8 text: {e}", path.display()))
+    String::from_utf8(buf).map_err(|source| {
+        let (what, path) = shown();
+        ReadError::NotText { what, path, source }
+    })
 }
 
 #[cfg(test)]
@@ -281,6 +319,6 @@ mod tests {
     #[test]
     fn bounded_read_refuses_dev_zero() {
         let e = read_bounded(std::path::Path::new("/dev/zero"), 1000, "scenario file");
-        assert!(e.unwrap_err().contains("larger than"));
+        assert!(matches!(e, Err(ReadError::TooLarge { limit: 1000, .. })));
     }
 }
