@@ -518,6 +518,32 @@ fn resim_compares_the_samples_present_and_fails_without_any() {
     assert!(scmflow::record::resim(&none, &sc).is_err());
 }
 
+/// Start `scmflow <args>` (an engine serving `inst`) and wait until it answers `ctl status`;
+/// an engine that exits or does not answer within 30 s fails the test.
+fn engine_answering(args: &[&str], inst: &str) -> std::process::Child {
+    let mut e = Command::new(BIN)
+        .args(args)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let t0 = Instant::now();
+    loop {
+        let (code, _) = run_limited(
+            &["ctl", "--instance", inst, "--timeout", "1", "status"],
+            Duration::from_secs(20),
+        );
+        if code == 0 {
+            return e;
+        }
+        assert!(
+            t0.elapsed() < Duration::from_secs(30) && e.try_wait().unwrap().is_none(),
+            "`scmflow {}` did not answer",
+            args.join(" ")
+        );
+    }
+}
+
 /// Probe 5: a second engine under a name that a running engine holds is refused, naming the
 /// running one; once that one is shut down (or killed) the name is free again. Probe 9: `ctl`
 /// with no engine exits 1, as docs/live.md says.
@@ -534,27 +560,7 @@ fn one_engine_per_instance_name() {
         "--frame-interval",
         "0",
     ];
-    let mut first = Command::new(BIN)
-        .args(args)
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    // Wait until it answers.
-    let t0 = Instant::now();
-    loop {
-        let (code, _) = run_limited(
-            &["ctl", "--instance", &inst, "--timeout", "1", "status"],
-            Duration::from_secs(20),
-        );
-        if code == 0 {
-            break;
-        }
-        assert!(
-            t0.elapsed() < Duration::from_secs(30),
-            "the engine never answered"
-        );
-    }
+    let mut first = engine_answering(&args, &inst);
     let (code, err) = run_limited(&args, Duration::from_secs(20));
     assert_eq!(code, 2, "{err}");
     assert!(
@@ -564,26 +570,7 @@ fn one_engine_per_instance_name() {
     // Killed without cleaning up: the next engine takes the name over.
     first.kill().unwrap();
     first.wait().unwrap();
-    let mut second = Command::new(BIN)
-        .args(args)
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    let t0 = Instant::now();
-    loop {
-        let (code, _) = run_limited(
-            &["ctl", "--instance", &inst, "--timeout", "1", "status"],
-            Duration::from_secs(20),
-        );
-        if code == 0 {
-            break;
-        }
-        assert!(
-            t0.elapsed() < Duration::from_secs(30) && second.try_wait().unwrap().is_none(),
-            "the restarted engine did not take the name over"
-        );
-    }
+    let mut second = engine_answering(&args, &inst);
     let (code, _) = run_limited(
         &["ctl", "--instance", &inst, "shutdown"],
         Duration::from_secs(20),
