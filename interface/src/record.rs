@@ -250,4 +250,3 @@ pub fn metrics_schema() -> String {
     serde_json::json!({"title": "scmflow.Metrics", "type": "object", "properties": props})
         .to_string()
 }
-

@@ -10,9 +10,9 @@
 use super::{ApparatusConfig, ConfigError, ScenarioConfig, Symmetry};
 use crate::math::Real;
 
-/// Memory of one element including its contacts, as estimated for the limit \[bytes\]. The
-/// engine's hot and cold element data plus ≈ 8 contacts of ≈ 60 bytes and the neighbour list
-/// measure 0.5–0.8 KiB (`scmflow bench`); 1 KiB keeps the estimate on the safe side.
+/// Memory of one element including its contacts, as estimated for the limit \[bytes\].
+/// `scmflow bench` measures 460 bytes an element with its contacts and neighbour list on the
+/// peer problem (case A); 1 KiB keeps the estimate on the safe side for denser packings.
 pub const BYTES_PER_ELEMENT: u64 = 1024;
 
 /// Contacts per element assumed by the estimate (a dense packing has 6–8, the Verlet list
