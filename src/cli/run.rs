@@ -67,10 +67,6 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
     comp.exit_initialization_mode()?;
     let mut bar = Progress::new(a.quiet || a.json);
     let step = sc.config().procedure.output_interval;
-    if let Some(p) = &a.record {
-        scmflow::record::check_frame_budget(p, sc.config(), a.frame_interval, a.until)
-            .map_err(|e| anyhow::anyhow!("--frame-interval: {e}"))?;
-    }
     let mut rec = match &a.record {
         Some(p) => Some(Recorder::create_with(p, &sc, a.frame_interval, a.until)?),
         None => None,

@@ -46,11 +46,12 @@ pub struct ServeArgs {
 pub fn run_serve(a: ServeArgs) -> anyhow::Result<ExitCode> {
     super::set_threads(a.threads)?;
     let sc = super::run::load(&a.scenario, &a.set)?;
-    match &a.record {
-        Some(p) => scmflow::record::check_frame_budget(p, sc.config(), a.frame_interval, a.until),
-        None => scmflow::record::check_frame_interval(sc.config(), a.frame_interval),
+    // The recorder checks the frame budget (interval and disk) itself; without one, the
+    // interval alone.
+    if a.record.is_none() {
+        scmflow::record::check_frame_interval(sc.config(), a.frame_interval)
+            .map_err(|e| anyhow::anyhow!("--frame-interval: {e}"))?;
     }
-    .map_err(|e| anyhow::anyhow!("--frame-interval: {e}"))?;
     let o = ServeOptions {
         instance: a.instance.clone(),
         pace: a.pace,

@@ -145,12 +145,13 @@ pub fn check_frame_budget(
         .unwrap_or(cfg.procedure.max_time)
         .min(cfg.procedure.max_time);
     let frames = (end / frame_interval).ceil() + 1.0;
-    let bytes = frames * cfg.estimate().elements as f64 * FRAME_BYTES_PER_ELEMENT as f64;
+    let elements = cfg.estimate().elements;
+    let bytes = frames * elements as f64 * FRAME_BYTES_PER_ELEMENT as f64;
     if let Some(free) = free_space(path) {
         if bytes > free as f64 {
             return Err(FrameError::Disk {
                 frames: frames as u64,
-                elements: cfg.estimate().elements,
+                elements,
                 need: bytes as u64,
                 free,
             });

@@ -154,9 +154,6 @@ pub struct Simulation {
     thix: Real,
     /// f_s before the thixotropic factor \[Pa\].
     thix_base_fs: Real,
-    /// The levelled fill held no element.
-    #[serde(default)]
-    failed_empty: bool,
     /// Front radius at the last breakdown update \[m\].
     thix_front: Real,
 }
@@ -199,7 +196,6 @@ impl Simulation {
             thix: 1.0,
             thix_base_fs: cfg.material.f_s,
             thix_front: 0.0,
-            failed_empty: false,
             cfg,
         })
     }
@@ -327,8 +323,8 @@ impl Simulation {
         }
         self.drive_walls();
         self.world.step()?;
-        if self.failed_empty || (self.world.is_empty() && !matches!(self.kind, Kind::Funnel { .. }))
-        {
+        let nothing_filled = self.levelled && self.fill_elements == 0;
+        if nothing_filled || (self.world.is_empty() && !matches!(self.kind, Kind::Funnel { .. })) {
             // A run with nothing left to measure must not end as a success with zeros.
             return Err(ModelError::Invalid(format!(
                 "no elements left in the domain at t = {:.4} s ({} removed below, {} at the sides): \
@@ -370,9 +366,6 @@ impl Simulation {
             self.world.retain(|b| b.pos.z <= rim);
         }
         self.fill_elements = self.world.len();
-        if self.fill_elements == 0 {
-            self.failed_empty = true;
-        }
         let m = self.world.element_mass() * self.fill_elements as Real * self.symmetry_factor();
         self.discharge = Discharge::new(
             m,
