@@ -564,6 +564,17 @@ fn one_engine_per_instance_name() {
     let (code, err) = run_limited(&args, Duration::from_secs(20));
     assert_eq!(code, 2, "{err}");
     assert!(
+        !err.contains("scmflow serve: instance"),
+        "banner before the refusal: {err}"
+    );
+    // With --record, the refusal comes before the file is created.
+    let f = tmp("dup.mcap");
+    let mut with_record: Vec<&str> = args.to_vec();
+    with_record.extend(["--record", f.to_str().unwrap()]);
+    let (code, err) = run_limited(&with_record, Duration::from_secs(20));
+    assert_eq!(code, 2, "{err}");
+    assert!(!f.exists(), "the refused engine created its recording");
+    assert!(
         err.contains("already served") && err.contains(&first.id().to_string()),
         "{err}"
     );

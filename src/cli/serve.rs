@@ -60,6 +60,9 @@ pub fn run_serve(a: ServeArgs) -> anyhow::Result<ExitCode> {
         until: a.until,
         linger: a.linger,
     };
+    // Refused before a recording is created: a second engine under a running one's name must
+    // not truncate that engine's file.
+    scmflow::service::ensure_free(&a.instance)?;
     let mut recorder = match &a.record {
         Some(p) => Some(scmflow::record::Recorder::create_with(
             p,

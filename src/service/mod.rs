@@ -286,6 +286,13 @@ fn engine_node(instance: &str) -> Result<Node<Ipc>, ServiceError> {
     Ok(node)
 }
 
+/// Whether `instance` is free for an engine: an error naming the running engine if not. Call
+/// it before anything is done in the engine's name (a recording created, a banner printed);
+/// [`serve`] claims the name atomically all the same.
+pub fn ensure_free(instance: &str) -> Result<(), ServiceError> {
+    engine_node(instance).map(drop)
+}
+
 fn engine_node_name(instance: &str) -> String {
     format!("scmflow-engine/{instance}")
 }
