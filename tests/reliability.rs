@@ -362,21 +362,7 @@ proptest! {
 /// docs/reliability.md.
 #[test]
 fn corrupted_messages_are_never_returned_as_valid() {
-    let f = tmp("orig.mcap");
-    let (code, err) = run_limited(
-        &[
-            "run",
-            "mortar-cone",
-            "--until",
-            "0.6",
-            "--record",
-            f.to_str().unwrap(),
-            "-q",
-        ],
-        Duration::from_secs(120),
-    );
-    assert_eq!(code, 0, "{err}");
-    let good = std::fs::read(&f).unwrap();
+    let good = record_cone("orig.mcap", "0.6", &[]);
     let orig = Recording::parse("orig", &good).unwrap();
     assert!(orig.is_intact());
     let mut x: u64 = 0x9e37_79b9_7f4a_7c15;
@@ -459,6 +445,17 @@ fn corrupted_messages_are_never_returned_as_valid() {
     assert_eq!(subset(&r), 0);
 }
 
+/// The bytes of a `run mortar-cone --until UNTIL --record` recording (with `extra` options).
+fn record_cone(name: &str, until: &str, extra: &[&str]) -> Vec<u8> {
+    let f = tmp(name);
+    let mut args = vec!["run", "mortar-cone", "--until", until, "-q", "--record"];
+    args.push(f.to_str().unwrap());
+    args.extend(extra);
+    let (code, err) = run_limited(&args, Duration::from_secs(120));
+    assert_eq!(code, 0, "{err}");
+    std::fs::read(&f).unwrap()
+}
+
 /// Offset of the `nth` chunk record (opcode 0x06), counting from 0.
 fn find_chunk(buf: &[u8], nth: usize) -> usize {
     let (mut off, mut seen) = (8, 0);
@@ -480,23 +477,7 @@ fn find_chunk(buf: &[u8], nth: usize) -> usize {
 /// samples it holds, re-simulated to its last one only.
 #[test]
 fn resim_compares_the_samples_present_and_fails_without_any() {
-    let f = tmp("resim.mcap");
-    let (code, err) = run_limited(
-        &[
-            "run",
-            "mortar-cone",
-            "--until",
-            "0.3",
-            "--record",
-            f.to_str().unwrap(),
-            "-q",
-            "--frame-interval",
-            "0",
-        ],
-        Duration::from_secs(60),
-    );
-    assert_eq!(code, 0, "{err}");
-    let good = std::fs::read(&f).unwrap();
+    let good = record_cone("resim.mcap", "0.3", &["--frame-interval", "0"]);
     let r = Recording::parse("f", &good).unwrap();
     let sc = r.scenario().unwrap();
     let v = scmflow::record::resim(&r, &sc).unwrap();

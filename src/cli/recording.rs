@@ -194,13 +194,9 @@ pub struct ResimArgs {
 pub fn resim(a: ResimArgs) -> anyhow::Result<ExitCode> {
     let r = Recording::read(&a.file)?;
     warn_damage(&r, &a.file, "comparing the samples that are intact");
-    anyhow::ensure!(
-        !r.metrics.is_empty(),
-        "{} holds no readable metric sample: nothing to compare",
-        a.file.display()
-    );
     let sc = r.scenario()?;
-    let v = scmflow::record::resim(&r, &sc)?;
+    // The library refuses a recording without samples (ResimError::NoSamples).
+    let v = scmflow::record::resim(&r, &sc).with_context(|| format!("{}", a.file.display()))?;
     if a.json {
         println!("{}", serde_json::to_string(&v)?);
     } else if v.reproduced {
