@@ -21,3 +21,31 @@ pub fn short_number(x: Real) -> String {
         format!("{x}")
     }
 }
+
+/// FNV-1a over 64-bit words: a stable, cheap fingerprint (state digests, configuration
+/// names). Not cryptographic.
+#[derive(Clone, Copy, Debug)]
+pub struct Fnv1a(pub u64);
+
+impl Default for Fnv1a {
+    fn default() -> Self {
+        Fnv1a(0xcbf2_9ce4_8422_2325)
+    }
+}
+
+impl Fnv1a {
+    /// Mix in the bytes of one word.
+    #[inline]
+    pub fn word(&mut self, w: u64) {
+        for b in w.to_le_bytes() {
+            self.0 = (self.0 ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3);
+        }
+    }
+    /// Mix in the exact bits of a vector's components.
+    #[inline]
+    pub fn vector(&mut self, v: &Vector) {
+        for x in v.iter() {
+            self.word(x.to_bits());
+        }
+    }
+}

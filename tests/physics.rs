@@ -443,3 +443,49 @@ fn periodic_boundaries_act_through_the_nearest_image() {
         .to_string();
     assert!(e.contains("periodic") && e.contains("x"), "{e}");
 }
+
+/// The neighbour search finds exactly the pairs of a brute-force O(n²) search: every pair
+/// whose centres are closer than the cut-off 2r + skin, each once, in clouds that are dense in
+/// one place and sparse in another (runs of empty cells, elements at the grid's edges), after
+/// elements have moved and the list was rebuilt again.
+#[test]
+fn neighbour_list_equals_brute_force() {
+    use scmflow::apparatus::filling::Rng;
+    let r = 0.0025;
+    for seed in 1..=3u64 {
+        let mut w = world(10.0, 0.5, vec![]);
+        let cut = 2.0 * r + w.params().skin;
+        let mut rng = Rng::new(seed);
+        let mut pts = Vec::new();
+        // A dense core and a sparse halo, 1,500 elements.
+        for k in 0..1500 {
+            let size = if k < 1000 { 0.04 } else { 0.3 };
+            pts.push(Vector::new(
+                size * (rng.uniform() - 0.5),
+                size * (rng.uniform() - 0.5),
+                0.5 * size * rng.uniform(),
+            ));
+        }
+        w.add_elements(&pts);
+        for round in 0..2 {
+            w.rebuild_now();
+            let b = w.bodies();
+            let mut brute = Vec::new();
+            for i in 0..b.len() {
+                for j in i + 1..b.len() {
+                    if (b[j].pos - b[i].pos).norm() < cut {
+                        brute.push((i, j));
+                    }
+                }
+            }
+            let mut found: Vec<(usize, usize)> = w.candidate_pairs().collect();
+            found.sort_unstable();
+            assert_eq!(found, brute, "seed {seed}, round {round}");
+            // Move every element a little before the next rebuild.
+            for body in w.bodies_mut() {
+                body.pos.x += 0.004 * (rng.uniform() - 0.5);
+                body.pos.z += 0.004 * (rng.uniform() - 0.5);
+            }
+        }
+    }
+}

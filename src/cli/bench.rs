@@ -140,8 +140,13 @@ struct Case {
     bytes_per_element: f64,
     pairs_per_element: f64,
     rebuilds: u64,
-    stage_fraction: [f64; 4],
+    /// Share of the loop's time per stage: integrate, rebuild, pairs, elements, checks.
+    stage_fraction: [f64; 5],
+    /// Nanoseconds per particle-step per stage, in the same order.
+    stage_ns: [f64; 5],
     peak_rss_bytes: u64,
+    /// Fingerprint of the final state (`World::state_digest`): equal for every thread count.
+    state_digest: String,
     kinetic_energy_j: f64,
     runout_m: f64,
 }
@@ -198,15 +203,15 @@ fn one(name: &str, counts: [u32; 3], steps: u64, threads: usize) -> anyhow::Resu
             rebuilds: w.rebuilds,
             stage_fraction: {
                 let t = w.stage_times;
-                let sum = t.integrate_s + t.rebuild_s + t.pairs_s + t.elements_s;
-                [
-                    t.integrate_s / sum,
-                    t.rebuild_s / sum,
-                    t.pairs_s / sum,
-                    t.elements_s / sum,
-                ]
+                t.named().map(|(_, s)| s / t.total())
+            },
+            stage_ns: {
+                let t = w.stage_times;
+                let per = 1e9 / (n as f64 * (steps - 1) as f64);
+                t.named().map(|(_, s)| s * per)
             },
             peak_rss_bytes: peak_rss(),
+            state_digest: format!("{:016x}", w.state_digest()),
             kinetic_energy_j: w.kinetic_energy,
             runout_m: runout,
         })
@@ -243,7 +248,7 @@ pub fn bench(a: BenchArgs) -> anyhow::Result<ExitCode> {
                 if !a.json {
                     eprintln!(
                         "  {} threads={} elements={} steps={}: {:.2} M particle-steps/s ({:.0} ns each), {:.0} B/element; \
-                         stages integrate/rebuild/pairs/elements {:.2}/{:.2}/{:.2}/{:.2}",
+                         ns per particle-step integrate/rebuild/pairs/elements/checks {:.1}/{:.1}/{:.1}/{:.1}/{:.1}; digest {}",
                         r.name,
                         r.threads,
                         r.elements,
@@ -251,10 +256,12 @@ pub fn bench(a: BenchArgs) -> anyhow::Result<ExitCode> {
                         r.particle_steps_per_s / 1e6,
                         r.ns_per_particle_step,
                         r.bytes_per_element,
-                        r.stage_fraction[0],
-                        r.stage_fraction[1],
-                        r.stage_fraction[2],
-                        r.stage_fraction[3]
+                        r.stage_ns[0],
+                        r.stage_ns[1],
+                        r.stage_ns[2],
+                        r.stage_ns[3],
+                        r.stage_ns[4],
+                        r.state_digest
                     );
                 }
                 runs.push(r);

@@ -28,6 +28,216 @@ fn neighbour_cell(c: u64, d: i64, n: u64, periodic: bool) -> Option<u64> {
     (0..n as i64).contains(&v).then_some(v as u64)
 }
 
+/// The cell grid of one rebuild: cells of edge `edge` (the cut-off, or on a periodic axis the
+/// period split into whole cells) from the corner `lo`, `dims` cells per axis; a cell's key is
+/// `x + nx (y + ny z)`, and elements sorted by key make each x-run of cells one index range.
+struct Grid {
+    lo: Vector,
+    edge: Vector,
+    dims: nalgebra::Vector3<u64>,
+    period: [Real; 2],
+}
+
+/// The nine (dy, dz) offsets of the x-runs of neighbour cells, in search order.
+const RUNS: [(i64, i64); 9] = [
+    (-1, -1),
+    (0, -1),
+    (1, -1),
+    (-1, 0),
+    (0, 0),
+    (1, 0),
+    (-1, 1),
+    (0, 1),
+    (1, 1),
+];
+
+impl Grid {
+    #[inline]
+    fn cell_of(&self, p: &Vector) -> (u64, u64, u64) {
+        let c = (p - self.lo).component_div(&self.edge);
+        (
+            (c.x.max(0.0) as u64).min(self.dims.x - 1),
+            (c.y.max(0.0) as u64).min(self.dims.y - 1),
+            (c.z.max(0.0) as u64).min(self.dims.z - 1),
+        )
+    }
+
+    #[inline]
+    fn key_of(&self, c: (u64, u64, u64)) -> u64 {
+        c.0 + self.dims.x * (c.1 + self.dims.y * c.2)
+    }
+
+    /// The keys bounding the x-run `(dy, dz)` around cell `c` (first and last cell, both
+    /// inclusive), or None when the run lies outside the grid.
+    #[inline]
+    fn run(&self, c: (u64, u64, u64), dy: i64, dz: i64) -> Option<(u64, u64)> {
+        let y = c.1 as i64 + dy;
+        let z = c.2 as i64 + dz;
+        if y < 0 || y >= self.dims.y as i64 || z < 0 || z >= self.dims.z as i64 {
+            return None;
+        }
+        let (y, z) = (y as u64, z as u64);
+        let x0 = c.0.saturating_sub(1);
+        let x1 = (c.0 + 1).min(self.dims.x - 1);
+        Some((self.key_of((x0, y, z)), self.key_of((x1, y, z))))
+    }
+
+    /// Candidates j > i of element i on a periodic grid: nine (x, y) cells with wrap-around
+    /// per z layer, each its own key range found by binary search, at the nearest image.
+    fn periodic_candidates(
+        &self,
+        keys: &[u64],
+        bodies: &[Body],
+        i: usize,
+        cut2: Real,
+        cand: &mut Vec<u32>,
+    ) {
+        let pi = bodies[i].pos;
+        let (cx, cy, cz) = self.cell_of(&pi);
+        let (nx, ny) = (self.dims.x, self.dims.y);
+        for dz in -1i64..=1 {
+            let z = cz as i64 + dz;
+            if z < 0 || z >= self.dims.z as i64 {
+                continue;
+            }
+            for dy in -1i64..=1 {
+                let Some(y) = neighbour_cell(cy, dy, ny, self.period[1] > 0.0) else {
+                    continue;
+                };
+                for dx in -1i64..=1 {
+                    let Some(x) = neighbour_cell(cx, dx, nx, self.period[0] > 0.0) else {
+                        continue;
+                    };
+                    let key = self.key_of((x, y, z as u64));
+                    let s = keys.partition_point(|&k| k < key);
+                    let e = keys.partition_point(|&k| k <= key);
+                    let from = s.max(i + 1);
+                    for (k, bj) in bodies[from..e.max(from)].iter().enumerate() {
+                        if nearest_image(bj.pos - pi, &self.period).norm_squared() < cut2 {
+                            cand.push((from + k) as u32);
+                        }
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// Cursors over the sorted keys for the nine x-runs around the current element's cell.
+///
+/// Elements are visited in key order, and the bounds of each run only grow with the key of
+/// the cell they surround (the run's offset is fixed and the x-clamp at the grid's edge is
+/// monotone), so each cursor only moves forward: a block pays one binary search per cursor
+/// at its first element and then O(1) amortised per element, where a binary search per run
+/// and element cost ~18 searches of log₂ n steps each.
+struct Runs {
+    start: [usize; 9],
+    end: [usize; 9],
+}
+
+impl Runs {
+    /// Cursors at or before every bound of the runs around the block's first element (at `p0`).
+    fn new(grid: &Grid, keys: &[u64], p0: &Vector) -> Runs {
+        let c = grid.cell_of(p0);
+        let key = grid.key_of(c) as i64;
+        let (nx, ny) = (grid.dims.x as i64, grid.dims.y as i64);
+        let mut r = Runs {
+            start: [0; 9],
+            end: [0; 9],
+        };
+        for (slot, &(dy, dz)) in RUNS.iter().enumerate() {
+            // A lower bound of this run's first key for this and every later element, valid
+            // even when the run lies outside the grid here (the key arithmetic is linear).
+            let lower = (key + nx * (dy + ny * dz) - 1).max(0) as u64;
+            let at = keys.partition_point(|&k| k < lower);
+            r.start[slot] = at;
+            r.end[slot] = at;
+        }
+        r
+    }
+
+    /// The index ranges (start, end) of the runs around `p` that lie inside the grid.
+    #[inline]
+    fn advance<'a>(
+        &'a mut self,
+        grid: &'a Grid,
+        keys: &'a [u64],
+        p: &Vector,
+    ) -> impl Iterator<Item = (usize, usize)> + 'a {
+        let c = grid.cell_of(p);
+        let n = keys.len();
+        RUNS.iter()
+            .enumerate()
+            .filter_map(move |(slot, &(dy, dz))| {
+                let (k0, k1) = grid.run(c, dy, dz)?;
+                let s = &mut self.start[slot];
+                while *s < n && keys[*s] < k0 {
+                    *s += 1;
+                }
+                let e = &mut self.end[slot];
+                if *e < *s {
+                    *e = *s;
+                }
+                while *e < n && keys[*e] <= k1 {
+                    *e += 1;
+                }
+                Some((*s, *e))
+            })
+    }
+}
+
+/// The neighbour lists before a rebuild, read per element by its old index.
+struct OldLists<'a> {
+    rows: &'a [u32],
+    pairs: &'a [Pair],
+    rev_start: &'a [u32],
+    rev_pair: &'a [u32],
+    wall_start: &'a [u32],
+    walls: &'a [WallContact],
+    old_to_new: &'a [u32],
+}
+
+impl OldLists<'_> {
+    /// The joined pairs of old element `o` (new index `i`) whose partner's new index is above
+    /// `i`: (partner's new index, shear history seen from `i`), sorted by partner. Each joined
+    /// pair is found once, from its new lower element, in its old row or its old reverse list.
+    fn joined_of(&self, o: usize, i: u32, out: &mut Vec<(u32, Vector)>) {
+        out.clear();
+        if o + 1 < self.rows.len() {
+            for pr in &self.pairs[self.rows[o] as usize..self.rows[o + 1] as usize] {
+                let b = self.old_to_new[pr.j as usize];
+                if pr.bonded && b != u32::MAX && b > i {
+                    out.push((b, pr.shear));
+                }
+            }
+        }
+        if o + 1 < self.rev_start.len() {
+            for &q in &self.rev_pair[self.rev_start[o] as usize..self.rev_start[o + 1] as usize] {
+                let pr = &self.pairs[q as usize];
+                if !pr.bonded {
+                    continue;
+                }
+                // The row that owns pair q: the last row starting at or before it.
+                let k = self.rows.partition_point(|&s| s <= q) - 1;
+                let b = self.old_to_new[k];
+                if b != u32::MAX && b > i {
+                    out.push((b, -pr.shear));
+                }
+            }
+        }
+        out.sort_unstable_by_key(|e| e.0);
+    }
+
+    /// The old wall contacts of old element `o`.
+    fn walls_of(&self, o: usize) -> &[WallContact] {
+        if o + 1 < self.wall_start.len() {
+            &self.walls[self.wall_start[o] as usize..self.wall_start[o + 1] as usize]
+        } else {
+            &[]
+        }
+    }
+}
+
 impl World {
     /// Rebuild the Verlet list: remove escaped elements, reorder by cell, find candidate pairs
     /// and wall contacts, carry contact history over.
@@ -91,81 +301,51 @@ impl World {
                 edge[k] = period[k] / dims[k] as Real;
             }
         }
-        let (nx, ny) = (dims.x, dims.y);
-        let cell_of = |p: &Vector| -> (u64, u64, u64) {
-            let c = (p - lo).component_div(&edge);
-            (
-                (c.x.max(0.0) as u64).min(dims.x - 1),
-                (c.y.max(0.0) as u64).min(dims.y - 1),
-                (c.z.max(0.0) as u64).min(dims.z - 1),
-            )
+        let grid = Grid {
+            lo,
+            edge,
+            dims,
+            period,
         };
-        let key_of = |c: (u64, u64, u64)| c.0 + nx * (c.1 + ny * c.2);
+        let (bodies_old, ids_old) = (&self.bodies, &self.ids);
         let mut order: Vec<(u64, u32, u32)> = kept
-            .iter()
+            .par_iter()
             .map(|&i| {
-                let b = &self.bodies[i as usize];
-                (key_of(cell_of(&b.pos)), self.ids[i as usize], i)
+                let b = &bodies_old[i as usize];
+                (grid.key_of(grid.cell_of(&b.pos)), ids_old[i as usize], i)
             })
             .collect();
         order.par_sort_unstable_by_key(|&(k, id, _)| (k, id));
 
-        // 3. Permute element arrays.
+        // 3. Permute element arrays (in parallel: each new slot reads its old element).
         let n = order.len();
         let mut old_to_new = vec![u32::MAX; n_old];
-        let mut bodies: Vec<Body> = Vec::with_capacity(n);
-        let mut loads: Vec<Load> = Vec::with_capacity(n);
-        let mut ids: Vec<u32> = Vec::with_capacity(n);
-        let mut keys: Vec<u64> = Vec::with_capacity(n);
-        for (new, &(k, id, old)) in order.iter().enumerate() {
+        for (new, &(_, _, old)) in order.iter().enumerate() {
             old_to_new[old as usize] = new as u32;
-            bodies.push(self.bodies[old as usize]);
-            loads.push(self.loads[old as usize]);
-            ids.push(id);
-            keys.push(k);
         }
+        let (old_bodies, old_loads) = (&self.bodies, &self.loads);
+        let bodies: Vec<Body> = order
+            .par_iter()
+            .map(|&(_, _, old)| old_bodies[old as usize])
+            .collect();
+        let loads: Vec<Load> = order
+            .par_iter()
+            .map(|&(_, _, old)| old_loads[old as usize])
+            .collect();
+        let ids: Vec<u32> = order.par_iter().map(|&(_, id, _)| id).collect();
+        let keys: Vec<u64> = order.par_iter().map(|&(k, _, _)| k).collect();
 
-        // 4. Contact history of joined pairs, bucketed by the new lower index.
-        let mut hist_count = vec![0u32; n + 1];
-        let mut hist_tmp: Vec<(u32, u32, Vector)> = Vec::new();
-        for i_old in 0..n_old.min(self.row_start.len().saturating_sub(1)) {
-            let a = old_to_new[i_old];
-            for pr in
-                &self.pairs[self.row_start[i_old] as usize..self.row_start[i_old + 1] as usize]
-            {
-                if !pr.bonded {
-                    continue;
-                }
-                let b = old_to_new[pr.j as usize];
-                if a == u32::MAX || b == u32::MAX {
-                    continue;
-                }
-                let (l, h, s) = if a < b {
-                    (a, b, pr.shear)
-                } else {
-                    (b, a, -pr.shear)
-                };
-                hist_tmp.push((l, h, s));
-                hist_count[l as usize + 1] += 1;
-            }
-        }
-        for k in 0..n {
-            hist_count[k + 1] += hist_count[k];
-        }
-        let mut hist: Vec<(u32, Vector)> = vec![(0, Vector::zeros()); hist_tmp.len()];
-        let mut fill = hist_count.clone();
-        for (l, h, s) in hist_tmp {
-            let slot = &mut fill[l as usize];
-            hist[*slot as usize] = (h, s);
-            *slot += 1;
-        }
-        for k in 0..n {
-            hist[hist_count[k] as usize..hist_count[k + 1] as usize].sort_unstable_by_key(|e| e.0);
-        }
-
-        // Wall history by new index.
-        let old_wall_start = std::mem::take(&mut self.wall_start);
-        let old_wall_contacts = std::mem::take(&mut self.wall_contacts);
+        // 4. What the old lists know of each element, read per new element inside the
+        // parallel pass below: its joined pairs (both directions) and its wall contacts.
+        let old = OldLists {
+            rows: &self.row_start,
+            pairs: &self.pairs,
+            rev_start: &self.rev_start,
+            rev_pair: &self.rev_pair,
+            wall_start: &self.wall_start,
+            walls: &self.wall_contacts,
+            old_to_new: &old_to_new,
+        };
 
         // 5. Candidate pairs and wall contacts, per block in parallel.
         let cut2 = cutoff * cutoff;
@@ -185,51 +365,15 @@ impl World {
                     lost: 0,
                 };
                 let mut cand: Vec<u32> = Vec::with_capacity(64);
+                let mut hist: Vec<(u32, Vector)> = Vec::with_capacity(16);
+                let mut runs = Runs::new(&grid, &keys, &bodies[i0].pos);
                 for i in i0..i1 {
                     let pi = bodies[i].pos;
-                    let (cx, cy, cz) = cell_of(&pi);
                     cand.clear();
-                    for dz in -1i64..=1 {
-                        let z = cz as i64 + dz;
-                        if z < 0 || z >= dims.z as i64 {
-                            continue;
-                        }
-                        if periodic {
-                            // Nine (x, y) cells with wrap-around, each its own key range.
-                            for dy in -1i64..=1 {
-                                let Some(y) = neighbour_cell(cy, dy, ny, period[1] > 0.0) else {
-                                    continue;
-                                };
-                                for dx in -1i64..=1 {
-                                    let Some(x) = neighbour_cell(cx, dx, nx, period[0] > 0.0)
-                                    else {
-                                        continue;
-                                    };
-                                    let key = key_of((x, y, z as u64));
-                                    let s = keys.partition_point(|&k| k < key);
-                                    let e = keys.partition_point(|&k| k <= key);
-                                    let from = s.max(i + 1);
-                                    for (k, bj) in bodies[from..e.max(from)].iter().enumerate() {
-                                        if nearest_image(bj.pos - pi, &period).norm_squared() < cut2
-                                        {
-                                            cand.push((from + k) as u32);
-                                        }
-                                    }
-                                }
-                            }
-                            continue;
-                        }
-                        for dy in -1i64..=1 {
-                            let y = cy as i64 + dy;
-                            if y < 0 || y >= dims.y as i64 {
-                                continue;
-                            }
-                            let x0 = cx.saturating_sub(1);
-                            let x1 = (cx + 1).min(nx - 1);
-                            let k0 = key_of((x0, y as u64, z as u64));
-                            let k1 = key_of((x1, y as u64, z as u64));
-                            let s = keys.partition_point(|&k| k < k0);
-                            let e = keys.partition_point(|&k| k <= k1);
+                    if periodic {
+                        grid.periodic_candidates(&keys, &bodies, i, cut2, &mut cand);
+                    } else {
+                        for (s, e) in runs.advance(&grid, &keys, &pi) {
                             let from = s.max(i + 1);
                             for (k, bj) in bodies[from..e.max(from)].iter().enumerate() {
                                 if (bj.pos - pi).norm_squared() < cut2 {
@@ -239,10 +383,11 @@ impl World {
                         }
                     }
                     cand.sort_unstable();
-                    let h = &hist[hist_count[i] as usize..hist_count[i + 1] as usize];
+                    let o = order[i].2 as usize;
+                    old.joined_of(o, i as u32, &mut hist);
                     let mut hk = 0;
                     for &j in &cand {
-                        while hk < h.len() && h[hk].0 < j {
+                        while hk < hist.len() && hist[hk].0 < j {
                             out.lost += 1;
                             hk += 1;
                         }
@@ -250,24 +395,18 @@ impl World {
                             j,
                             ..Default::default()
                         };
-                        if hk < h.len() && h[hk].0 == j {
+                        if hk < hist.len() && hist[hk].0 == j {
                             pr.bonded = true;
-                            pr.shear = h[hk].1;
+                            pr.shear = hist[hk].1;
                             hk += 1;
                         }
                         out.pairs.push(pr);
                     }
-                    out.lost += (h.len() - hk) as u64;
+                    out.lost += (hist.len() - hk) as u64;
                     out.pair_counts.push(cand.len() as u32);
 
                     // Wall contacts: history from the element's old list.
-                    let old = order[i].2 as usize;
-                    let old_list: &[WallContact] = if old + 1 < old_wall_start.len() {
-                        &old_wall_contacts
-                            [old_wall_start[old] as usize..old_wall_start[old + 1] as usize]
-                    } else {
-                        &[]
-                    };
+                    let old_list = old.walls_of(o);
                     let before = out.walls.len();
                     for (w, wall) in walls.iter().enumerate() {
                         if !wall.active {

@@ -176,6 +176,26 @@ pub struct StageTimes {
     pub pairs_s: f64,
     /// Element pass (gather, walls, kick).
     pub elements_s: f64,
+    /// Reduction of the per-block statistics and the stability checks.
+    #[serde(default)]
+    pub checks_s: f64,
+}
+
+impl StageTimes {
+    /// The five stages in step order, with their names.
+    pub fn named(&self) -> [(&'static str, f64); 5] {
+        [
+            ("integrate", self.integrate_s),
+            ("rebuild", self.rebuild_s),
+            ("pairs", self.pairs_s),
+            ("elements", self.elements_s),
+            ("checks", self.checks_s),
+        ]
+    }
+    /// Seconds in all stages.
+    pub fn total(&self) -> f64 {
+        self.named().iter().map(|s| s.1).sum()
+    }
 }
 
 /// Counts of elements removed from the domain.
@@ -423,6 +443,8 @@ impl World {
         self.row_start = vec![0; k + 1];
         self.pairs.clear();
         self.pair_loads.clear();
+        self.rev_start = vec![0; k + 1];
+        self.rev_pair.clear();
         self.wall_start = vec![0; k + 1];
         self.wall_contacts.clear();
         self.pos_at_rebuild = self.bodies.iter().map(|b| b.pos).collect();
@@ -583,7 +605,36 @@ impl World {
         st.elements_s += (t4 - t3).as_secs_f64();
         self.time += dt;
         self.steps += 1;
-        self.check()
+        let checked = self.check();
+        self.stage_times.checks_s += t4.elapsed().as_secs_f64();
+        checked
+    }
+
+    /// A fingerprint of the whole dynamic state (element ids, positions, velocities, angular
+    /// velocities, contact histories, wall offsets, time): equal digests mean bit-identical
+    /// states. Two runs that differ in one bit anywhere diverge to different digests.
+    pub fn state_digest(&self) -> u64 {
+        let mut h = crate::math::Fnv1a::default();
+        h.word(self.steps);
+        h.word(self.time.to_bits());
+        for (id, b) in self.ids.iter().zip(&self.bodies) {
+            h.word(u64::from(*id));
+            h.vector(&b.pos);
+            h.vector(&b.vel);
+            h.vector(&b.omega);
+        }
+        for p in &self.pairs {
+            h.word(u64::from(p.j) | (u64::from(p.bonded) << 32));
+            h.vector(&p.shear);
+        }
+        for c in &self.wall_contacts {
+            h.word(u64::from(c.wall) | (u64::from(c.bonded) << 16));
+            h.vector(&c.shear);
+        }
+        for w in &self.walls {
+            h.vector(&w.offset);
+        }
+        h.0
     }
 
     fn check(&mut self) -> Result<(), ModelError> {
