@@ -21,6 +21,7 @@
 #![warn(missing_docs)]
 
 pub mod apparatus;
+pub mod bench;
 pub mod calibrate;
 pub mod cosim;
 pub mod effects;

@@ -285,7 +285,7 @@ fn shear_force_caps_at_strength() {
         let mut peak: Real = 0.0;
         let mut peak_spring: Real = 0.0;
         for _ in 0..100_000 {
-            let f = shear_force(&p, &Vector::z(), &v, &v, &mut s, 1e-5);
+            let f = shear_force(&p, &Vector::z(), &v, &v, &mut s, 1e-5, p.shear_cap);
             peak = peak.max(f.norm());
             peak_spring = peak_spring.max(p.k_s * s.norm());
         }

@@ -1,12 +1,9 @@
-//! `scmflow bench [--json]`: throughput on the peer problem of `shared/peers/README.md`.
-//!
-//! A block of spheres on a simple cubic lattice (spacing 5.25 mm, jitter ±0.1 mm) collapsing on
-//! a plate, at the peers' k_n = 5196 N/m, k_s = k_n/3, h = 0.5 and dt = 2e-5 s, with scmflow's own
-//! contact law. A: 20×20×12 = 4,800 elements, 20,000 steps; B: 46×46×24 = 50,784, 5,000 steps.
-//! The figure is particle-steps per second of the stepping loop (N × steps / wall seconds).
+//! `scmflow bench`: throughput on the peer problem of `shared/peers/README.md` (the library's
+//! `scmflow::bench`), side by side with LAMMPS and LIGGGHTS with `--peers`; the cost of a
+//! co-simulation rollback (`--rollback`) and of the live service (`--live`).
 
 use clap::Args;
-use scmflow::apparatus;
+use scmflow::bench::{self, peers, Law, Problem, Throughput};
 use scmflow::scenario::Scenario;
 use serde::Serialize;
 use std::process::ExitCode;
@@ -17,18 +14,29 @@ pub struct BenchArgs {
     /// Print JSON.
     #[arg(long)]
     pub json: bool,
-    /// Thread counts to measure, comma separated.
+    /// Thread counts to measure, comma separated (with --peers: also the peers' MPI ranks).
     #[arg(long, default_value = "1,2", value_delimiter = ',')]
     pub threads: Vec<usize>,
     /// Cases: A (4,800 elements) and/or B (50,784).
     #[arg(long, default_value = "A,B", value_delimiter = ',')]
     pub cases: Vec<String>,
+    /// Contact law: `coulomb` (LAMMPS' gran/hooke/history, the peers' physics) or `paper`
+    /// (scmflow's law at the same springs). Comma separated for both.
+    #[arg(long, default_value = "coulomb", value_delimiter = ',')]
+    pub law: Vec<String>,
     /// Divide the step counts by this factor (a quick look).
     #[arg(long, default_value_t = 1)]
     pub divide: u64,
     /// Repetitions per configuration; the median is reported.
     #[arg(long, default_value_t = 1)]
     pub repeat: usize,
+    /// Also run LAMMPS (`lmp`) and LIGGGHTS (`liggghts`) where they are on PATH, on the same
+    /// initial positions, interleaved with scmflow's runs, and print the ratios.
+    #[arg(long)]
+    pub peers: bool,
+    /// Work folder of the peer runs (decks, data files, logs); default: a new temporary one.
+    #[arg(long, value_name = "DIR")]
+    pub peer_dir: Option<std::path::PathBuf>,
     /// Instead of throughput: the cost of a co-simulation rollback (get/set state, serialise,
     /// deserialise) for these scenarios, taken 0.1 s after release. Comma separated.
     #[arg(long, value_delimiter = ',', value_name = "SCENARIOS")]
@@ -38,6 +46,8 @@ pub struct BenchArgs {
     #[arg(long)]
     pub live: bool,
 }
+
+pub(super) use scmflow::bench::median;
 
 #[derive(Serialize, Debug)]
 struct Rollback {
@@ -50,11 +60,6 @@ struct Rollback {
     deserialize_ms: f64,
     state_bytes: usize,
     get_set_per_step: f64,
-}
-
-pub(super) fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(f64::total_cmp);
-    v[v.len() / 2]
 }
 
 fn rollback(a: &BenchArgs) -> anyhow::Result<ExitCode> {
@@ -128,96 +133,6 @@ fn rollback(a: &BenchArgs) -> anyhow::Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-#[derive(Serialize, Debug)]
-struct Case {
-    name: String,
-    elements: usize,
-    threads: usize,
-    steps: u64,
-    wall_s: f64,
-    particle_steps_per_s: f64,
-    ns_per_particle_step: f64,
-    bytes_per_element: f64,
-    pairs_per_element: f64,
-    rebuilds: u64,
-    /// Share of the loop's time per stage: integrate, rebuild, pairs, elements, checks.
-    stage_fraction: [f64; 5],
-    /// Nanoseconds per particle-step per stage, in the same order.
-    stage_ns: [f64; 5],
-    peak_rss_bytes: u64,
-    /// Fingerprint of the final state (`World::state_digest`): equal for every thread count.
-    state_digest: String,
-    kinetic_energy_j: f64,
-    runout_m: f64,
-}
-
-fn peak_rss() -> u64 {
-    std::fs::read_to_string("/proc/self/status")
-        .ok()
-        .and_then(|s| {
-            s.lines().find(|l| l.starts_with("VmHWM:")).and_then(|l| {
-                l.split_whitespace()
-                    .nth(1)
-                    .and_then(|v| v.parse::<u64>().ok())
-            })
-        })
-        .map(|kb| kb * 1024)
-        .unwrap_or(0)
-}
-
-fn one(name: &str, counts: [u32; 3], steps: u64, threads: usize) -> anyhow::Result<Case> {
-    let mut sc = Scenario::builtin("block-collapse")?;
-    sc.apply_set(&format!(
-        "apparatus.counts=[{}, {}, {}]",
-        counts[0], counts[1], counts[2]
-    ))?;
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()?;
-    pool.install(|| {
-        let mut app = apparatus::build(sc.config())?;
-        let w = &mut app.world;
-        w.step()?; // set-up: first neighbour list and forces
-        let start = Instant::now();
-        for _ in 1..steps {
-            w.step()?;
-        }
-        let wall = start.elapsed().as_secs_f64();
-        let n = w.len();
-        let runout = w
-            .bodies()
-            .iter()
-            .map(|b| (b.pos.x * b.pos.x + b.pos.y * b.pos.y).sqrt())
-            .fold(0.0, f64::max);
-        let ps = n as f64 * (steps - 1) as f64 / wall;
-        Ok(Case {
-            name: name.to_string(),
-            elements: n,
-            threads,
-            steps,
-            wall_s: wall,
-            particle_steps_per_s: ps,
-            ns_per_particle_step: 1e9 / ps,
-            bytes_per_element: w.memory_bytes() as f64 / n as f64,
-            pairs_per_element: w.pair_count() as f64 / n as f64,
-            rebuilds: w.rebuilds,
-            stage_fraction: {
-                let t = w.stage_times;
-                t.named().map(|(_, s)| s / t.total())
-            },
-            stage_ns: {
-                let t = w.stage_times;
-                let per = 1e9 / (n as f64 * (steps - 1) as f64);
-                t.named().map(|(_, s)| s * per)
-            },
-            peak_rss_bytes: peak_rss(),
-            state_digest: format!("{:016x}", w.state_digest()),
-            kinetic_energy_j: w.kinetic_energy,
-            runout_m: runout,
-        })
-    })
-}
-
 pub fn bench(a: BenchArgs) -> anyhow::Result<ExitCode> {
     anyhow::ensure!(a.divide >= 1, "--divide must be >= 1");
     anyhow::ensure!(a.repeat >= 1, "--repeat must be >= 1");
@@ -233,41 +148,37 @@ pub fn bench(a: BenchArgs) -> anyhow::Result<ExitCode> {
         }
         return Ok(ExitCode::SUCCESS);
     }
+    let problems = a
+        .cases
+        .iter()
+        .map(|c| Problem::named(c))
+        .collect::<Result<Vec<_>, _>>()?;
+    let laws = a
+        .law
+        .iter()
+        .map(|l| Law::named(l))
+        .collect::<Result<Vec<_>, _>>()?;
+    for &t in &a.threads {
+        anyhow::ensure!(t >= 1, "--threads entries must be >= 1");
+    }
+    if a.peers {
+        return with_peers(&a, &problems, &laws);
+    }
     let mut cases = Vec::new();
-    for c in &a.cases {
-        let (counts, steps) = match c.as_str() {
-            "A" | "a" => ([20, 20, 12], 20_000),
-            "B" | "b" => ([46, 46, 24], 5_000),
-            other => anyhow::bail!("unknown bench case `{other}` (use A or B)"),
-        };
-        for &t in &a.threads {
-            anyhow::ensure!(t >= 1, "--threads entries must be >= 1");
-            let mut runs = Vec::new();
-            for _ in 0..a.repeat {
-                let r = one(&c.to_uppercase(), counts, (steps / a.divide).max(2), t)?;
-                if !a.json {
-                    eprintln!(
-                        "  {} threads={} elements={} steps={}: {:.2} M particle-steps/s ({:.0} ns each), {:.0} B/element; \
-                         ns per particle-step integrate/rebuild/pairs/elements/checks {:.1}/{:.1}/{:.1}/{:.1}/{:.1}; digest {}",
-                        r.name,
-                        r.threads,
-                        r.elements,
-                        r.steps,
-                        r.particle_steps_per_s / 1e6,
-                        r.ns_per_particle_step,
-                        r.bytes_per_element,
-                        r.stage_ns[0],
-                        r.stage_ns[1],
-                        r.stage_ns[2],
-                        r.stage_ns[3],
-                        r.stage_ns[4],
-                        r.state_digest
-                    );
+    for p in &problems {
+        for &law in &laws {
+            for &t in &a.threads {
+                let mut runs = Vec::new();
+                for _ in 0..a.repeat {
+                    let r = bench::run(p, (p.steps / a.divide).max(2), t, law)?;
+                    if !a.json {
+                        progress(&r);
+                    }
+                    runs.push(r);
                 }
-                runs.push(r);
+                runs.sort_by(|x, y| x.particle_steps_per_s.total_cmp(&y.particle_steps_per_s));
+                cases.push(runs.swap_remove(a.repeat / 2));
             }
-            runs.sort_by(|x, y| x.particle_steps_per_s.total_cmp(&y.particle_steps_per_s));
-            cases.push(runs.swap_remove(a.repeat / 2));
         }
     }
     if a.json {
@@ -276,23 +187,183 @@ pub fn bench(a: BenchArgs) -> anyhow::Result<ExitCode> {
             serde_json::to_string_pretty(&serde_json::json!({ "cases": cases }))?
         );
     } else {
-        println!("case threads elements   steps  M p-steps/s  ns/p-step  B/element  pairs/el  rebuilds  KE [J]     runout [m]");
-        for c in &cases {
-            println!(
-                "{:4} {:7} {:8} {:7} {:12.2} {:10.0} {:10.0} {:9.2} {:9}  {:.3e}  {:.3}",
-                c.name,
-                c.threads,
-                c.elements,
-                c.steps,
-                c.particle_steps_per_s / 1e6,
-                c.ns_per_particle_step,
-                c.bytes_per_element,
-                c.pairs_per_element,
-                c.rebuilds,
-                c.kinetic_energy_j,
-                c.runout_m
-            );
+        print_table(&cases);
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn progress(r: &Throughput) {
+    let ns = r.stage_ns;
+    eprintln!(
+        "  {} {} threads={} elements={} steps={}: {:.2} M particle-steps/s ({:.0} ns each), {:.0} B/element; \
+         ns per particle-step integrate/rebuild/pairs/elements/checks {:.1}/{:.1}/{:.1}/{:.1}/{:.1}; digest {}",
+        r.name,
+        r.law.name(),
+        r.threads,
+        r.elements,
+        r.steps,
+        r.particle_steps_per_s / 1e6,
+        r.ns_per_particle_step,
+        r.bytes_per_element,
+        ns[0],
+        ns[1],
+        ns[2],
+        ns[3],
+        ns[4],
+        r.state_digest
+    );
+}
+
+fn print_table(cases: &[Throughput]) {
+    println!("case law      threads elements   steps  M p-steps/s  ns/p-step  B/element  pairs/el  rebuilds  KE trans [J]  max x [m]  digest");
+    for c in cases {
+        println!(
+            "{:4} {:8} {:7} {:8} {:7} {:12.2} {:10.0} {:10.0} {:9.2} {:9}  {:12.4e}  {:9.4}  {}",
+            c.name,
+            c.law.name(),
+            c.threads,
+            c.elements,
+            c.steps,
+            c.particle_steps_per_s / 1e6,
+            c.ns_per_particle_step,
+            c.bytes_per_element,
+            c.pairs_per_element,
+            c.rebuilds,
+            c.kinetic_translational_j,
+            c.max_x_m,
+            c.state_digest
+        );
+    }
+}
+
+/// One row of the side-by-side comparison: a problem at one thread / rank count.
+#[derive(Serialize, Debug)]
+struct Comparison {
+    case: String,
+    threads: usize,
+    scmflow: Vec<Throughput>,
+    peers: Vec<peers::PeerRun>,
+    /// scmflow's median over the faster peer's median (particle-steps per second).
+    ratio_to_faster: Option<f64>,
+}
+
+fn with_peers(a: &BenchArgs, problems: &[Problem], laws: &[Law]) -> anyhow::Result<ExitCode> {
+    let mut available = Vec::new();
+    for p in peers::ALL {
+        match peers::find(p.program()) {
+            Some(path) => {
+                eprintln!("{}: {}", p.name(), path.display());
+                available.push(p);
+            }
+            None => eprintln!(
+                "{}: `{}` is not on PATH; running scmflow alone for it (Debian: apt-get install -y lammps liggghts)",
+                p.name(),
+                p.program()
+            ),
         }
+    }
+    let mpirun = peers::find("mpirun").is_some();
+    let dir = match &a.peer_dir {
+        Some(d) => d.clone(),
+        None => std::env::temp_dir().join(format!("scmflow-peers-{}", std::process::id())),
+    };
+    std::fs::create_dir_all(&dir)?;
+    eprintln!("peer work folder: {}", dir.display());
+    let law = *laws.first().unwrap_or(&Law::Coulomb);
+    let mut rows = Vec::new();
+    for p in problems {
+        let steps = (p.steps / a.divide).max(2);
+        if !available.is_empty() {
+            let mat = p.scenario()?.config().material.clone();
+            let centres = bench::initial_positions(p)?;
+            let text = peers::data_file(&centres, 2.0 * mat.radius, mat.density);
+            std::fs::write(dir.join(format!("data_{}.lmp", p.name)), text)?;
+        }
+        for &t in &a.threads {
+            let mut ours = Vec::new();
+            let mut theirs: Vec<peers::PeerRun> = Vec::new();
+            for rep in 0..a.repeat {
+                let r = bench::run(p, steps, t, law)?;
+                progress(&r);
+                ours.push(r);
+                for &peer in &available {
+                    if t > 1 && !mpirun {
+                        eprintln!("  {}: no mpirun on PATH, {t} ranks skipped", peer.name());
+                        continue;
+                    }
+                    let run = peers::run(peer, p, &dir, steps, t)?;
+                    eprintln!(
+                        "  {} {} ranks={} (repeat {}): {:.2} M particle-steps/s, KE {:.4e} J, max x {:.4} m",
+                        run.name,
+                        peer.name(),
+                        run.processes,
+                        rep + 1,
+                        run.particle_steps_per_s / 1e6,
+                        run.kinetic_translational_j,
+                        run.max_x_m
+                    );
+                    theirs.push(run);
+                }
+            }
+            let ours_median = bench::median(ours.iter().map(|r| r.particle_steps_per_s).collect());
+            let faster = available
+                .iter()
+                .filter_map(|&peer| {
+                    let v: Vec<f64> = theirs
+                        .iter()
+                        .filter(|r| r.peer == peer)
+                        .map(|r| r.particle_steps_per_s)
+                        .collect();
+                    (!v.is_empty()).then(|| bench::median(v))
+                })
+                .fold(None, |m: Option<f64>, v| Some(m.map_or(v, |m| m.max(v))));
+            rows.push(Comparison {
+                case: p.name.to_string(),
+                threads: t,
+                scmflow: ours,
+                peers: theirs,
+                ratio_to_faster: faster.map(|f| ours_median / f),
+            });
+        }
+    }
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&rows)?);
+        return Ok(ExitCode::SUCCESS);
+    }
+    println!(
+        "medians of {} interleaved repetition(s), M particle-steps/s (law: {})",
+        a.repeat,
+        law.name()
+    );
+    println!("case threads/ranks   scmflow    LAMMPS  LIGGGHTS  ratio to faster   KE trans [J] scmflow / LAMMPS / LIGGGHTS   max x [m] scmflow / LAMMPS / LIGGGHTS");
+    for r in &rows {
+        let of = |peer: peers::Peer| -> Vec<&peers::PeerRun> {
+            r.peers.iter().filter(|x| x.peer == peer).collect()
+        };
+        let med = |v: &[&peers::PeerRun], f: fn(&peers::PeerRun) -> f64| {
+            (!v.is_empty()).then(|| bench::median(v.iter().map(|x| f(x)).collect()))
+        };
+        let show = |v: Option<f64>, scale: f64, prec: usize| {
+            v.map_or("-".to_string(), |v| format!("{:.*}", prec, v * scale))
+        };
+        let (lmp, lig) = (of(peers::Peer::Lammps), of(peers::Peer::Liggghts));
+        let ours = |f: fn(&Throughput) -> f64| bench::median(r.scmflow.iter().map(f).collect());
+        println!(
+            "{:4} {:13} {:9.2} {:>9} {:>9} {:>16}   {:.4e} / {} / {}   {:.4} / {} / {}",
+            r.case,
+            r.threads,
+            ours(|x| x.particle_steps_per_s) / 1e6,
+            show(med(&lmp, |x| x.particle_steps_per_s), 1e-6, 2),
+            show(med(&lig, |x| x.particle_steps_per_s), 1e-6, 2),
+            r.ratio_to_faster
+                .map_or("-".to_string(), |x| format!("{x:.2}x")),
+            ours(|x| x.kinetic_translational_j),
+            show(med(&lmp, |x| x.kinetic_translational_j), 1.0, 4),
+            show(med(&lig, |x| x.kinetic_translational_j), 1.0, 4),
+            ours(|x| x.max_x_m),
+            show(med(&lmp, |x| x.max_x_m), 1.0, 4),
+            show(med(&lig, |x| x.max_x_m), 1.0, 4),
+        );
     }
     Ok(ExitCode::SUCCESS)
 }

@@ -63,8 +63,9 @@ pub fn normal_force(p: &ContactParams, overlap: Real, v_n: Real) -> Option<Real>
 /// over the step (it increments the spring) and `v_t_damp` the one the dashpot sees \[m/s\],
 /// `dt` \[s\]. The history is first rotated into the current tangent plane (keeping its
 /// length), then incremented by `v_t dt`. Slider (eq. 7): with a parallel dashpot the spring
-/// force is capped, `|k_s δ_s| ≤ A_m f_s`, and `−c_s v_t` is added; with the dashpot inside the
-/// cap the whole force is capped and δ_s set consistently with it.
+/// force is capped, `|k_s δ_s| ≤ cap`, and `−c_s v_t` is added; with the dashpot inside the
+/// cap the whole force is capped and δ_s set consistently with it. `cap` is `A_m f_s` in the
+/// paper's law (μ |f_n| in the Coulomb law of [`ContactParams::coulomb`]).
 #[inline(always)]
 pub fn shear_force(
     p: &ContactParams,
@@ -73,6 +74,7 @@ pub fn shear_force(
     v_t_damp: &Vector,
     shear: &mut Vector,
     dt: Real,
+    cap: Real,
 ) -> Vector {
     if !p.friction {
         *shear = Vector::zeros();
@@ -93,8 +95,8 @@ pub fn shear_force(
     if p.dashpot_inside_cap {
         let trial = -p.k_s * *shear - p.c_s * v_t_damp;
         let mag = trial.norm();
-        if mag > p.shear_cap {
-            let f = trial * (p.shear_cap / mag);
+        if mag > cap {
+            let f = trial * (cap / mag);
             *shear = -(f + p.c_s * v_t_damp) / p.k_s;
             f
         } else {
@@ -102,8 +104,8 @@ pub fn shear_force(
         }
     } else {
         let s2 = shear.norm_squared();
-        if p.k_s * p.k_s * s2 > p.shear_cap * p.shear_cap {
-            *shear *= p.shear_cap / (p.k_s * s2.sqrt());
+        if p.k_s * p.k_s * s2 > cap * cap {
+            *shear *= cap / (p.k_s * s2.sqrt());
         }
         -p.k_s * *shear - p.c_s * v_t_damp
     }
@@ -145,7 +147,12 @@ pub fn evaluate(
         return ContactOutcome::Parted;
     };
     let v_t = v_rel - n * v_n;
-    let tangential = shear_force(p, n, &v_t, &v_t, shear, dt);
+    let cap = if p.coulomb > 0.0 {
+        p.coulomb * f_n.abs()
+    } else {
+        p.shear_cap
+    };
+    let tangential = shear_force(p, n, &v_t, &v_t, shear, dt, cap);
     ContactOutcome::Holds {
         force: -f_n * n + tangential + viscous_force(p, n, v_centre),
         tangential,
@@ -189,16 +196,16 @@ mod tests {
         let v_t = Vector::new(0.1, 0.0, 0.0);
         let mut s = Vector::zeros();
         for _ in 0..10_000 {
-            shear_force(&p, &n, &v_t, &v_t, &mut s, 1e-5);
+            shear_force(&p, &n, &v_t, &v_t, &mut s, 1e-5, p.shear_cap);
         }
         assert!((p.k_s * s.norm() - p.shear_cap).abs() < 1e-12 * p.shear_cap);
         // Parallel dashpot: total = cap + c_s v.
-        let f = shear_force(&p, &n, &v_t, &v_t, &mut s, 1e-5);
+        let f = shear_force(&p, &n, &v_t, &v_t, &mut s, 1e-5, p.shear_cap);
         assert!((f.norm() - (p.shear_cap + p.c_s * 0.1)).abs() < 1e-9);
         // Inside the cap: the total is capped.
         let mut q = p;
         q.dashpot_inside_cap = true;
-        let f = shear_force(&q, &n, &v_t, &v_t, &mut s, 1e-5);
+        let f = shear_force(&q, &n, &v_t, &v_t, &mut s, 1e-5, q.shear_cap);
         assert!((f.norm() - q.shear_cap).abs() < 1e-12);
     }
 
@@ -239,6 +246,30 @@ mod tests {
         );
     }
 
+    /// The Coulomb law of the peer benchmark: a sliding contact carries μ |f_n| (spring plus
+    /// dashpot), whatever f_s is, and an open contact carries nothing.
+    #[test]
+    fn coulomb_law_caps_at_mu_times_normal_force() {
+        let p = params().coulomb(0.5);
+        let n = Vector::z();
+        // Approaching at 0.01 m/s with overlap 1e-5 m, sliding at 0.1 m/s.
+        let v = Vector::new(0.1, 0.0, 0.01);
+        let f_n = p.k_n * 1e-5 + p.c_n * 0.01;
+        let mut s = Vector::zeros();
+        let mut out = None;
+        for _ in 0..10_000 {
+            out = Some(evaluate(&p, &n, 1e-5, &v, &v, &mut s, 1e-5));
+        }
+        let Some(ContactOutcome::Holds { tangential, .. }) = out else {
+            panic!("parted")
+        };
+        assert!((tangential.norm() - 0.5 * f_n).abs() < 1e-12 * f_n);
+        assert_eq!(
+            evaluate(&p, &n, -1e-9, &v, &v, &mut s, 1e-5),
+            ContactOutcome::Parted
+        );
+    }
+
     /// History is rotated into the new tangent plane with its length kept.
     #[test]
     fn history_rotates_into_tangent_plane() {
@@ -247,7 +278,15 @@ mod tests {
         p.shear_cap = 1e9;
         let mut s = Vector::new(1e-6, 0.0, 0.0);
         let n = Vector::new(1.0, 0.0, 1.0).normalize();
-        shear_force(&p, &n, &Vector::zeros(), &Vector::zeros(), &mut s, 1e-5);
+        shear_force(
+            &p,
+            &n,
+            &Vector::zeros(),
+            &Vector::zeros(),
+            &mut s,
+            1e-5,
+            p.shear_cap,
+        );
         assert!(s.dot(&n).abs() < 1e-20);
         assert!((s.norm() - 1e-6).abs() < 1e-18);
     }

@@ -163,6 +163,7 @@ impl MaterialParams {
                 self.plastic_viscosity,
                 self.radius,
             ),
+            coulomb: 0.0,
         }
     }
 
@@ -316,9 +317,27 @@ pub struct ContactParams {
     /// Viscous shear coefficient c_v = η_p ℓ_v \[N·s/m\], parallel to the slider; 0 = off.
     #[serde(default)]
     pub c_v: Real,
+    /// Coulomb friction coefficient μ \[-\]: when > 0 the slider caps the tangential force at
+    /// μ |f_n| instead of A_m f_s. Not the paper's law: the peer benchmark's (LAMMPS'
+    /// `gran/hooke/history`), see [`ContactParams::coulomb`]. 0 in every mortar scenario.
+    #[serde(default)]
+    pub coulomb: Real,
 }
 
 impl ContactParams {
+    /// The granular law of LAMMPS' `gran/hooke/history` with the same springs and normal
+    /// dashpot: Coulomb friction μ |f_n| in place of the joint's strength, no cohesion, no
+    /// tangential dashpot, none of the effects. What the peer benchmark compares against.
+    pub fn coulomb(mut self, mu: Real) -> Self {
+        self.cohesion = false;
+        self.c_s = 0.0;
+        self.coulomb = mu;
+        self.rolling = 0.0;
+        self.tension = 0.0;
+        self.c_v = 0.0;
+        self
+    }
+
     /// A frictionless, cohesionless contact (symmetry planes): normal spring and dashpot only.
     pub fn symmetry(mut self) -> Self {
         self.friction = false;

@@ -1,5 +1,5 @@
 //! Stage 5 of a step, the element pass: each element sums its pair loads in a fixed order
-//! (its row, then its transposed entries), adds its wall contacts and gravity, and gets the
+//! (its row, summed by the pair pass, then its transposed entries), adds its wall contacts and gravity, and gets the
 //! second half kick; per-block statistics are reduced in block order (bit-identical for any
 //! thread count).
 
@@ -17,10 +17,8 @@ impl World {
         let half_inv_i = 0.5 * dt / self.inertia;
         let inertia = self.inertia;
         let r = self.radius;
-        let g = self.params.gravity * self.mass;
         let pairs = &self.pair_loads;
         let roll = &self.pair_roll;
-        let rows = &self.row_start;
         let rev_start = &self.rev_start;
         let rev_pair = &self.rev_pair;
         let walls = &self.walls;
@@ -45,12 +43,9 @@ impl World {
                 let mut s = BlockStats::default();
                 for (k, (body, load)) in chunk.iter_mut().zip(loads.iter_mut()).enumerate() {
                     let i = i0 + k;
-                    let mut f = g;
-                    let mut t = Vector::zeros();
-                    for pr in &pairs[rows[i] as usize..rows[i + 1] as usize] {
-                        f += pr.force;
-                        t += pr.torque;
-                    }
+                    // Gravity and the element's own row, summed by the pair pass.
+                    let mut f = load.force;
+                    let mut t = load.torque;
                     for &q in &rev_pair[rev_start[i] as usize..rev_start[i + 1] as usize] {
                         let pr = &pairs[q as usize];
                         f -= pr.force;

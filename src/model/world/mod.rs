@@ -560,6 +560,19 @@ impl World {
         Ok(())
     }
 
+    /// Replace every contact law (element–element, and each wall's but the symmetry planes')
+    /// by `law(current)`: the peer benchmark runs LAMMPS' Coulomb law this way
+    /// ([`ContactParams::coulomb`]). A later [`World::set_strength`] recomputes the laws from
+    /// the material.
+    pub fn map_contact_laws(&mut self, law: impl Fn(ContactParams) -> ContactParams) {
+        self.ee = law(self.ee);
+        for w in &mut self.walls {
+            if !w.symmetry {
+                w.contact = law(w.contact);
+            }
+        }
+    }
+
     /// Recompute every wall's contact parameters from the material and its overrides.
     pub(crate) fn refresh_wall_params(&mut self) {
         let m = &self.params.material;

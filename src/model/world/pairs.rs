@@ -59,7 +59,9 @@ impl World {
             });
     }
 
-    /// Evaluate every candidate pair once; store forces and torques in the pair records.
+    /// Evaluate every candidate pair once; store forces and torques in the pair records, and
+    /// each element's sum over its own row (plus gravity) in its load, which the element pass
+    /// completes (the same additions in the same order as a gather of the whole row there).
     pub(crate) fn pair_pass(&mut self) {
         let tension = self.ee.tension > 0.0;
         if tension {
@@ -87,13 +89,15 @@ impl World {
         let inertia = self.inertia;
         let period = self.period;
         let periodic = period != [0.0; 2];
+        let g = self.params.gravity * self.mass;
         let pairs = SharedMut(self.pairs.as_mut_ptr());
         let pair_loads = SharedMut(self.pair_loads.as_mut_ptr());
         let pair_roll = SharedMut(self.pair_roll.as_mut_ptr());
         self.pair_block_overlap
             .par_iter_mut()
+            .zip(self.loads.par_chunks_mut(BLOCK))
             .enumerate()
-            .for_each(|(b, max_ov)| {
+            .for_each(|(b, (max_ov, own))| {
                 let i0 = b * BLOCK;
                 let i1 = (i0 + BLOCK).min(n);
                 let (p0, p1) = (rows[i0] as usize, rows[i1] as usize);
@@ -108,7 +112,10 @@ impl World {
                     &mut []
                 };
                 let mut m: Real = 0.0;
-                for i in i0..i1 {
+                for (i, own) in (i0..i1).zip(own.iter_mut()) {
+                    // The element's own row, summed here in row order (gravity first): the
+                    // element pass goes on from this partial sum with the reverse pairs.
+                    let (mut f_own, mut t_own) = (g, Vector::zeros());
                     let bi = &bodies[i];
                     let lo = rows[i] as usize - p0;
                     let hi = rows[i + 1] as usize - p0;
@@ -128,6 +135,8 @@ impl World {
                             if rolling {
                                 block_roll[lo + q] = Vector::zeros();
                             }
+                            f_own += pl.force;
+                            t_own += pl.torque;
                             continue;
                         }
                         let dist = dist2.sqrt();
@@ -175,7 +184,11 @@ impl World {
                                 }
                             }
                         }
+                        f_own += pl.force;
+                        t_own += pl.torque;
                     }
+                    own.force = f_own;
+                    own.torque = t_own;
                 }
                 *max_ov = m;
             });

@@ -1,0 +1,263 @@
+//! Throughput on the peer problem of `shared/peers` (decks in `benches/peers`).
+//!
+//! A block of spheres on a simple cubic lattice (spacing 5.25 mm, jitter ±0.1 mm) collapsing on
+//! a plate, at the peers' k_n = 5196 N/m, k_s = k_n/3, normal dashpot c_n = 2·0.5·√(m k_n) and
+//! dt = 2e-5 s. A: 20×20×12 = 4,800 elements, 20,000 steps; B: 46×46×24 = 50,784, 5,000 steps.
+//! The figure is particle-steps per second of the stepping loop (N × steps / wall seconds),
+//! as the peers' "Loop time" gives it.
+//!
+//! Two contact laws: [`Law::Coulomb`] is LAMMPS' `gran/hooke/history` (Coulomb friction
+//! μ = 0.5, no cohesion, no tangential dashpot), the same physics as the peers, so kinetic
+//! energy and runout can be compared with theirs; [`Law::Paper`] is scmflow's own contact law
+//! (tensile joint, slider A_m f_s, tangential dashpot) at the same springs, what every mortar
+//! run pays.
+
+pub mod peers;
+
+use crate::apparatus;
+use crate::math::{Real, Vector};
+use crate::scenario::{Scenario, ScenarioError};
+use serde::Serialize;
+use std::time::Instant;
+
+/// Why a benchmark could not run.
+#[derive(Debug, thiserror::Error)]
+pub enum BenchError {
+    /// An unknown problem name.
+    #[error("unknown bench case `{0}` (use A or B)")]
+    UnknownCase(String),
+    /// An unknown law name.
+    #[error("unknown contact law `{0}` (use coulomb or paper)")]
+    UnknownLaw(String),
+    /// The block scenario did not build or run.
+    #[error(transparent)]
+    Scenario(#[from] ScenarioError),
+    /// The world refused a step.
+    #[error(transparent)]
+    Model(#[from] crate::model::ModelError),
+    /// The thread pool could not be made.
+    #[error("thread pool: {0}")]
+    Pool(String),
+    /// A peer run failed.
+    #[error(transparent)]
+    Peer(#[from] peers::PeerError),
+}
+
+/// One problem of the peer benchmark.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Problem {
+    /// A or B.
+    pub name: &'static str,
+    /// Lattice sites along x, y, z.
+    pub counts: [u32; 3],
+    /// Steps of a full run.
+    pub steps: u64,
+}
+
+/// Problem A: 4,800 elements, 20,000 steps (0.4 s).
+pub const A: Problem = Problem {
+    name: "A",
+    counts: [20, 20, 12],
+    steps: 20_000,
+};
+/// Problem B: 50,784 elements, 5,000 steps (0.1 s).
+pub const B: Problem = Problem {
+    name: "B",
+    counts: [46, 46, 24],
+    steps: 5_000,
+};
+
+impl Problem {
+    /// A or B, in either case.
+    pub fn named(name: &str) -> Result<Problem, BenchError> {
+        match name {
+            "A" | "a" => Ok(A),
+            "B" | "b" => Ok(B),
+            other => Err(BenchError::UnknownCase(other.to_string())),
+        }
+    }
+
+    /// The block scenario of this problem.
+    pub fn scenario(&self) -> Result<Scenario, BenchError> {
+        let mut sc = Scenario::builtin("block-collapse")?;
+        sc.apply_set(&format!(
+            "apparatus.counts=[{}, {}, {}]",
+            self.counts[0], self.counts[1], self.counts[2]
+        ))?;
+        Ok(sc)
+    }
+}
+
+/// The contact law a benchmark runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Law {
+    /// LAMMPS' `gran/hooke/history` (μ = 0.5): the peers' physics.
+    Coulomb,
+    /// scmflow's contact law at the peers' springs and damping.
+    Paper,
+}
+
+impl Law {
+    /// `coulomb` or `paper`.
+    pub fn named(name: &str) -> Result<Law, BenchError> {
+        match name {
+            "coulomb" | "peer" => Ok(Law::Coulomb),
+            "paper" | "scmflow" => Ok(Law::Paper),
+            other => Err(BenchError::UnknownLaw(other.to_string())),
+        }
+    }
+    /// Its name.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Law::Coulomb => "coulomb",
+            Law::Paper => "paper",
+        }
+    }
+}
+
+/// The peers' friction coefficient.
+pub const PEER_MU: Real = 0.5;
+
+/// One measured run of scmflow on a problem.
+#[derive(Clone, Debug, Serialize)]
+pub struct Throughput {
+    /// A or B.
+    pub name: String,
+    /// Contact law.
+    pub law: Law,
+    /// Elements.
+    pub elements: usize,
+    /// Rayon threads.
+    pub threads: usize,
+    /// Steps run (the first, which builds the lists and forces of the initial state, is not
+    /// timed).
+    pub steps: u64,
+    /// Wall seconds of the timed loop.
+    pub wall_s: f64,
+    /// Particle-steps per second.
+    pub particle_steps_per_s: f64,
+    /// Nanoseconds per particle-step.
+    pub ns_per_particle_step: f64,
+    /// Bytes of the world's arrays per element, contacts included.
+    pub bytes_per_element: f64,
+    /// Candidate pairs per element at the end.
+    pub pairs_per_element: f64,
+    /// Neighbour-list rebuilds.
+    pub rebuilds: u64,
+    /// Share of the loop's time per stage: integrate, rebuild, pairs, elements, checks.
+    pub stage_fraction: [f64; 5],
+    /// Nanoseconds per particle-step per stage, in the same order.
+    pub stage_ns: [f64; 5],
+    /// Peak resident memory of the process so far \[B\].
+    pub peak_rss_bytes: u64,
+    /// Translational kinetic energy at the end \[J\] (LAMMPS' `ke`).
+    pub kinetic_translational_j: f64,
+    /// Rotational kinetic energy at the end \[J\] (LAMMPS' `erotate/sphere`).
+    pub kinetic_rotational_j: f64,
+    /// Largest x of an element centre at the end \[m\] (the peers' `c_xmax`).
+    pub max_x_m: f64,
+    /// Largest horizontal distance of an element centre from the axis at the end \[m\].
+    pub runout_m: f64,
+    /// Fingerprint of the final state (`World::state_digest`): equal for every thread count.
+    pub state_digest: String,
+}
+
+/// Peak resident memory of this process \[B\] (0 where /proc is missing).
+pub fn peak_rss() -> u64 {
+    std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|s| {
+            s.lines().find(|l| l.starts_with("VmHWM:")).and_then(|l| {
+                l.split_whitespace()
+                    .nth(1)
+                    .and_then(|v| v.parse::<u64>().ok())
+            })
+        })
+        .map(|kb| kb * 1024)
+        .unwrap_or(0)
+}
+
+/// The initial element centres of a problem \[m\] (what the peers' data file holds).
+pub fn initial_positions(problem: &Problem) -> Result<Vec<Vector>, BenchError> {
+    let app = apparatus::build(problem.scenario()?.config())?;
+    let w = &app.world;
+    let mut by_id: Vec<(u32, Vector)> = w
+        .ids()
+        .iter()
+        .copied()
+        .zip(w.bodies().iter().map(|b| b.pos))
+        .collect();
+    by_id.sort_by_key(|e| e.0);
+    Ok(by_id.into_iter().map(|e| e.1).collect())
+}
+
+/// Run `steps` steps of `problem` under `law` on `threads` rayon threads and measure them.
+pub fn run(
+    problem: &Problem,
+    steps: u64,
+    threads: usize,
+    law: Law,
+) -> Result<Throughput, BenchError> {
+    let steps = steps.max(2);
+    let sc = problem.scenario()?;
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map_err(|e| BenchError::Pool(e.to_string()))?;
+    pool.install(|| {
+        let mut app = apparatus::build(sc.config())?;
+        let w = &mut app.world;
+        if law == Law::Coulomb {
+            w.map_contact_laws(|c| c.coulomb(PEER_MU));
+        }
+        w.step()?; // set-up: first neighbour list and forces
+        w.stage_times = Default::default();
+        let start = Instant::now();
+        for _ in 1..steps {
+            w.step()?;
+        }
+        let wall = start.elapsed().as_secs_f64();
+        let n = w.len();
+        let (m, inertia) = (w.element_mass(), w.params().material.inertia());
+        let mut ke = (0.0, 0.0);
+        let (mut max_x, mut runout) = (Real::NEG_INFINITY, 0.0);
+        for b in w.bodies() {
+            ke.0 += 0.5 * m * b.vel.norm_squared();
+            ke.1 += 0.5 * inertia * b.omega.norm_squared();
+            max_x = max_x.max(b.pos.x);
+            runout = Real::max(runout, b.pos.xy().norm());
+        }
+        let ps = n as f64 * (steps - 1) as f64 / wall;
+        let t = w.stage_times;
+        Ok(Throughput {
+            name: problem.name.to_string(),
+            law,
+            elements: n,
+            threads,
+            steps,
+            wall_s: wall,
+            particle_steps_per_s: ps,
+            ns_per_particle_step: 1e9 / ps,
+            bytes_per_element: w.memory_bytes() as f64 / n as f64,
+            pairs_per_element: w.pair_count() as f64 / n as f64,
+            rebuilds: w.rebuilds,
+            stage_fraction: t.named().map(|(_, s)| s / t.total()),
+            stage_ns: t
+                .named()
+                .map(|(_, s)| s * 1e9 / (n as f64 * (steps - 1) as f64)),
+            peak_rss_bytes: peak_rss(),
+            kinetic_translational_j: ke.0,
+            kinetic_rotational_j: ke.1,
+            max_x_m: max_x,
+            runout_m: runout,
+            state_digest: format!("{:016x}", w.state_digest()),
+        })
+    })
+}
+
+/// The median of some numbers (the upper one of an even count).
+pub fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}

@@ -1,0 +1,351 @@
+//! The peers of the throughput benchmark: LAMMPS (`lmp`) and LIGGGHTS (`liggghts`) run on the
+//! same problem, from the same initial positions, with the decks of `benches/peers`.
+//!
+//! A peer run writes its deck and the problem's data file into a work folder, runs the program
+//! (under `mpirun` for more than one rank) and reads its log: the loop time ("Loop time of T
+//! on P procs for S steps with N atoms") and the last thermo row (kinetic energy, rotational
+//! energy, highest and farthest centre), so that its physics can be checked against ours.
+
+use super::Problem;
+use crate::math::Vector;
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+/// A peer code.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Peer {
+    /// LAMMPS, `lmp`.
+    Lammps,
+    /// LIGGGHTS, `liggghts`.
+    Liggghts,
+}
+
+/// Both peers, in the order they are run.
+pub const ALL: [Peer; 2] = [Peer::Lammps, Peer::Liggghts];
+
+impl Peer {
+    /// Its program's name on PATH.
+    pub fn program(&self) -> &'static str {
+        match self {
+            Peer::Lammps => "lmp",
+            Peer::Liggghts => "liggghts",
+        }
+    }
+    /// Its name.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Peer::Lammps => "LAMMPS",
+            Peer::Liggghts => "LIGGGHTS",
+        }
+    }
+    fn deck(&self) -> (&'static str, &'static str) {
+        match self {
+            Peer::Lammps => (
+                "in.lammps_collapse",
+                include_str!("../../benches/peers/in.lammps_collapse"),
+            ),
+            Peer::Liggghts => (
+                "in.liggghts_collapse",
+                include_str!("../../benches/peers/in.liggghts_collapse"),
+            ),
+        }
+    }
+}
+
+/// Why a peer run failed.
+#[derive(Debug, thiserror::Error)]
+pub enum PeerError {
+    /// Writing the work folder failed.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// What failed.
+        source: std::io::Error,
+    },
+    /// The program could not be started.
+    #[error("could not start `{program}`: {source}")]
+    Spawn {
+        /// The command.
+        program: String,
+        /// What failed.
+        source: std::io::Error,
+    },
+    /// The program ran and failed.
+    #[error("`{command}` exited with {status}; its log ends:\n{tail}")]
+    Failed {
+        /// The command line.
+        command: String,
+        /// Its exit status.
+        status: String,
+        /// The last lines of its log.
+        tail: String,
+    },
+    /// The log lacks what a finished run prints.
+    #[error("{path}: no {what} in the log")]
+    Log {
+        /// The log.
+        path: PathBuf,
+        /// What is missing.
+        what: &'static str,
+    },
+}
+
+/// A program on PATH, if there is one.
+pub fn find(program: &str) -> Option<PathBuf> {
+    let path = std::env::var_os("PATH")?;
+    std::env::split_paths(&path)
+        .map(|d| d.join(program))
+        .find(|p| p.is_file())
+}
+
+/// The problem's initial state as a LAMMPS data file (`atom_style sphere`: id type diameter
+/// density x y z), in the box of `shared/peers/gen_data.py` (±0.3 m, 0–0.2 m).
+pub fn data_file(centres: &[Vector], diameter: f64, density: f64) -> String {
+    use std::fmt::Write;
+    let mut s = format!(
+        "column collapse: {} spheres d={diameter} rho={density} (written by scmflow bench)\n\n\
+         {} atoms\n1 atom types\n\n-0.3 0.3 xlo xhi\n-0.3 0.3 ylo yhi\n0.0 0.2 zlo zhi\n\nAtoms\n\n",
+        centres.len(),
+        centres.len()
+    );
+    for (k, c) in centres.iter().enumerate() {
+        // 17 significant digits: the peers start from our positions to the last bit.
+        let _ = writeln!(
+            s,
+            "{} 1 {diameter} {density} {:.17e} {:.17e} {:.17e}",
+            k + 1,
+            c.x,
+            c.y,
+            c.z
+        );
+    }
+    s
+}
+
+/// One measured peer run.
+#[derive(Clone, Debug, Serialize)]
+pub struct PeerRun {
+    /// Which peer.
+    pub peer: Peer,
+    /// A or B.
+    pub name: String,
+    /// MPI ranks.
+    pub processes: usize,
+    /// Steps.
+    pub steps: u64,
+    /// Atoms at the end.
+    pub atoms: u64,
+    /// The loop time the peer reports \[s\].
+    pub loop_s: f64,
+    /// Particle-steps per second of the loop.
+    pub particle_steps_per_s: f64,
+    /// Translational kinetic energy at the end \[J\].
+    pub kinetic_translational_j: f64,
+    /// Rotational kinetic energy at the end \[J\].
+    pub kinetic_rotational_j: f64,
+    /// Largest x of a centre at the end \[m\].
+    pub max_x_m: f64,
+}
+
+/// What a finished log says.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LogSummary {
+    /// Loop seconds.
+    pub loop_s: f64,
+    /// Processes.
+    pub processes: usize,
+    /// Steps.
+    pub steps: u64,
+    /// Atoms.
+    pub atoms: u64,
+    /// The last thermo row as (column, value).
+    pub thermo: Vec<(String, f64)>,
+}
+
+impl LogSummary {
+    /// A thermo column of the last row, by its LAMMPS name (`c_erot`) or its LIGGGHTS one
+    /// (`erot`: LIGGGHTS drops the `c_` of a compute).
+    pub fn column(&self, name: &str) -> Option<f64> {
+        let bare = name.strip_prefix("c_").unwrap_or(name);
+        self.thermo
+            .iter()
+            .find(|c| c.0 == name || c.0 == bare)
+            .map(|c| c.1)
+    }
+}
+
+/// Read a LAMMPS or LIGGGHTS log: the first "Loop time" line and the thermo row before it.
+pub fn parse_log(text: &str) -> Option<LogSummary> {
+    let lines: Vec<&str> = text.lines().collect();
+    let at = lines.iter().position(|l| l.starts_with("Loop time of "))?;
+    // "Loop time of 10.5955 on 1 procs for 20000 steps with 4800 atoms"
+    let w: Vec<&str> = lines[at].split_whitespace().collect();
+    let num = |k: usize| w.get(k).and_then(|v| v.parse::<f64>().ok());
+    let (loop_s, procs, steps, atoms) = (num(3)?, num(5)?, num(8)?, num(11)?);
+    let header = lines[..at]
+        .iter()
+        .rposition(|l| l.trim_start().starts_with("Step "))?;
+    let names: Vec<&str> = lines[header].split_whitespace().collect();
+    let row = lines[header + 1..at]
+        .iter()
+        .rev()
+        .map(|l| l.split_whitespace().collect::<Vec<_>>())
+        .find(|v| v.len() == names.len() && v.iter().all(|x| x.parse::<f64>().is_ok()))?;
+    Some(LogSummary {
+        loop_s,
+        processes: procs as usize,
+        steps: steps as u64,
+        atoms: atoms as u64,
+        thermo: names
+            .iter()
+            .zip(&row)
+            .map(|(n, v)| (n.to_string(), v.parse().unwrap_or(f64::NAN)))
+            .collect(),
+    })
+}
+
+/// Run `peer` on `problem` for `steps` steps on `processes` MPI ranks, in `dir` (which holds
+/// the data file `data_<name>.lmp`, see [`data_file`]).
+pub fn run(
+    peer: Peer,
+    problem: &Problem,
+    dir: &Path,
+    steps: u64,
+    processes: usize,
+) -> Result<PeerRun, PeerError> {
+    let (deck_name, deck) = peer.deck();
+    let deck_path = dir.join(deck_name);
+    std::fs::write(&deck_path, deck).map_err(|source| PeerError::Io {
+        path: deck_path.clone(),
+        source,
+    })?;
+    let log = format!("{}_{}_np{}.log", peer.program(), problem.name, processes);
+    let data = format!("data_{}.lmp", problem.name);
+    let mut args: Vec<String> = Vec::new();
+    let program = if processes > 1 {
+        args.extend(
+            [
+                "-np",
+                &processes.to_string(),
+                "--allow-run-as-root",
+                "--oversubscribe",
+                "--bind-to",
+                "none",
+                "-x",
+                "OMP_NUM_THREADS",
+                peer.program(),
+            ]
+            .map(String::from),
+        );
+        "mpirun"
+    } else {
+        peer.program()
+    };
+    args.extend(
+        [
+            "-in",
+            deck_name,
+            "-var",
+            "data",
+            &data,
+            "-var",
+            "nsteps",
+            &steps.to_string(),
+            "-log",
+            &log,
+            "-screen",
+            "none",
+        ]
+        .map(String::from),
+    );
+    let command = format!("{program} {}", args.join(" "));
+    let out = Command::new(program)
+        .args(&args)
+        .current_dir(dir)
+        .env("OMP_NUM_THREADS", "1")
+        .output()
+        .map_err(|source| PeerError::Spawn {
+            program: program.to_string(),
+            source,
+        })?;
+    let log_path = dir.join(&log);
+    let text = std::fs::read_to_string(&log_path).unwrap_or_default();
+    if !out.status.success() {
+        let mut tail: Vec<&str> = text.lines().rev().take(8).collect();
+        tail.reverse();
+        return Err(PeerError::Failed {
+            command,
+            status: out.status.to_string(),
+            tail: format!(
+                "{}{}",
+                tail.join("\n"),
+                String::from_utf8_lossy(&out.stderr)
+            ),
+        });
+    }
+    let s = parse_log(&text).ok_or(PeerError::Log {
+        path: log_path.clone(),
+        what: "\"Loop time\" line with a thermo row before it",
+    })?;
+    let col = |name: &'static str| {
+        s.column(name).ok_or(PeerError::Log {
+            path: log_path.clone(),
+            what: name,
+        })
+    };
+    Ok(PeerRun {
+        peer,
+        name: problem.name.to_string(),
+        processes: s.processes,
+        steps: s.steps,
+        atoms: s.atoms,
+        loop_s: s.loop_s,
+        particle_steps_per_s: s.atoms as f64 * s.steps as f64 / s.loop_s,
+        kinetic_translational_j: col("KinEng")?,
+        kinetic_rotational_j: col("c_erot")?,
+        max_x_m: col("c_xmax")?,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The two lines a run's log needs, as LAMMPS 2022 prints them.
+    #[test]
+    fn a_lammps_log_is_read() {
+        let log = "Step Atoms KinEng c_erot c_zmax c_xmax \n\
+                   0     4800            0            0  0.060849891  0.049973727 \n\
+                   20000     4800  0.0094 0.0021  0.02  0.204 \n\
+                   Loop time of 10.5955 on 1 procs for 20000 steps with 4800 atoms\n";
+        let s = parse_log(log).unwrap();
+        assert_eq!(
+            (s.loop_s, s.processes, s.steps, s.atoms),
+            (10.5955, 1, 20000, 4800)
+        );
+        assert_eq!(s.column("KinEng"), Some(0.0094));
+        assert_eq!(s.column("c_xmax"), Some(0.204));
+        assert!(parse_log("Step Atoms\n0 1\n").is_none());
+        // LIGGGHTS 3.8: indented header, computes without `c_`, a finish time after the line.
+        let log = "    Step    Atoms         KinEng           erot           zmax           xmax \n\
+                   5000     4800    0.042142349   0.0039565924    0.049908978    0.066154199 \n\
+                   Loop time of 4.14421 on 1 procs for 5000 steps with 4800 atoms, finish time Thu\n";
+        let s = parse_log(log).unwrap();
+        assert_eq!((s.loop_s, s.steps), (4.14421, 5000));
+        assert_eq!(s.column("c_erot"), Some(0.0039565924));
+    }
+
+    /// The data file holds every centre to the last bit.
+    #[test]
+    fn data_file_round_trips_positions() {
+        let c = [Vector::new(-0.1_f64.next_down() / 3.0, 0.1, 0.003)];
+        let text = data_file(&c, 0.005, 3670.0);
+        let line = text.lines().last().unwrap();
+        let x: f64 = line.split_whitespace().nth(4).unwrap().parse().unwrap();
+        assert_eq!(x.to_bits(), c[0].x.to_bits());
+        assert!(text.contains("1 atoms"));
+    }
+}
