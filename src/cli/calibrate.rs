@@ -107,9 +107,7 @@ pub fn run(a: CalibrateArgs) -> anyhow::Result<ExitCode> {
     }
     scmflow::model::params::check_h("--h", a.h)?;
     let threads = if a.threads == 0 {
-        std::thread::available_parallelism()
-            .map(|n| n.get())
-            .unwrap_or(1)
+        scmflow::study::machine_cores()
     } else {
         a.threads
     };

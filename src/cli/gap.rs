@@ -26,8 +26,9 @@ pub struct GapArgs {
     /// Run cache (resumable).
     #[arg(long, default_value = "gap-runs")]
     pub runs: PathBuf,
-    /// Runs in parallel.
-    #[arg(long, default_value_t = 2)]
+    /// Runs at once (default: the machine's cores); each run has one thread, and the last
+    /// run of a batch also takes the cores the others left idle.
+    #[arg(long, default_value_t = scmflow::study::machine_cores())]
     pub jobs: usize,
     /// Write report.md, report.json and the charts here.
     #[arg(long)]

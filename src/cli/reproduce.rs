@@ -33,8 +33,9 @@ pub struct ReproduceArgs {
     /// Also run the studies (readings, quarter vs full, dt, trends).
     #[arg(long)]
     pub studies: bool,
-    /// Parallel runs (each on one thread).
-    #[arg(long, default_value_t = 2)]
+    /// Runs at once (default: the machine's cores); each run has one thread, and the last
+    /// run of a batch also takes the cores the others left idle.
+    #[arg(long, default_value_t = scmflow::study::machine_cores())]
     pub jobs: usize,
     /// Skip the calibrations (the Fig. 11 validation and the cone-only one).
     #[arg(long)]
@@ -186,7 +187,7 @@ pub fn reproduce(a: ReproduceArgs) -> anyhow::Result<ExitCode> {
     let mut predicted = Vec::new();
     let mut validation = None;
     if !a.no_calibration && !a.no_validation {
-        let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+        let threads = scmflow::study::machine_cores();
         let mut trial_runner = Runner::new(&a.runs, 1, &Log).with_threads(threads);
         trial_runner.offline = a.offline;
         anyhow::ensure!(

@@ -36,8 +36,9 @@ pub struct SweepArgs {
     /// Run cache (default: OUT/runs/).
     #[arg(long, value_name = "DIR")]
     pub runs: Option<PathBuf>,
-    /// Parallel runs (one thread each).
-    #[arg(long, default_value_t = 2)]
+    /// Runs at once (default: the machine's cores); each run has one thread, and the last
+    /// run of a batch also takes the cores the others left idle.
+    #[arg(long, default_value_t = scmflow::study::machine_cores())]
     pub jobs: usize,
     /// Extra `--set` for every run.
     #[arg(long = "set", value_name = "KEY=VALUE")]

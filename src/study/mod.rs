@@ -20,7 +20,7 @@ mod runner;
 
 pub use cache::{Cache, Cached, RESULTS_REVISION};
 pub use job::{Job, Override};
-pub use runner::{Progress, Quiet, Runner};
+pub use runner::{machine_cores, Progress, Quiet, Runner};
 
 /// Errors of a study's runs.
 #[derive(Debug, thiserror::Error)]

@@ -25,13 +25,28 @@ pub trait Progress: Sync {
 pub struct Quiet;
 impl Progress for Quiet {}
 
+/// Cores this process may use (`std::thread::available_parallelism`, 1 when unknown).
+pub fn machine_cores() -> usize {
+    std::thread::available_parallelism().map_or(1, |n| n.get())
+}
+
 /// Runs batches of jobs with results cached in one folder.
+///
+/// Scheduling: the jobs that must run start longest first (by the configuration's estimate
+/// of elements × steps, [`crate::scenario::ScenarioConfig::estimate`]), so that one long run
+/// does not start last and leave the other cores idle while it finishes; each run gets
+/// `threads` threads, and a run that starts when no job is left in the queue also takes the
+/// cores no other run holds (never more threads in all than `cores`). Results come back in
+/// job order, and since a run's bytes do not depend on its thread count, the schedule
+/// changes no result.
 pub struct Runner<'a> {
     cache: Cache,
     /// Runs at once.
     pub workers: usize,
     /// Threads per run (each run gets its own pool).
     pub threads: usize,
+    /// Cores the batch may occupy ([`machine_cores`] by default).
+    pub cores: usize,
     /// Never run: a job not in the cache is an error (a re-analysis that must not compute).
     pub offline: bool,
     /// Where the batch reports.
@@ -47,6 +62,7 @@ impl<'a> Runner<'a> {
             cache: Cache::new(dir),
             workers: workers.max(1),
             threads: 1,
+            cores: machine_cores(),
             offline: false,
             progress,
             seen: Mutex::default(),
@@ -87,8 +103,18 @@ impl<'a> Runner<'a> {
                 })
             })
             .collect::<Result<_, _>>()?;
+        // Longest first; ties keep job order (the order is a pure function of the jobs).
+        let cost: Vec<u64> = scenarios
+            .iter()
+            .map(|sc| {
+                let e = sc.config().estimate();
+                e.elements.saturating_mul(e.steps)
+            })
+            .collect();
+        let order = longest_first(&cost);
         let next = AtomicUsize::new(0);
         let done = AtomicUsize::new(0);
+        let busy = AtomicUsize::new(0);
         let results: Mutex<Vec<Option<Result<Cached, StudyError>>>> =
             Mutex::new((0..jobs.len()).map(|_| None).collect());
         let start = Instant::now();
@@ -96,11 +122,16 @@ impl<'a> Runner<'a> {
         std::thread::scope(|s| {
             for _ in 0..self.workers.min(total.max(1)) {
                 s.spawn(|| loop {
-                    let k = next.fetch_add(1, Ordering::SeqCst);
-                    if k >= total {
+                    let at = next.fetch_add(1, Ordering::SeqCst);
+                    if at >= total {
                         break;
                     }
-                    let r = self.one(&jobs[k], &scenarios[k], &done, total, start);
+                    let k = order[at];
+                    let slot = Slot {
+                        busy: &busy,
+                        last: at + 1 == total,
+                    };
+                    let r = self.one(&jobs[k], &scenarios[k], &done, total, start, slot);
                     done.fetch_add(1, Ordering::SeqCst);
                     results.lock().expect("not poisoned")[k] = Some(r);
                 });
@@ -121,6 +152,7 @@ impl<'a> Runner<'a> {
         done: &AtomicUsize,
         total: usize,
         start: Instant,
+        slot: Slot<'_>,
     ) -> Result<Cached, StudyError> {
         let toml = sc.to_toml();
         if let Some(c) = self.cache.lookup(&job.key, &toml) {
@@ -137,12 +169,14 @@ impl<'a> Runner<'a> {
         self.progress
             .started(&job.key, start.elapsed().as_secs_f64());
         let t0 = Instant::now();
+        let threads = slot.take(self.threads, self.cores);
         let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(self.threads)
+            .num_threads(threads)
             .build()
             .expect("a thread pool");
         let r: Result<RunOutcome, String> =
             pool.install(|| crate::cosim::run_scenario(sc).map_err(|e| e.to_string()));
+        slot.give_back(threads);
         let (outcome, error) = match r {
             Ok(o) => (Some(o), None),
             Err(e) => (None, Some(e)),
@@ -163,5 +197,64 @@ impl<'a> Runner<'a> {
             t0.elapsed().as_secs_f64(),
         );
         Ok(c)
+    }
+}
+
+/// Job indices by decreasing cost; equal costs keep their order.
+fn longest_first(cost: &[u64]) -> Vec<usize> {
+    let mut order: Vec<usize> = (0..cost.len()).collect();
+    order.sort_by_key(|&k| std::cmp::Reverse(cost[k]));
+    order
+}
+
+/// A run's claim on the batch's cores.
+struct Slot<'a> {
+    busy: &'a AtomicUsize,
+    /// No job is queued behind this one.
+    last: bool,
+}
+
+impl Slot<'_> {
+    fn threads(per_run: usize, cores: usize, busy: usize, last: bool) -> usize {
+        if last {
+            per_run.max(cores.saturating_sub(busy))
+        } else {
+            per_run
+        }
+    }
+
+    fn take(&self, per_run: usize, cores: usize) -> usize {
+        let busy = self.busy.load(Ordering::SeqCst);
+        let n = Self::threads(per_run, cores, busy, self.last);
+        self.busy.fetch_add(n, Ordering::SeqCst);
+        n
+    }
+
+    fn give_back(&self, n: usize) {
+        self.busy.fetch_sub(n, Ordering::SeqCst);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn longest_runs_start_first() {
+        assert_eq!(longest_first(&[5, 90, 5, 40]), vec![1, 3, 0, 2]);
+        assert!(longest_first(&[]).is_empty());
+    }
+
+    /// The last run of a batch takes the idle cores; the others keep their share; the total
+    /// never exceeds the cores.
+    #[test]
+    fn the_last_run_takes_the_idle_cores() {
+        assert_eq!(Slot::threads(1, 2, 0, true), 2);
+        assert_eq!(Slot::threads(1, 2, 1, true), 1);
+        assert_eq!(Slot::threads(1, 8, 3, true), 5);
+        assert_eq!(Slot::threads(1, 8, 3, false), 1);
+        // A sequential search that asked for every core keeps them.
+        assert_eq!(Slot::threads(4, 4, 0, false), 4);
+        assert_eq!(Slot::threads(2, 2, 2, true), 2);
     }
 }
