@@ -172,3 +172,40 @@ fn rheometer_json_and_refusals() {
         &["effects.plastic_viscosity", "-1"],
     );
 }
+
+/// `--plan` writes the study's first batch as a manifest and a Slurm array and exits with 3
+/// (not 2: nothing failed); `scmflow job` refuses a line the manifest does not have.
+#[test]
+fn a_study_plans_for_a_cluster() {
+    let root = std::env::temp_dir().join(format!("scmflow-cli-plan-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&root);
+    let (plan, runs) = (root.join("plan"), root.join("runs"));
+    let lab = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/examples/lab/paper-table2.toml"
+    );
+    let out = Command::new(env!("CARGO_BIN_EXE_scmflow"))
+        .args(["gap", lab, "--plan"])
+        .arg(&plan)
+        .arg("--runs")
+        .arg(&runs)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(3), "{out:?}");
+    let manifest = std::fs::read_to_string(plan.join("manifest.tsv")).unwrap();
+    let n = manifest.lines().count();
+    assert!(n > 0);
+    for (k, line) in manifest.lines().enumerate() {
+        let f: Vec<&str> = line.split('\t').collect();
+        assert_eq!(f[0], k.to_string());
+        assert!(std::path::Path::new(f[2]).is_file(), "{line}");
+    }
+    let slurm = std::fs::read_to_string(plan.join("study.slurm")).unwrap();
+    assert!(slurm.contains(&format!("--array=0-{}", n - 1)), "{slurm}");
+    let m = plan.join("manifest.tsv").to_string_lossy().into_owned();
+    assert_error(
+        &["job", &m, "--index", &n.to_string()],
+        &["manifest.tsv", &format!("--index {n}")],
+    );
+    let _ = std::fs::remove_dir_all(&root);
+}

@@ -63,6 +63,11 @@ pub struct CalibrateArgs {
     /// smooth enough for the tolerance.
     #[arg(long, default_value_t = 1)]
     pub ensemble: usize,
+    /// Plan instead of run, for a cluster: each batch of runs not in the cache is written to
+    /// DIR (manifest.tsv, study.slurm, jobs/) and the command stops with exit code 3; run it
+    /// again once the array has run (docs/performance.md, "Studies on a cluster").
+    #[arg(long, value_name = "DIR")]
+    pub plan: Option<PathBuf>,
 }
 
 /// `--funnel-param` values.
@@ -142,7 +147,8 @@ pub fn run(a: CalibrateArgs) -> anyhow::Result<ExitCode> {
     } else {
         (1, threads)
     };
-    let runner = Runner::new(&dir, workers, &Log).with_threads(per_run);
+    let mut runner = Runner::new(&dir, workers, &Log).with_threads(per_run);
+    runner.plan = a.plan.clone();
     let spec = DemCalibration {
         cone: a.cone.clone(),
         funnel: a.funnel.clone(),

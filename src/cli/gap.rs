@@ -36,6 +36,11 @@ pub struct GapArgs {
     /// Print the JSON report.
     #[arg(long)]
     pub json: bool,
+    /// Plan instead of run, for a cluster: each batch of runs not in the cache is written to
+    /// DIR (manifest.tsv, study.slurm, jobs/) and the command stops with exit code 3; run it
+    /// again once the array has run (docs/performance.md, "Studies on a cluster").
+    #[arg(long, value_name = "DIR")]
+    pub plan: Option<PathBuf>,
     /// Never run: every run must come from the cache (a re-analysis; a missing run is an
     /// error naming it).
     #[arg(long)]
@@ -93,6 +98,7 @@ pub fn run(a: GapArgs) -> anyhow::Result<ExitCode> {
     let lab = LabData::load(&a.data)?;
     let mut runner = Runner::new(&a.runs, a.jobs, &Log);
     runner.offline = a.offline;
+    runner.plan = a.plan.clone();
     let d = scmflow::gap::diagnose(&lab, &options, &runner)?;
     if let Some(dir) = &a.out {
         scmflow::gap::report::write(&d, dir)?;
@@ -118,6 +124,7 @@ fn benchmark(a: &GapArgs) -> anyhow::Result<ExitCode> {
     let cases_dir = a.out.as_ref().unwrap_or(&dir).join("cases");
     let mut runner = Runner::new(&dir, a.jobs, &Log);
     runner.offline = a.offline;
+    runner.plan = a.plan.clone();
     let b = scmflow::gap::benchmark::benchmark(a.cases, a.seed, a.quick, &runner, &cases_dir)?;
     let text = serde_json::to_string_pretty(&b)?;
     if let Some(out) = &a.out {

@@ -5,6 +5,7 @@ mod bench_live;
 mod calibrate;
 mod fmu;
 mod gap;
+mod job;
 mod progress;
 mod recording;
 mod reproduce;
@@ -65,6 +66,8 @@ enum Command {
     /// Measure the DEM material's flow curve in a periodic shear cell; fit Bingham and
     /// Herschel–Bulkley.
     Rheometer(rheometer::RheometerArgs),
+    /// Run one line of a study's plan (a Slurm array task of `--plan`) into its cache.
+    Job(job::JobArgs),
 }
 
 /// An error that exits with 1 rather than 2: nothing answered (`ctl` with no engine).
@@ -79,10 +82,13 @@ impl std::fmt::Display for NoAnswer {
 
 impl std::error::Error for NoAnswer {}
 
-/// The exit code of an error (docs/reliability.md): 1 when nothing answered, 2 otherwise.
+/// The exit code of an error (docs/reliability.md): 1 when nothing answered, 3 when a study
+/// stopped after writing a plan for a cluster (`--plan`), 2 otherwise.
 pub fn exit_code_of(e: &anyhow::Error) -> ExitCode {
     if e.downcast_ref::<NoAnswer>().is_some() {
         ExitCode::from(1)
+    } else if scmflow::study::plan::planned_runs() > 0 {
+        ExitCode::from(3)
     } else {
         ExitCode::from(2)
     }
@@ -118,6 +124,7 @@ pub fn main() -> anyhow::Result<ExitCode> {
         Command::Replay(a) => recording::replay(a),
         Command::Resim(a) => recording::resim(a),
         Command::Export(a) => recording::export(a),
+        Command::Job(a) => job::run(a),
     }
 }
 

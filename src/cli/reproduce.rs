@@ -56,6 +56,11 @@ pub struct ReproduceArgs {
     /// Never run: every run must come from the cache (regenerate the report only).
     #[arg(long)]
     pub offline: bool,
+    /// Plan instead of run, for a cluster: each batch of runs not in the cache is written to
+    /// DIR (manifest.tsv, study.slurm, jobs/) and the command stops with exit code 3; run it
+    /// again once the array has run (docs/performance.md, "Studies on a cluster").
+    #[arg(long, value_name = "DIR")]
+    pub plan: Option<PathBuf>,
     /// Extra `--set` applied to every run (e.g. lift_speed=0.3).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
@@ -178,6 +183,7 @@ fn calibrate(
 pub fn reproduce(a: ReproduceArgs) -> anyhow::Result<ExitCode> {
     let mut runner = Runner::new(&a.runs, a.jobs, &Log);
     runner.offline = a.offline;
+    runner.plan = a.plan.clone();
     let ctx = Ctx {
         runner,
         extra: Override::parse_all(&a.set)?,
@@ -190,6 +196,7 @@ pub fn reproduce(a: ReproduceArgs) -> anyhow::Result<ExitCode> {
         let threads = scmflow::study::machine_cores();
         let mut trial_runner = Runner::new(&a.runs, 1, &Log).with_threads(threads);
         trial_runner.offline = a.offline;
+        trial_runner.plan = a.plan.clone();
         anyhow::ensure!(
             a.time_tolerance > 0.0 && a.time_tolerance < 0.5,
             "--time-tolerance must be in (0, 0.5), got {}",

@@ -9,6 +9,10 @@
 //! results revision) is not run again, and a configuration already run under another key is
 //! reused. What a batch does is reported to a [`Progress`]; the library prints nothing.
 //!
+//! A study too big for one machine runs on a cluster unchanged: with a runner's `plan` set,
+//! each batch of runs that is not cached is written as a manifest and a Slurm job array
+//! ([`plan`]) instead of run, and the study, run again, goes on from the cache.
+//!
 //! Every study of the crate (the gap diagnosis and its benchmark, the reproduction, the
 //! calibration, the sweeps) runs through this module.
 //!
@@ -16,6 +20,7 @@
 
 mod cache;
 mod job;
+pub mod plan;
 mod runner;
 
 pub use cache::{Cache, Cached, RESULTS_REVISION};
@@ -47,6 +52,30 @@ pub enum StudyError {
         /// The job's key.
         key: String,
         /// The run's error.
+        message: String,
+    },
+    /// A runner that plans (`plan`) met jobs that are not in its cache: it wrote them as a
+    /// manifest and a Slurm job array instead of running them.
+    #[error(
+        "planned {runs} run(s) in {}: submit `sbatch {}` (or run `scmflow job {} --index K` \
+         for K = 0..{}), then run this command again; it goes on from the cache",
+        dir.display(),
+        dir.join("study.slurm").display(),
+        dir.join("manifest.tsv").display(),
+        runs.saturating_sub(1)
+    )]
+    Planned {
+        /// Runs written to the manifest.
+        runs: usize,
+        /// The plan folder.
+        dir: std::path::PathBuf,
+    },
+    /// A manifest line that cannot be read.
+    #[error("{path}: {message}")]
+    Manifest {
+        /// The manifest.
+        path: std::path::PathBuf,
+        /// What is wrong.
         message: String,
     },
     /// A runner that may not run (`offline`) met a job that is not in its cache.

@@ -49,6 +49,10 @@ pub struct Runner<'a> {
     pub cores: usize,
     /// Never run: a job not in the cache is an error (a re-analysis that must not compute).
     pub offline: bool,
+    /// Plan instead of run: jobs not in the cache are written to this folder as a manifest
+    /// and a Slurm job array ([`super::plan`]), and the batch stops with
+    /// [`StudyError::Planned`].
+    pub plan: Option<std::path::PathBuf>,
     /// Where the batch reports.
     pub progress: &'a dyn Progress,
     /// Keys of every job asked of this runner (run or cached).
@@ -64,6 +68,7 @@ impl<'a> Runner<'a> {
             threads: 1,
             cores: machine_cores(),
             offline: false,
+            plan: None,
             progress,
             seen: Mutex::default(),
         }
@@ -103,6 +108,26 @@ impl<'a> Runner<'a> {
                 })
             })
             .collect::<Result<_, _>>()?;
+        if let Some(dir) = &self.plan {
+            let missing: Vec<(String, String)> = jobs
+                .iter()
+                .zip(&scenarios)
+                .filter_map(|(j, sc)| {
+                    let toml = sc.to_toml();
+                    self.cache
+                        .lookup(&j.key, &toml)
+                        .is_none()
+                        .then(|| (j.key.clone(), toml))
+                })
+                .collect();
+            if !missing.is_empty() {
+                super::plan::write(dir, self.cache.dir(), &missing)?;
+                return Err(StudyError::Planned {
+                    runs: missing.len(),
+                    dir: dir.clone(),
+                });
+            }
+        }
         // Longest first; ties keep job order (the order is a pure function of the jobs).
         let cost: Vec<u64> = scenarios
             .iter()
