@@ -34,9 +34,16 @@ pub struct BenchArgs {
     /// initial positions, interleaved with scmflow's runs, and print the ratios.
     #[arg(long)]
     pub peers: bool,
-    /// Work folder of the peer runs (decks, data files, logs); default: a new temporary one.
+    /// Work folder of the peer runs (decks, data files, logs) or of the --study runs; default:
+    /// a new temporary one.
     #[arg(long, value_name = "DIR")]
     pub peer_dir: Option<std::path::PathBuf>,
+    /// Instead of throughput: the wall time of reference studies, each run as a user runs it
+    /// (this binary, a fresh run cache, default --jobs): `table2` (`scmflow reproduce`:
+    /// calibration, validation and Table 2), `gap` (`scmflow gap` on the gap benchmark's
+    /// five-test lab file `studies/gap-bench-v4/cases/case-01.toml`). Comma separated.
+    #[arg(long, value_delimiter = ',', value_name = "STUDIES")]
+    pub study: Vec<String>,
     /// Instead of throughput: the cost of a co-simulation rollback (get/set state, serialise,
     /// deserialise) for these scenarios, taken 0.1 s after release. Comma separated.
     #[arg(long, value_delimiter = ',', value_name = "SCENARIOS")]
@@ -138,6 +145,9 @@ pub fn bench(a: BenchArgs) -> anyhow::Result<ExitCode> {
     anyhow::ensure!(a.repeat >= 1, "--repeat must be >= 1");
     if !a.rollback.is_empty() {
         return rollback(&a);
+    }
+    if !a.study.is_empty() {
+        return studies(&a);
     }
     if a.live {
         let r = super::bench_live::live(60.max(a.repeat))?;
@@ -364,6 +374,106 @@ fn with_peers(a: &BenchArgs, problems: &[Problem], laws: &[Law]) -> anyhow::Resu
             show(med(&lmp, |x| x.max_x_m), 1.0, 4),
             show(med(&lig, |x| x.max_x_m), 1.0, 4),
         );
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+#[derive(Serialize, Debug)]
+struct StudyTime {
+    study: String,
+    command: String,
+    wall_s: f64,
+    runs: usize,
+    exit_code: Option<i32>,
+    log: String,
+}
+
+/// Time reference studies end to end, each in a fresh cache (a child process of this binary,
+/// so the figure is what a user waits).
+fn studies(a: &BenchArgs) -> anyhow::Result<ExitCode> {
+    let exe = std::env::current_exe()?;
+    let root = a.peer_dir.clone().unwrap_or_else(|| {
+        std::env::temp_dir().join(format!("scmflow-study-bench-{}", std::process::id()))
+    });
+    let mut rows = Vec::new();
+    for name in &a.study {
+        let dir = root.join(name);
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir)?;
+        let runs = dir.join("runs");
+        let out = dir.join("out");
+        let args: Vec<std::ffi::OsString> = match name.as_str() {
+            "table2" => vec![
+                "reproduce".into(),
+                "--runs".into(),
+                runs.clone().into(),
+                "--out".into(),
+                out.clone().into(),
+            ],
+            "gap" => vec![
+                "gap".into(),
+                concat!(
+                    env!("CARGO_MANIFEST_DIR"),
+                    "/studies/gap-bench-v4/cases/case-01.toml"
+                )
+                .into(),
+                "--runs".into(),
+                runs.clone().into(),
+                "--out".into(),
+                out.clone().into(),
+            ],
+            other => anyhow::bail!("unknown --study `{other}` (use table2 or gap)"),
+        };
+        let log = dir.join("study.log");
+        let command = format!(
+            "scmflow {}",
+            args.iter()
+                .map(|s| s.to_string_lossy())
+                .collect::<Vec<_>>()
+                .join(" ")
+        );
+        eprintln!("{name}: {command} (log {})", log.display());
+        let t0 = Instant::now();
+        let status = std::process::Command::new(&exe)
+            .args(&args)
+            .stdout(std::fs::File::create(dir.join("study.out"))?)
+            .stderr(std::fs::File::create(&log)?)
+            .status()?;
+        let wall = t0.elapsed().as_secs_f64();
+        let count = std::fs::read_dir(&runs)
+            .map(|d| {
+                d.filter_map(Result::ok)
+                    .filter(|e| e.path().extension().is_some_and(|x| x == "json"))
+                    .count()
+            })
+            .unwrap_or(0);
+        eprintln!(
+            "  {name}: {:.1} min, {count} runs, exit {status}",
+            wall / 60.0
+        );
+        rows.push(StudyTime {
+            study: name.clone(),
+            command,
+            wall_s: wall,
+            runs: count,
+            exit_code: status.code(),
+            log: log.display().to_string(),
+        });
+    }
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&rows)?);
+    } else {
+        println!("study    wall [min]  runs  exit  log");
+        for r in &rows {
+            println!(
+                "{:8} {:10.1} {:5} {:5}  {}",
+                r.study,
+                r.wall_s / 60.0,
+                r.runs,
+                r.exit_code.map_or("-".into(), |c| c.to_string()),
+                r.log
+            );
+        }
     }
     Ok(ExitCode::SUCCESS)
 }
