@@ -226,12 +226,15 @@ pub fn reproduce(a: ReproduceArgs) -> anyhow::Result<ExitCode> {
             Err(e) => eprintln!("Fig. 11 validation failed: {e}"),
         }
     }
+    // The calibrated and the paper-parameter tables run as one batch, so the runner packs
+    // both tables' pipes on the cores (longest first) instead of waiting twice for a pipe 2.
+    let mut calibrated_jobs: Vec<Job> = Vec::new();
     if !a.no_calibration {
         eprintln!("Calibrating f_s on the mortar cone (measured 246 mm, h = 0.5):");
         calibrated = calibrate(&ctx, 246.0, &mut trials)?;
         if let Some((fs, _)) = calibrated {
-            eprintln!("Pipe cones and funnel predicted with f_s = {fs:.2} Pa:");
-            let mut jobs: Vec<Job> = TABLE2
+            eprintln!("Pipe cones and funnel predicted with f_s = {fs:.2} Pa, and");
+            calibrated_jobs = TABLE2
                 .iter()
                 .map(|(t, _, _)| {
                     ctx.job(
@@ -241,12 +244,11 @@ pub fn reproduce(a: ReproduceArgs) -> anyhow::Result<ExitCode> {
                     )
                 })
                 .collect();
-            jobs.push(ctx.job(
+            calibrated_jobs.push(ctx.job(
                 "calibrated-mortar-funnel",
                 "mortar-funnel",
                 &[Override::Fs(fs), Override::H(0.5), no_viscosity()],
             ));
-            predicted = ctx.run(&jobs)?;
         }
     }
 
@@ -271,7 +273,12 @@ pub fn reproduce(a: ReproduceArgs) -> anyhow::Result<ExitCode> {
         "mortar-funnel",
         &[Override::Fs(10.0), Override::H(0.5), no_viscosity()],
     ));
-    let paper = ctx.run(&paper_jobs)?;
+    let n_calibrated = calibrated_jobs.len();
+    let mut both = ctx.run(&[calibrated_jobs, paper_jobs].concat())?;
+    let paper = both.split_off(n_calibrated);
+    if n_calibrated > 0 {
+        predicted = both;
+    }
 
     let mut studies = serde_json::Map::new();
     if a.studies {
