@@ -584,13 +584,15 @@ fn one_engine_per_instance_name() {
 }
 
 /// Probe 8: `run --record` interrupted by SIGINT or SIGTERM finalises its recording (indexed,
-/// every CRC checks, the signal recorded as an event) and exits 128 + signal.
+/// every CRC checks, the signal recorded as an event) and exits 128 + signal. The cone
+/// reaches its first flush in ≈ 5 s and runs ≈ 1 min here, so the signal lands mid-run (pipe 2,
+/// used before, took ≈ 60 s to its first flush on a loaded 2-core machine).
 #[test]
 fn an_interrupted_run_finalises_its_recording() {
     for (sig, name) in [(libc::SIGINT, "int"), (libc::SIGTERM, "term")] {
         let f = tmp(&format!("sig-{name}.mcap"));
         let mut child = Command::new(BIN)
-            .args(["run", "pipe-2", "--record", f.to_str().unwrap(), "-q"])
+            .args(["run", "mortar-cone", "--record", f.to_str().unwrap(), "-q"])
             .stdout(Stdio::null())
             .stderr(Stdio::piped())
             .spawn()
