@@ -31,7 +31,8 @@ pub struct BenchArgs {
     #[arg(long, default_value_t = 1)]
     pub repeat: usize,
     /// Also run LAMMPS (`lmp`) and LIGGGHTS (`liggghts`) where they are on PATH, on the same
-    /// initial positions, interleaved with scmflow's runs, and print the ratios.
+    /// initial positions, interleaved with scmflow's runs, and print the ratios (scmflow runs
+    /// the first --law; the peers' physics is `coulomb`).
     #[arg(long)]
     pub peers: bool,
     /// Work folder of the peer runs (decks, data files, logs) or of the --study runs; default:
@@ -39,8 +40,9 @@ pub struct BenchArgs {
     #[arg(long, value_name = "DIR")]
     pub peer_dir: Option<std::path::PathBuf>,
     /// Instead of throughput: the wall time of reference studies, each run as a user runs it
-    /// (this binary, a fresh run cache, default --jobs): `table2` (`scmflow reproduce`:
-    /// calibration, validation and Table 2), `gap` (`scmflow gap` on the gap benchmark's
+    /// (this binary, a fresh run cache, default --jobs): `table2` (`scmflow reproduce
+    /// --no-validation`: f_s calibrated on the cone, Table 2's four pipes with it and with the
+    /// paper's values; without the viscous Fig. 11 validation), `gap` (`scmflow gap` on the gap benchmark's
     /// five-test lab file `studies/gap-bench-v4/cases/case-01.toml`). Comma separated.
     #[arg(long, value_delimiter = ',', value_name = "STUDIES")]
     pub study: Vec<String>,
@@ -405,6 +407,7 @@ fn studies(a: &BenchArgs) -> anyhow::Result<ExitCode> {
         let args: Vec<std::ffi::OsString> = match name.as_str() {
             "table2" => vec![
                 "reproduce".into(),
+                "--no-validation".into(),
                 "--runs".into(),
                 runs.clone().into(),
                 "--out".into(),

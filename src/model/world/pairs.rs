@@ -135,6 +135,8 @@ impl World {
                             if rolling {
                                 block_roll[lo + q] = Vector::zeros();
                             }
+                            // The zero is added too: the same additions as a gather of the
+                            // whole row (a sum of -0.0 stays the same bits).
                             f_own += pl.force;
                             t_own += pl.torque;
                             continue;
