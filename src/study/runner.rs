@@ -152,10 +152,7 @@ impl<'a> Runner<'a> {
                         break;
                     }
                     let k = order[at];
-                    let slot = Slot {
-                        busy: &busy,
-                        last: at + 1 == total,
-                    };
+                    let slot = Slot::reserve(&busy, self.threads, at + 1 == total);
                     let r = self.one(&jobs[k], &scenarios[k], &done, total, start, slot);
                     done.fetch_add(1, Ordering::SeqCst);
                     results.lock().expect("not poisoned")[k] = Some(r);
@@ -177,7 +174,7 @@ impl<'a> Runner<'a> {
         done: &AtomicUsize,
         total: usize,
         start: Instant,
-        slot: Slot<'_>,
+        mut slot: Slot<'_>,
     ) -> Result<Cached, StudyError> {
         let toml = sc.to_toml();
         if let Some(c) = self.cache.lookup(&job.key, &toml) {
@@ -194,14 +191,14 @@ impl<'a> Runner<'a> {
         self.progress
             .started(&job.key, start.elapsed().as_secs_f64());
         let t0 = Instant::now();
-        let threads = slot.take(self.threads, self.cores);
+        let threads = slot.take(self.cores);
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
             .build()
             .expect("a thread pool");
         let r: Result<RunOutcome, String> =
             pool.install(|| crate::cosim::run_scenario(sc).map_err(|e| e.to_string()));
-        slot.give_back(threads);
+        drop(slot);
         let (outcome, error) = match r {
             Ok(o) => (Some(o), None),
             Err(e) => (None, Some(e)),
@@ -232,31 +229,49 @@ fn longest_first(cost: &[u64]) -> Vec<usize> {
     order
 }
 
-/// A run's claim on the batch's cores.
+/// A run's claim on the batch's cores: `per_run` threads reserved when the job is dispatched
+/// (before its cache lookup, so that two jobs starting together both count), grown by
+/// [`Slot::take`] for the last run of a batch, released when dropped.
 struct Slot<'a> {
     busy: &'a AtomicUsize,
+    held: usize,
     /// No job is queued behind this one.
     last: bool,
 }
 
-impl Slot<'_> {
-    fn threads(per_run: usize, cores: usize, busy: usize, last: bool) -> usize {
-        if last {
-            per_run.max(cores.saturating_sub(busy))
-        } else {
-            per_run
+impl<'a> Slot<'a> {
+    fn reserve(busy: &'a AtomicUsize, per_run: usize, last: bool) -> Slot<'a> {
+        busy.fetch_add(per_run, Ordering::SeqCst);
+        Slot {
+            busy,
+            held: per_run,
+            last,
         }
     }
 
-    fn take(&self, per_run: usize, cores: usize) -> usize {
-        let busy = self.busy.load(Ordering::SeqCst);
-        let n = Self::threads(per_run, cores, busy, self.last);
-        self.busy.fetch_add(n, Ordering::SeqCst);
-        n
+    /// Threads of a run holding `held` of the `busy` threads out of `cores`: the last run
+    /// also takes the idle cores.
+    fn threads(held: usize, cores: usize, busy: usize, last: bool) -> usize {
+        if last {
+            held + cores.saturating_sub(busy)
+        } else {
+            held
+        }
     }
 
-    fn give_back(&self, n: usize) {
-        self.busy.fetch_sub(n, Ordering::SeqCst);
+    /// The run's threads, growing the claim to them.
+    fn take(&mut self, cores: usize) -> usize {
+        let busy = self.busy.load(Ordering::SeqCst);
+        let n = Self::threads(self.held, cores, busy, self.last);
+        self.busy.fetch_add(n - self.held, Ordering::SeqCst);
+        self.held = n;
+        n
+    }
+}
+
+impl Drop for Slot<'_> {
+    fn drop(&mut self) {
+        self.busy.fetch_sub(self.held, Ordering::SeqCst);
     }
 }
 
@@ -271,15 +286,29 @@ mod tests {
     }
 
     /// The last run of a batch takes the idle cores; the others keep their share; the total
-    /// never exceeds the cores.
+    /// never exceeds the cores, also when a job was dispatched but has not started yet.
     #[test]
     fn the_last_run_takes_the_idle_cores() {
-        assert_eq!(Slot::threads(1, 2, 0, true), 2);
-        assert_eq!(Slot::threads(1, 2, 1, true), 1);
-        assert_eq!(Slot::threads(1, 8, 3, true), 5);
-        assert_eq!(Slot::threads(1, 8, 3, false), 1);
+        // (held, cores, busy including the run's own reservation, last)
+        assert_eq!(Slot::threads(1, 2, 1, true), 2);
+        assert_eq!(Slot::threads(1, 2, 2, true), 1);
+        assert_eq!(Slot::threads(1, 8, 4, true), 5);
+        assert_eq!(Slot::threads(1, 8, 4, false), 1);
         // A sequential search that asked for every core keeps them.
-        assert_eq!(Slot::threads(4, 4, 0, false), 4);
-        assert_eq!(Slot::threads(2, 2, 2, true), 2);
+        assert_eq!(Slot::threads(4, 4, 4, false), 4);
+        assert_eq!(Slot::threads(2, 2, 4, true), 2);
+        let busy = AtomicUsize::new(0);
+        {
+            // Another job is dispatched (reserved) before the last one takes its threads.
+            let _other = Slot::reserve(&busy, 1, false);
+            let mut last = Slot::reserve(&busy, 1, true);
+            assert_eq!(last.take(2), 1);
+            assert_eq!(busy.load(Ordering::SeqCst), 2);
+        }
+        assert_eq!(busy.load(Ordering::SeqCst), 0);
+        let mut alone = Slot::reserve(&busy, 1, true);
+        assert_eq!(alone.take(2), 2);
+        drop(alone);
+        assert_eq!(busy.load(Ordering::SeqCst), 0);
     }
 }
