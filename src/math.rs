@@ -22,7 +22,7 @@ pub fn short_number(x: Real) -> String {
     }
 }
 
-/// FNV-1a over 64-bit words: a stable, cheap fingerprint (state digests, configuration
+/// FNV-1a over bytes or 64-bit words: a stable, cheap fingerprint (state digests, configuration
 /// names). Not cryptographic.
 #[derive(Clone, Copy, Debug)]
 pub struct Fnv1a(pub u64);
@@ -34,12 +34,17 @@ impl Default for Fnv1a {
 }
 
 impl Fnv1a {
-    /// Mix in the bytes of one word.
+    /// Mix in some bytes.
     #[inline]
-    pub fn word(&mut self, w: u64) {
-        for b in w.to_le_bytes() {
+    pub fn bytes(&mut self, bytes: &[u8]) {
+        for &b in bytes {
             self.0 = (self.0 ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3);
         }
+    }
+    /// Mix in the bytes of one word (little-endian).
+    #[inline]
+    pub fn word(&mut self, w: u64) {
+        self.bytes(&w.to_le_bytes());
     }
     /// Mix in the exact bits of a vector's components.
     #[inline]

@@ -147,9 +147,9 @@ impl Cache {
 
 /// FNV-1a, 64 bits: a stable name for a configuration.
 fn fnv1a(text: &str) -> u64 {
-    text.bytes().fold(0xcbf2_9ce4_8422_2325, |h, b| {
-        (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3)
-    })
+    let mut h = crate::math::Fnv1a::default();
+    h.bytes(text.as_bytes());
+    h.0
 }
 
 #[cfg(test)]
@@ -169,6 +169,15 @@ mod tests {
 
     /// Two configurations under one key (a key that rounds f_s) both stay cached, each found
     /// by its own configuration.
+    /// The file-name hash keeps its values (cached `KEY~HASH.json` files stay found): the
+    /// published FNV-1a 64 test vectors.
+    #[test]
+    fn the_name_hash_is_fnv1a() {
+        assert_eq!(fnv1a(""), 0xcbf2_9ce4_8422_2325);
+        assert_eq!(fnv1a("a"), 0xaf63_dc4c_8601_ec8c);
+        assert_eq!(fnv1a("foobar"), 0x8594_4171_f739_67e8);
+    }
+
     #[test]
     fn a_key_collision_overwrites_nothing() {
         let dir = std::env::temp_dir().join(format!("scmflow-cache-{}", std::process::id()));
