@@ -16,11 +16,17 @@ pub fn json(d: &Diagnosis) -> serde_json::Value {
         "data": d.data, "f_s_pa": d.f_s, "h": d.h, "calibration_trials": d.calibration_trials,
         "where": {"residuals": d.residuals, "phases": d.phases, "correlations": d.correlations, "rms_z_withheld": d.rms_z_withheld},
         "fidelity": d.fidelity.name(), "sets": d.sets,
-        "candidates": which.as_ref().map(|w| serde_json::json!({
-            "base": w.base, "candidates": w.candidates, "model_noise": w.model_noise,
-            "sigma_effective": w.sigma_effective, "f_s_grid": w.f_s_grid, "dem_runs": w.dem_runs,
-            "quantities": w.quantities, "method": w.method,
-        })),
+        "candidates": which.as_ref().map(|w| {
+            let mut c = serde_json::json!({
+                "base": w.base, "candidates": w.candidates, "model_noise": w.model_noise,
+                "sigma_effective": w.sigma_effective, "f_s_grid": w.f_s_grid, "dem_runs": w.dem_runs,
+                "quantities": w.quantities, "method": w.method,
+            });
+            if !w.notes.is_empty() {
+                c["notes"] = serde_json::json!(w.notes);
+            }
+            c
+        }),
         "verdict": which.as_ref().map_or(d.skipped.clone().unwrap_or_default(), |w| w.verdict_text.clone()),
         "verdict_effect": which.as_ref().and_then(|w| w.verdict.clone()),
         "verdict_explains_gap": which.as_ref().map(|w| w.explains),
@@ -175,6 +181,11 @@ fn which_markdown(w: &Which) -> String {
             w.dem_runs,
             w.f_s_grid.iter().map(|f| format!("{f:.1}")).collect::<Vec<_>>().join(", ")
         )
+    };
+    let method = if w.notes.is_empty() {
+        method
+    } else {
+        format!("{method}\n\nOn the way: {}.", w.notes.join("; "))
     };
     let mut md = format!(
         "\n## Which effect\n\n{method}\n\n| model | left-out Σz² | noise term | penalty | score | fit |\n|---|---|---|---|---|---|\n| base (f_s only) | {:.1} | 0 | 0 | {:.1} | f_s = {:.1} Pa |\n",

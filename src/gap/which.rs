@@ -94,6 +94,10 @@ pub struct Which {
     /// empty for recalibrate): what the benchmark measures an effect's size on.
     #[serde(skip)]
     pub surfaces: Vec<Grid>,
+    /// What the stage had to change on the way (a candidate strength that could not be
+    /// calibrated and the weaker one tried instead).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub notes: Vec<String>,
 }
 
 /// The run of test `t` at f_s and h (with the file's `set`s and `extra`), on fill `seed`,
@@ -266,6 +270,7 @@ pub fn which(
         after,
         dem_runs: jobs.len(),
         surfaces,
+        notes: vec![],
     })
 }
 
@@ -298,31 +303,6 @@ pub fn which_recalibrated(
         )));
     }
     let prim = |t: &LabTest| primary(t).ok_or_else(|| GapError::NoPrimary { test: t.id.clone() });
-    let far = |c: &Candidate| {
-        if c.off == c.grid[0] {
-            c.grid[2]
-        } else {
-            c.grid[0]
-        }
-    };
-    let models: Vec<Option<(&Candidate, f64)>> = std::iter::once(None)
-        .chain(cands.iter().map(|c| Some((*c, far(c)))))
-        .collect();
-    let ladder: Vec<f64> = (-2..=2).map(|k| f0 * 1.6f64.powi(k)).collect();
-    let mut jobs = Vec::new();
-    for m in &models {
-        for &f in &ladder {
-            for t in &cal {
-                jobs.push(job(t, f, h, 1, extra, *m));
-            }
-        }
-    }
-    runner.progress.note(&format!(
-        "gap: candidate stage (recalibrate), {} calibration runs for {} models",
-        jobs.len(),
-        models.len()
-    ));
-    let runs = runner.run(&jobs)?;
     let z_of = |t: &LabTest, c: &Cached| -> Result<f64, GapError> {
         let (q, v, s) = prim(t)?;
         let y = c
@@ -336,61 +316,79 @@ pub fn which_recalibrated(
             })?;
         Ok((y - v) / s)
     };
-    let mut f_cal = Vec::new();
-    for (mi, m) in models.iter().enumerate() {
-        let mut rows = Vec::new();
-        let mut y = Vec::new();
-        for (k, f) in ladder.iter().enumerate() {
-            let at = (mi * ladder.len() + k) * cal.len();
-            let z: f64 = cal
-                .iter()
-                .zip(&runs[at..at + cal.len()])
-                .map(|(t, c)| z_of(t, c))
-                .sum::<Result<f64, GapError>>()?
-                / cal.len() as f64;
-            let x = (f / f0).ln();
-            rows.push(vec![1.0, x, x * x]);
-            y.push(z);
+    // The strengths a candidate is tried at, strongest first: the far end of its grid, then
+    // half-way to the middle value, then the middle value, until the calibration tests can
+    // be met (a strong plastic viscosity alone keeps a mortar cone narrower than measured at
+    // any f_s).
+    let strengths = |c: &Candidate| -> [f64; 3] {
+        let (far, mid) = if c.off == c.grid[0] {
+            (c.grid[2], c.grid[1])
+        } else {
+            (c.grid[0], c.grid[1])
+        };
+        [far, 0.5 * (far + mid), mid]
+    };
+    let mut notes = Vec::new();
+    let mut tried = vec![0usize; cands.len()];
+    let mut models: Vec<Option<(&Candidate, f64)>> = std::iter::once(None)
+        .chain(cands.iter().map(|c| Some((*c, strengths(c)[0]))))
+        .collect();
+    let mut f_cal: Vec<Option<f64>> = vec![None; models.len()];
+    let mut n_cal_runs = 0;
+    loop {
+        let todo: Vec<usize> = (0..models.len()).filter(|&m| f_cal[m].is_none()).collect();
+        let sub: Vec<Option<(&Candidate, f64)>> = todo.iter().map(|&m| models[m]).collect();
+        let (found, runs) = calibrate_on_ladder(&sub, &cal, f0, h, extra, runner, &z_of)?;
+        n_cal_runs += runs;
+        let mut retry = false;
+        for (&m, r) in todo.iter().zip(found) {
+            match (r, models[m]) {
+                (Ok(f), _) => f_cal[m] = Some(f),
+                (Err(why), None) => {
+                    return Err(GapError::Calibration(format!("the base model: {why}")))
+                }
+                (Err(why), Some((c, v))) => {
+                    let ci = m - 1;
+                    tried[ci] += 1;
+                    let next = strengths(c).get(tried[ci]).copied();
+                    let note = format!(
+                        "{} = {v} {} cannot be calibrated ({why}){}",
+                        c.path,
+                        c.unit,
+                        next.map_or(String::new(), |n| format!(
+                            "; tried at {n} {} instead",
+                            c.unit
+                        ))
+                    );
+                    runner.progress.note(&format!("gap: {note}"));
+                    notes.push(note);
+                    match next {
+                        Some(n) => {
+                            models[m] = Some((c, n));
+                            retry = true;
+                        }
+                        None => {
+                            return Err(GapError::Calibration(format!(
+                                "{} cannot be calibrated at any strength of its grid",
+                                c.name
+                            )))
+                        }
+                    }
+                }
+            }
         }
-        let c = least_squares(&rows, &y)
-            .ok_or_else(|| GapError::Calibration("degenerate fit".into()))?;
-        // The zero of the quadratic on the ladder (the first sign change from + to −), else
-        // the ladder point closest to zero.
-        let (x0, x1) = ((ladder[0] / f0).ln(), (ladder[4] / f0).ln());
-        let q = |x: f64| c[0] + c[1] * x + c[2] * x * x;
-        let xs: Vec<f64> = (0..=400)
-            .map(|i| x0 + (x1 - x0) * i as f64 / 400.0)
-            .collect();
-        let root = xs
-            .windows(2)
-            .find(|w| q(w[0]) > 0.0 && q(w[1]) <= 0.0)
-            .map(|w| w[0] + (w[1] - w[0]) * q(w[0]) / (q(w[0]) - q(w[1])));
-        let x = root.unwrap_or_else(|| {
-            let k = (0..y.len())
-                .min_by(|&a, &b| y[a].abs().total_cmp(&y[b].abs()))
-                .unwrap_or(2);
-            runner.progress.note(&format!(
-                "gap: warning: the calibration of {} does not cross zero on {:.0}..{:.0} Pa; using the closest ladder point",
-                m.map_or("the base model", |m| m.0.path),
-                ladder[0],
-                ladder[4]
-            ));
-            rows[k][1]
-        });
-        let f = f0 * x.exp();
-        runner.progress.note(&format!(
-            "gap: {} calibrated f_s = {f:.2} Pa (mean residuals on the ladder: {})",
-            m.map_or("base model".to_string(), |m| format!(
-                "{} = {}",
-                m.0.path, m.1
-            )),
-            y.iter()
-                .map(|z| format!("{z:+.1}"))
-                .collect::<Vec<_>>()
-                .join(", ")
-        ));
-        f_cal.push(f);
+        if !retry {
+            break;
+        }
     }
+    let f_cal: Vec<f64> = f_cal
+        .into_iter()
+        .map(|f| f.expect("every model calibrated"))
+        .collect();
+    let far_of: Vec<f64> = models[1..]
+        .iter()
+        .map(|m| m.expect("a candidate").1)
+        .collect();
     let mut pjobs = Vec::new();
     for (m, f) in models.iter().zip(&f_cal) {
         for t in &pred {
@@ -448,7 +446,7 @@ pub fn which_recalibrated(
             .collect();
         let all: Vec<usize> = (0..np).collect();
         let (u, c2) = fit_on(&all);
-        let theta = c.off + u * (far(c) - c.off);
+        let theta = c.off + u * (far_of[ci] - c.off);
         let penalty = (np as f64).ln();
         let s = Score {
             name: c.name.into(),
@@ -467,7 +465,7 @@ pub fn which_recalibrated(
             name: c.name.into(),
             path: c.path.into(),
             unit: c.unit.into(),
-            grid: vec![c.off, far(c)],
+            grid: vec![c.off, far_of[ci]],
             score: s,
             surface_scatter: vec![],
         });
@@ -497,9 +495,231 @@ pub fn which_recalibrated(
         verdict_text,
         before,
         after,
-        dem_runs: jobs.len() + pjobs.len(),
+        dem_runs: n_cal_runs + pjobs.len(),
         surfaces: vec![],
+        notes,
     })
+}
+
+/// The lowest and highest f_s \[Pa\] the recalibrating method's ladder may reach.
+const LADDER_BOUNDS: [f64; 2] = [1.0, 2000.0];
+
+/// Calibrate every model of `models` on the calibration tests `cal` by a ladder of f_s
+/// values f0 × 1.6^k. First k = −2..2 for all models in one batch, and f_s where a quadratic
+/// in ln f_s through the five mean residuals crosses zero (from + to −). A model whose five
+/// residuals all have one sign (its f_s lies off the ladder: a candidate that shifts the
+/// calibration far) has its ladder extended that way, two rungs at a time, to one rung past
+/// the first sign change, within [`LADDER_BOUNDS`]; the quadratic is then fitted on the five
+/// rungs around the change. A model whose residuals change sign nowhere within the bounds
+/// gets an error saying how close it came. Returns each model's f_s (or why not) and the
+/// number of DEM runs made.
+#[allow(clippy::type_complexity)]
+fn calibrate_on_ladder(
+    models: &[Option<(&Candidate, f64)>],
+    cal: &[&LabTest],
+    f0: f64,
+    h: f64,
+    extra: &[Override],
+    runner: &Runner,
+    z_of: &dyn Fn(&LabTest, &Cached) -> Result<f64, GapError>,
+) -> Result<(Vec<Result<f64, String>>, usize), GapError> {
+    let name = |m: usize| {
+        models[m].map_or("the base model".to_string(), |m| {
+            format!("{} = {}", m.0.path, m.1)
+        })
+    };
+    let f_at = |k: i32| f0 * 1.6f64.powi(k);
+    // (model, rung) pairs → their mean residual over the calibration tests.
+    let mut n_runs = 0;
+    let mut eval = |reqs: &[(usize, i32)]| -> Result<Vec<f64>, GapError> {
+        let mut jobs = Vec::new();
+        for &(m, k) in reqs {
+            for t in cal {
+                jobs.push(job(t, f_at(k), h, 1, extra, models[m]));
+            }
+        }
+        n_runs += jobs.len();
+        let runs = runner.run(&jobs)?;
+        reqs.iter()
+            .enumerate()
+            .map(|(r, _)| {
+                let at = r * cal.len();
+                Ok(cal
+                    .iter()
+                    .zip(&runs[at..at + cal.len()])
+                    .map(|(t, c)| z_of(t, c))
+                    .sum::<Result<f64, GapError>>()?
+                    / cal.len() as f64)
+            })
+            .collect()
+    };
+    runner.progress.note(&format!(
+        "gap: candidate stage (recalibrate), {} calibration runs for {} models",
+        models.len() * 5 * cal.len(),
+        models.len()
+    ));
+    let out = ladder_roots(models.len(), f0, &mut eval, &name, &|m| {
+        runner.progress.note(m)
+    })?;
+    Ok((out, n_runs))
+}
+
+/// The ladder search of [`calibrate_on_ladder`] on any mean-residual function: `eval` gives
+/// the mean residual of each (model, rung k) asked for, at f_s = f0 × 1.6^k; `name` names
+/// model m in the notes given to `note`.
+#[allow(clippy::type_complexity)]
+pub fn ladder_roots(
+    n_models: usize,
+    f0: f64,
+    eval: &mut dyn FnMut(&[(usize, i32)]) -> Result<Vec<f64>, GapError>,
+    name: &dyn Fn(usize) -> String,
+    note: &dyn Fn(&str),
+) -> Result<Vec<Result<f64, String>>, GapError> {
+    let f_at = |k: i32| f0 * 1.6f64.powi(k);
+    let first: Vec<(usize, i32)> = (0..n_models)
+        .flat_map(|m| (-2..=2).map(move |k| (m, k)))
+        .collect();
+    let z = eval(&first)?;
+    // Each model's rungs, ascending in k, with their mean residuals.
+    let mut ladders: Vec<Vec<(i32, f64)>> = (0..n_models)
+        .map(|m| (0..5).map(|i| (i as i32 - 2, z[m * 5 + i])).collect())
+        .collect();
+    let mut out: Vec<Option<Result<f64, String>>> = vec![None; n_models];
+    // The quadratic's zero on the five rungs of `w` (from + to −), as ln(f/f0).
+    let root_on = |w: &[(i32, f64)]| -> Result<Option<f64>, GapError> {
+        let xs: Vec<f64> = w.iter().map(|p| (f_at(p.0) / f0).ln()).collect();
+        let rows: Vec<Vec<f64>> = xs.iter().map(|&x| vec![1.0, x, x * x]).collect();
+        let y: Vec<f64> = w.iter().map(|p| p.1).collect();
+        let c = least_squares(&rows, &y)
+            .ok_or_else(|| GapError::Calibration("degenerate fit".into()))?;
+        let (x0, x1) = (xs[0], xs[xs.len() - 1]);
+        let q = |x: f64| c[0] + c[1] * x + c[2] * x * x;
+        let grid: Vec<f64> = (0..=400)
+            .map(|i| x0 + (x1 - x0) * i as f64 / 400.0)
+            .collect();
+        Ok(grid
+            .windows(2)
+            .find(|w| q(w[0]) > 0.0 && q(w[1]) <= 0.0)
+            .map(|w| w[0] + (w[1] - w[0]) * q(w[0]) / (q(w[0]) - q(w[1]))))
+    };
+    let mut dir = vec![0i32; n_models];
+    for (m, l) in ladders.iter().enumerate() {
+        if let Some(x) = root_on(l)? {
+            out[m] = Some(Ok(f0 * x.exp()));
+        } else if l.iter().all(|p| p.1 > 0.0) {
+            // Wider than measured everywhere: a stronger material, a larger f_s.
+            dir[m] = 1;
+        } else if l.iter().all(|p| p.1 < 0.0) {
+            dir[m] = -1;
+        } else {
+            // Mixed signs and no zero of the quadratic: the noise of the runs; the rung
+            // closest to zero (as before the ladder could extend).
+            let k = (0..l.len())
+                .min_by(|&a, &b| l[a].1.abs().total_cmp(&l[b].1.abs()))
+                .unwrap_or(2);
+            note(&format!(
+                "gap: warning: the calibration of {} does not cross zero on {:.0}..{:.0} Pa; using the closest ladder point",
+                name(m),
+                f_at(-2),
+                f_at(2)
+            ));
+            out[m] = Some(Ok(f0 * (f_at(l[k].0) / f0).ln().exp()));
+        }
+    }
+    // Extend, two rungs a round, every model that still needs it.
+    loop {
+        let mut reqs = Vec::new();
+        for m in 0..n_models {
+            if out[m].is_some() {
+                continue;
+            }
+            let l = &ladders[m];
+            let edge = if dir[m] > 0 { l[l.len() - 1].0 } else { l[0].0 };
+            let next: Vec<i32> = [edge + dir[m], edge + 2 * dir[m]]
+                .into_iter()
+                .filter(|&k| (LADDER_BOUNDS[0]..=LADDER_BOUNDS[1]).contains(&f_at(k)))
+                .collect();
+            if next.is_empty() {
+                let closest = l
+                    .iter()
+                    .min_by(|a, b| a.1.abs().total_cmp(&b.1.abs()))
+                    .expect("five rungs");
+                out[m] = Some(Err(format!(
+                    "the calibration tests' mean residual keeps one sign from {:.1} to {:.1} Pa; closest {:+.1} sigma at {:.1} Pa",
+                    f_at(l[0].0),
+                    f_at(l[l.len() - 1].0),
+                    closest.1,
+                    f_at(closest.0)
+                )));
+                continue;
+            }
+            reqs.extend(next.into_iter().map(|k| (m, k)));
+        }
+        if reqs.is_empty() {
+            break;
+        }
+        note(&format!(
+            "gap: extending the calibration ladder of {} ({} rungs)",
+            reqs.iter()
+                .map(|r| r.0)
+                .collect::<std::collections::BTreeSet<_>>()
+                .iter()
+                .map(|&m| name(m))
+                .collect::<Vec<_>>()
+                .join(", "),
+            reqs.len()
+        ));
+        let z = eval(&reqs)?;
+        for (&(m, k), z) in reqs.iter().zip(z) {
+            ladders[m].push((k, z));
+            ladders[m].sort_by_key(|p| p.0);
+        }
+        for m in 0..n_models {
+            if out[m].is_some() {
+                continue;
+            }
+            let l = &ladders[m];
+            // The first change from + to − in the rungs, ascending in f_s.
+            let Some(a) = (0..l.len() - 1).find(|&i| l[i].1 > 0.0 && l[i + 1].1 <= 0.0) else {
+                continue;
+            };
+            // One rung past the change, when the bounds allow it.
+            let past = if dir[m] > 0 { a + 2 < l.len() } else { a >= 1 };
+            let edge = if dir[m] > 0 { l[l.len() - 1].0 } else { l[0].0 };
+            let room = (LADDER_BOUNDS[0]..=LADDER_BOUNDS[1]).contains(&f_at(edge + dir[m]));
+            if !past && room {
+                continue;
+            }
+            // The five rungs with the change most central.
+            let s = a.saturating_sub(1).min(l.len() - 5);
+            let w = &l[s..s + 5];
+            let x = match root_on(w)? {
+                Some(x) => x,
+                None => {
+                    // Linear across the bracket.
+                    let (xa, xb) = ((f_at(l[a].0) / f0).ln(), (f_at(l[a + 1].0) / f0).ln());
+                    xa + (xb - xa) * l[a].1 / (l[a].1 - l[a + 1].1)
+                }
+            };
+            out[m] = Some(Ok(f0 * x.exp()));
+        }
+    }
+    for (m, l) in ladders.iter().enumerate() {
+        if let Some(Ok(f)) = &out[m] {
+            note(&format!(
+                "gap: {} calibrated f_s = {f:.2} Pa (mean residuals on the ladder: {})",
+                name(m),
+                l.iter()
+                    .map(|p| format!("{:+.1}", p.1))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ));
+        }
+    }
+    Ok(out
+        .into_iter()
+        .map(|o| o.expect("every model decided"))
+        .collect())
 }
 
 fn verdict_text(base: &Score, reports: &[CandidateReport], v: Option<usize>, nt: usize) -> String {
@@ -550,5 +770,56 @@ fn verdict_text(base: &Score, reports: &[CandidateReport], v: Option<usize>, nt:
                 best
             )
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::cell::RefCell;
+
+    /// The ladder on closed-form residuals z = −2 ln(f / f*): a model whose f* lies on the
+    /// first five rungs is solved from them alone; one whose f* lies far below is solved after
+    /// the ladder extends down to it (and only that model's ladder extends); one whose
+    /// residual never changes sign within the bounds is refused, saying how close it came.
+    #[test]
+    fn the_ladder_extends_to_a_far_calibration_and_refuses_an_unreachable_one() {
+        let f0 = 100.0;
+        let truth = [Some(80.0), Some(5.0), None];
+        let asked = RefCell::new(vec![Vec::new(); 3]);
+        let mut eval = |reqs: &[(usize, i32)]| -> Result<Vec<f64>, GapError> {
+            Ok(reqs
+                .iter()
+                .map(|&(m, k)| {
+                    asked.borrow_mut()[m].push(k);
+                    let f = f0 * 1.6f64.powi(k);
+                    match truth[m] {
+                        Some(fs) => -2.0 * (f / fs).ln(),
+                        // Narrower than measured at every f_s (a saturating residual).
+                        None => -1.5 - 0.01 * f.ln(),
+                    }
+                })
+                .collect())
+        };
+        let notes = RefCell::new(Vec::new());
+        let out = ladder_roots(3, f0, &mut eval, &|m| format!("model {m}"), &|n| {
+            notes.borrow_mut().push(n.to_string())
+        })
+        .unwrap();
+        let f = |m: usize| *out[m].as_ref().unwrap();
+        assert!((f(0) / 80.0 - 1.0).abs() < 1e-6, "{}", f(0));
+        assert!((f(1) / 5.0 - 1.0).abs() < 1e-6, "{}", f(1));
+        let why = out[2].as_ref().unwrap_err();
+        assert!(
+            why.contains("keeps one sign") && why.contains("sigma"),
+            "{why}"
+        );
+        let asked = asked.into_inner();
+        assert_eq!(asked[0], vec![-2, -1, 0, 1, 2], "solved on the first rungs");
+        // 5 → rungs to 100 × 1.6^−7 = 3.7 Pa (one past the change at −6.4): two a round.
+        assert_eq!(asked[1], vec![-2, -1, 0, 1, 2, -3, -4, -5, -6, -7, -8]);
+        // Down to the 1 Pa bound: 100 × 1.6^−9 = 1.46 Pa; 1.6^−10 would be 0.91.
+        assert_eq!(*asked[2].iter().min().unwrap(), -9);
+        assert!(notes.into_inner().iter().any(|n| n.contains("model 1")));
     }
 }
