@@ -398,8 +398,7 @@ impl Simulation {
         self.released_at = Some(t);
         match &self.kind {
             Kind::Cone { mould, .. } => {
-                self.world
-                    .set_wall_velocity(*mould, Vector::new(0.0, 0.0, self.lift_speed));
+                crate::apparatus::cone::release(&mut self.world, *mould, self.lift_speed);
                 self.phase = Phase::Releasing;
             }
             Kind::Funnel { .. } => {
@@ -411,9 +410,9 @@ impl Simulation {
         Ok(())
     }
 
-    /// Prescribed wall motion for this step: the gate slides towards its target opening.
+    /// Prescribed wall motion for this step: the gate slides towards its target opening;
+    /// the lifted mould is taken away once it clears the mortar.
     fn drive_walls(&mut self) {
-        let dt = self.world.dt();
         if let Kind::Funnel {
             gates,
             gate_travel,
@@ -426,33 +425,17 @@ impl Simulation {
             } else {
                 0.0
             };
-            for (&g, &travel) in gates.iter().zip(gate_travel) {
-                let target = opening * travel;
-                let x = self.world.walls()[g].offset.x;
-                let gap = target - x;
-                let v = if gap.abs() <= gate_speed * dt {
-                    gap / dt
-                } else {
-                    gate_speed * gap.signum()
-                };
-                self.world.set_wall_velocity(g, Vector::new(v, 0.0, 0.0));
-            }
+            crate::apparatus::funnel::drive_gates(
+                &mut self.world,
+                gates,
+                gate_travel,
+                *gate_speed,
+                opening,
+            );
         }
         if let (Kind::Cone { mould, .. }, Phase::Releasing) = (&self.kind, self.phase) {
-            // The mould is taken away once its bottom rim is above every element.
-            let bottom = self.world.walls()[*mould].offset.z;
-            if self.world.steps % 50 == 0 {
-                let top = self
-                    .world
-                    .bodies()
-                    .iter()
-                    .map(|b| b.pos.z)
-                    .fold(0.0, Real::max);
-                if bottom > top + 2.0 * self.world.radius() {
-                    self.world.set_wall_velocity(*mould, Vector::zeros());
-                    self.world.set_wall_active(*mould, false);
-                    self.phase = Phase::Flowing;
-                }
+            if crate::apparatus::cone::take_away_when_clear(&mut self.world, *mould) {
+                self.phase = Phase::Flowing;
             }
         }
     }
