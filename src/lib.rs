@@ -31,10 +31,12 @@ pub mod math;
 pub mod metrics;
 pub mod model;
 pub mod output;
+#[cfg(feature = "record")]
 pub mod record;
 pub mod report;
 pub mod rheometer;
 pub mod scenario;
+#[cfg(feature = "live")]
 pub mod service;
 pub mod signals;
 pub mod sim;

@@ -13,6 +13,7 @@
 //! | `lockstep` | request–response | [`StepRequest`] → [`StepReply`] |
 //! | `events` | event | [`event`] ids |
 
+#[cfg(feature = "iceoryx2")]
 use iceoryx2::prelude::ZeroCopySend;
 
 /// Version of the payload layouts; part of every type name.
@@ -72,9 +73,9 @@ pub mod event {
 pub const METRICS_HISTORY: usize = 256;
 
 /// Header of a particle frame.
-#[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[cfg_attr(feature = "iceoryx2", derive(ZeroCopySend), type_name("scmflow.FrameHeader.v1"))]
 #[repr(C)]
-#[type_name("scmflow.FrameHeader.v1")]
 pub struct FrameHeader {
     /// Random id of the engine run (a restarted engine counts steps from 0 again).
     pub run_id: u64,
@@ -93,9 +94,9 @@ pub struct FrameHeader {
 }
 
 /// One element in a frame (single precision: a viewer's needs, 32 bytes).
-#[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[cfg_attr(feature = "iceoryx2", derive(ZeroCopySend), type_name("scmflow.Element.v1"))]
 #[repr(C)]
-#[type_name("scmflow.Element.v1")]
 pub struct Element {
     /// Position \[m\].
     pub pos: [f32; 3],
@@ -111,9 +112,9 @@ pub struct Element {
 pub const FRONT_BINS: usize = crate::catalogue::FRONT_BINS;
 
 /// The catalogue's outputs at one instant, with the inputs in force.
-#[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend)]
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "iceoryx2", derive(ZeroCopySend), type_name("scmflow.Metrics.v1"))]
 #[repr(C)]
-#[type_name("scmflow.Metrics.v1")]
 pub struct Metrics {
     /// Run id (see [`FrameHeader::run_id`]).
     pub run_id: u64,
@@ -191,9 +192,9 @@ pub mod command {
 }
 
 /// A control command.
-#[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[cfg_attr(feature = "iceoryx2", derive(ZeroCopySend), type_name("scmflow.Command.v1"))]
 #[repr(C)]
-#[type_name("scmflow.Command.v1")]
 pub struct Command {
     /// Client's sequence number, echoed in the answer.
     pub seq: u64,
@@ -229,9 +230,9 @@ pub mod code {
 }
 
 /// The answer to one command.
-#[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend)]
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "iceoryx2", derive(ZeroCopySend), type_name("scmflow.Answer.v1"))]
 #[repr(C)]
-#[type_name("scmflow.Answer.v1")]
 pub struct Answer {
     /// The command's sequence number.
     pub seq: u64,
@@ -299,9 +300,9 @@ pub fn text(b: &[u8]) -> String {
 pub const MAX_SETS: usize = 8;
 
 /// A lockstep request: set inputs, then `do_step(current, size)`.
-#[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[cfg_attr(feature = "iceoryx2", derive(ZeroCopySend), type_name("scmflow.StepRequest.v1"))]
 #[repr(C)]
-#[type_name("scmflow.StepRequest.v1")]
 pub struct StepRequest {
     /// Current communication point \[s\].
     pub current: f64,
@@ -318,9 +319,9 @@ pub struct StepRequest {
 }
 
 /// The reply to a lockstep request.
-#[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend)]
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "iceoryx2", derive(ZeroCopySend), type_name("scmflow.StepReply.v1"))]
 #[repr(C)]
-#[type_name("scmflow.StepReply.v1")]
 pub struct StepReply {
     /// 0 OK, 3 error (FMI status numbering).
     pub status: i32,

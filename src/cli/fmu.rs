@@ -20,30 +20,37 @@ pub struct FmuArgs {
     /// Override a scenario value before packing (as for `run`). Repeatable.
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
-    /// The shared library to pack (default: libscmflow.so next to this executable).
+    /// The shared library to pack (default: the newest libscmflow.so of the lean build in
+    /// target/fmu/<profile>/ and the one next to this executable).
     #[arg(long, value_name = "PATH")]
     pub library: Option<PathBuf>,
 }
 
-/// The cdylib built with this binary: next to it (`cargo build`) or in `deps/` (where
-/// `cargo test` leaves it); the newest if both exist.
+/// The FMU's library, the newest of: the one built without the live service and the
+/// recorder (`cargo build --release --lib --no-default-features --target-dir target/fmu`,
+/// which leaves it in `target/fmu/release/`), and the cdylib built with this binary, next to
+/// it (`cargo build`) or in `deps/` (where `cargo test` leaves it).
 fn default_library() -> anyhow::Result<PathBuf> {
     let exe = std::env::current_exe().context("cannot locate the scmflow executable")?;
     let dir = exe.parent().context("the executable has no directory")?;
-    let newest = [
+    let mut places = vec![
         dir.join("libscmflow.so"),
         dir.join("deps").join("libscmflow.so"),
-    ]
-    .into_iter()
-    .filter_map(|p| {
-        let t = std::fs::metadata(&p).and_then(|m| m.modified()).ok()?;
-        Some((t, p))
-    })
-    .max_by_key(|(t, _)| *t);
+    ];
+    if let Some(profile) = dir.file_name() {
+        places.push(dir.join("..").join("fmu").join(profile).join("libscmflow.so"));
+    }
+    let newest = places
+        .into_iter()
+        .filter_map(|p| {
+            let t = std::fs::metadata(&p).and_then(|m| m.modified()).ok()?;
+            Some((t, p))
+        })
+        .max_by_key(|(t, _)| *t);
     match newest {
         Some((_, p)) => Ok(p),
         None => anyhow::bail!(
-            "libscmflow.so not found next to {} — build it with `cargo build --release` (the library is a cdylib of the scmflow package) or pass --library",
+            "libscmflow.so not found next to {} — build it with `cargo build --release --lib --no-default-features --target-dir target/fmu` (the FMU's library, without the live service and the recorder) or `cargo build --release`, or pass --library",
             exe.display()
         ),
     }
@@ -64,11 +71,12 @@ pub fn run(a: FmuArgs) -> anyhow::Result<ExitCode> {
     std::fs::write(&a.output, &bytes)
         .with_context(|| format!("cannot write {}", a.output.display()))?;
     println!(
-        "wrote {} (FMI {}.0 Co-Simulation, scenario {}, {:.1} MB)",
+        "wrote {} (FMI {}.0 Co-Simulation, scenario {}, {:.1} MB; library {})",
         a.output.display(),
         a.fmi_version,
         sc.config().name,
-        bytes.len() as f64 / 1e6
+        bytes.len() as f64 / 1e6,
+        lib.display()
     );
     Ok(ExitCode::SUCCESS)
 }
