@@ -278,13 +278,17 @@ pub fn which(
 /// every model is calibrated the paper's way — f_s from the calibration tests — and predicts
 /// the others. For the base model and for each candidate at the far end of its grid, f_s is
 /// solved on the calibration tests from five runs (f_s × 1.6^−2..2 around `f0`, a quadratic in
-/// ln f_s of the mean residual); the other tests are then run once at that f_s. A candidate's
-/// response between "off" and its far value is taken as linear in its parameter. Leave one
+/// ln f_s of the mean residual; the ladder extends when the calibration lies off it,
+/// [`ladder_roots`]); the other tests are then run once at that f_s. A candidate whose far
+/// value cannot meet the calibration tests at any f_s is tried at half, then a quarter of its
+/// strength (the report notes it). A candidate's response between "off" and the strength
+/// run is taken as linear in its parameter. Leave one
 /// out over the prediction tests: the parameter is fitted on the others (f_s re-calibrated
 /// with it), the left-out test predicted; the base model has no parameter fitted to them, so
 /// its left-out residuals are its plain residuals. DEM runs: (1 + candidates) × (5 ×
-/// calibration tests + prediction tests). No fill replicates: the model's own noise is not
-/// measured here and the scores use the measurement σ.
+/// calibration tests + prediction tests), plus the rungs of extended ladders. No fill
+/// replicates: the model's own noise is not measured here and the scores use the
+/// measurement σ.
 pub fn which_recalibrated(
     tests: &[&LabTest],
     cands: &[&'static Candidate],
@@ -316,17 +320,16 @@ pub fn which_recalibrated(
             })?;
         Ok((y - v) / s)
     };
-    // The strengths a candidate is tried at, strongest first: the far end of its grid, then
-    // half-way to the middle value, then the middle value, until the calibration tests can
-    // be met (a strong plastic viscosity alone keeps a mortar cone narrower than measured at
-    // any f_s).
+    // The strengths a candidate is tried at: the far end of its grid, then half and a
+    // quarter of the way from off to it, until the calibration tests can be met (a strong
+    // plastic viscosity alone keeps a mortar cone narrower than measured at any f_s).
     let strengths = |c: &Candidate| -> [f64; 3] {
-        let (far, mid) = if c.off == c.grid[0] {
-            (c.grid[2], c.grid[1])
+        let far = if c.off == c.grid[0] {
+            c.grid[2]
         } else {
-            (c.grid[0], c.grid[1])
+            c.grid[0]
         };
-        [far, 0.5 * (far + mid), mid]
+        [far, c.off + 0.5 * (far - c.off), c.off + 0.25 * (far - c.off)]
     };
     let mut notes = Vec::new();
     let mut tried = vec![0usize; cands.len()];
