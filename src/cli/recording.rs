@@ -168,7 +168,6 @@ pub fn replay(a: ReplayArgs) -> anyhow::Result<ExitCode> {
         }
         if let Some(k) = f {
             let (ft, els) = decode_frame(&r.frames[k].1)
-                .map_err(anyhow::Error::msg)
                 .with_context(|| format!("frame {k} of {}", a.file.display()))?;
             p.frame(ft, &els)?;
             nf += 1;
@@ -266,7 +265,8 @@ pub fn export(a: ExportArgs) -> anyhow::Result<ExitCode> {
         .with_context(|| format!("cannot create {}", a.vtk.display()))?;
     let mut pvd = String::from("<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"0.1\" byte_order=\"LittleEndian\">\n  <Collection>\n");
     for (k, (t, data)) in r.frames.iter().enumerate() {
-        let (_, els) = decode_frame(data).map_err(anyhow::Error::msg)?;
+        let (_, els) =
+            decode_frame(data).with_context(|| format!("frame {k} of {}", a.file.display()))?;
         let name = format!("frame_{k:05}.vtp");
         std::fs::write(a.vtk.join(&name), scmflow::report::vtk::polydata(&els))
             .with_context(|| format!("cannot write {name}"))?;

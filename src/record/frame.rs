@@ -2,6 +2,33 @@
 
 use super::*;
 
+/// The point fields scmflow writes, in order (f32 each, stride 24).
+const FIELDS: [&str; 6] = ["x", "y", "z", "vx", "vy", "vz"];
+
+/// Why a `/frames` message could not be read as a particle frame.
+#[derive(Debug, thiserror::Error)]
+pub enum DecodeError {
+    /// Not a `foxglove.PointCloud` protobuf.
+    #[error("not a PointCloud: {0}")]
+    Protobuf(#[source] Box<dyn std::error::Error + Send + Sync>),
+    /// Another point layout than scmflow's.
+    #[error("unexpected point layout: fields {fields:?}, stride {stride} (scmflow writes {FIELDS:?}, 24)")]
+    Layout {
+        /// The fields found.
+        fields: Vec<String>,
+        /// The stride found \[bytes\].
+        stride: usize,
+    },
+    /// Point data that is not a whole number of points.
+    #[error("point data of {bytes} bytes is not a multiple of the stride {stride}")]
+    Length {
+        /// Bytes of point data.
+        bytes: usize,
+        /// The stride \[bytes\].
+        stride: usize,
+    },
+}
+
 /// Encode a frame as a `foxglove.PointCloud`.
 pub fn encode_frame(h: &FrameHeader, elements: &[Element]) -> Vec<u8> {
     use foxglove::schemas::{
@@ -53,22 +80,23 @@ pub fn encode_frame(h: &FrameHeader, elements: &[Element]) -> Vec<u8> {
 }
 
 /// Decode a `foxglove.PointCloud` frame into (time, elements) with x..vz; ids are the order.
-pub fn decode_frame(data: &[u8]) -> Result<(f64, Vec<Element>), String> {
+pub fn decode_frame(data: &[u8]) -> Result<(f64, Vec<Element>), DecodeError> {
     use foxglove::Decode;
-    let pc = foxglove::schemas::PointCloud::decode(data).map_err(|e| e.to_string())?;
+    let pc = foxglove::schemas::PointCloud::decode(data)
+        .map_err(|e| DecodeError::Protobuf(Box::new(e)))?;
     let stride = pc.point_stride as usize;
     let names: Vec<&str> = pc.fields.iter().map(|f| f.name.as_str()).collect();
-    let want = ["x", "y", "z", "vx", "vy", "vz"];
-    if names != want || stride != 24 {
-        return Err(format!(
-            "unexpected point layout: fields {names:?}, stride {stride} (scmflow writes {want:?}, 24)"
-        ));
+    if names != FIELDS || stride != 24 {
+        return Err(DecodeError::Layout {
+            fields: names.iter().map(|n| n.to_string()).collect(),
+            stride,
+        });
     }
     if pc.data.len() % stride != 0 {
-        return Err(format!(
-            "point data of {} bytes is not a multiple of the stride {stride}",
-            pc.data.len()
-        ));
+        return Err(DecodeError::Length {
+            bytes: pc.data.len(),
+            stride,
+        });
     }
     let t = pc.timestamp.map_or(0.0, |t| t.total_nanos() as f64 / 1e9);
     let f = |b: &[u8], k: usize| f32::from_le_bytes(b[4 * k..4 * k + 4].try_into().expect("4"));

@@ -168,7 +168,7 @@ mod reader;
 mod resim;
 mod writer;
 
-pub use frame::{decode_frame, encode_frame};
+pub use frame::{decode_frame, encode_frame, DecodeError};
 pub use reader::{recover, recover_bytes, Damage, Recording};
 pub use resim::{resim, Resim, ResimError};
 pub use writer::Recorder;
