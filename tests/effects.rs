@@ -109,8 +109,8 @@ fn effect_values_out_of_range_are_refused_with_the_field() {
 }
 
 #[test]
-fn every_candidate_names_a_settable_parameter() {
-    for c in scmflow::effects::CANDIDATES {
+fn every_effect_names_a_settable_parameter() {
+    for c in scmflow::effects::EFFECTS {
         let mut s = Scenario::builtin("pipe-3").unwrap();
         s.apply_set(&format!("{}={:?}", c.path, c.range[1]))
             .unwrap_or_else(|e| panic!("{}: {e}", c.name));

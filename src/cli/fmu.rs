@@ -38,7 +38,12 @@ fn default_library() -> anyhow::Result<PathBuf> {
         dir.join("deps").join("libscmflow.so"),
     ];
     if let Some(profile) = dir.file_name() {
-        places.push(dir.join("..").join("fmu").join(profile).join("libscmflow.so"));
+        places.push(
+            dir.join("..")
+                .join("fmu")
+                .join(profile)
+                .join("libscmflow.so"),
+        );
     }
     let newest = places
         .into_iter()

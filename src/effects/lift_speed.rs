@@ -17,14 +17,13 @@
 //! Reference: N. Roussel, P. Coussot, "Fifty-cent rheometer for yield stress measurements:
 //! from slump to spreading flow", J. Rheol. 49 (2005) 705–718.
 
-/// The candidate entry.
-pub const CANDIDATE: super::Candidate = super::Candidate {
+/// The effect's entry in the library (its grid for the diagnosis is in `crate::gap::catalogue`).
+pub const EFFECT: super::Effect = super::Effect {
     name: "lift_speed",
     path: "procedure.lift_speed",
     unit: "x the lab's lift speed",
     off: 1.0,
     range: [0.1, 1.0],
-    grid: [0.2, 0.5, 1.0],
     physical: true,
     relative_to: Some(lab_lift_speed),
     direction: super::Direction::Wider,

@@ -15,7 +15,7 @@
 //! | stiffness reading (numerical) | `model.stiffness` | - | [`numerical`] |
 //! | symmetry (numerical) | `apparatus.symmetry` | - | [`numerical`] |
 //!
-//! [`CANDIDATES`] lists them for the diagnosis. Each has a direction test in
+//! [`EFFECTS`] lists them; the diagnosis's grids over them are `crate::gap::catalogue`. Each has a direction test in
 //! `tests/effects.rs`: switched on alone, it moves the spread the way its file says.
 
 pub mod lift_speed;
@@ -39,9 +39,9 @@ pub enum Direction {
     Either,
 }
 
-/// One candidate effect.
+/// One effect of the library: its parameter and what it is expected to do.
 #[derive(Clone, Copy, Debug, serde::Serialize)]
-pub struct Candidate {
+pub struct Effect {
     /// Short name used by `--candidates`.
     pub name: &'static str,
     /// Scenario path of its parameter.
@@ -52,14 +52,11 @@ pub struct Candidate {
     pub off: f64,
     /// Range the parameter may take.
     pub range: [f64; 2],
-    /// The diagnosis's grid of DEM runs over the parameter (ascending, one of them `off`): the
-    /// fits interpolate a smooth surface through it, so it spans the strengths worth testing.
-    pub grid: [f64; 3],
     /// Physical (true) or numerical (false).
     pub physical: bool,
     /// For a parameter that is a fraction of each test's own procedure value (the lift
     /// speed: 1 = as the lab lifts, which is then "off"): that value. The scenario gets
-    /// `fraction × relative_to(test)` ([`Candidate::value_for`]). None: the parameter is
+    /// `fraction × relative_to(test)` ([`Effect::value_for`]). None: the parameter is
     /// the scenario value itself.
     #[serde(skip)]
     pub relative_to: Option<fn(&crate::scenario::ScenarioConfig) -> f64>,
@@ -69,7 +66,7 @@ pub struct Candidate {
     pub summary: &'static str,
 }
 
-impl Candidate {
+impl Effect {
     /// The scenario value of the parameter for a test of configuration `test` at grid value
     /// `v`: `v` itself, or `v` × the test's own value for a relative candidate.
     pub fn value_for(&self, test: &crate::scenario::ScenarioConfig, v: f64) -> f64 {
@@ -77,19 +74,20 @@ impl Candidate {
     }
 }
 
-/// Every candidate, physical first.
-pub const CANDIDATES: &[Candidate] = &[
-    rolling::CANDIDATE,
-    plate_slip::CANDIDATE,
-    mould_adhesion::CANDIDATE,
-    surface_tension::CANDIDATE,
-    thixotropy::CANDIDATE,
-    plastic_viscosity::CANDIDATE,
-    lift_speed::CANDIDATE,
-    numerical::ELEMENT_SIZE,
+/// Every effect, physical first: the one registration line of an effect file. The gap
+/// diagnosis's grids over them are `crate::gap::catalogue::CANDIDATES`.
+pub const EFFECTS: &[&Effect] = &[
+    &rolling::EFFECT,
+    &plate_slip::EFFECT,
+    &mould_adhesion::EFFECT,
+    &surface_tension::EFFECT,
+    &thixotropy::EFFECT,
+    &plastic_viscosity::EFFECT,
+    &lift_speed::EFFECT,
+    &numerical::ELEMENT_SIZE,
 ];
 
-/// A candidate by name.
-pub fn candidate(name: &str) -> Option<&'static Candidate> {
-    CANDIDATES.iter().find(|c| c.name == name)
+/// An effect by name.
+pub fn effect(name: &str) -> Option<&'static Effect> {
+    EFFECTS.iter().copied().find(|c| c.name == name)
 }

@@ -17,14 +17,13 @@
 //! numerical simulations and concrete rheometers results", Materials and Structures 39 (2006)
 //! 501–509 (the lifting procedure's influence on slump).
 
-/// The candidate entry.
-pub const CANDIDATE: super::Candidate = super::Candidate {
+/// The effect's entry in the library (its grid for the diagnosis is in `crate::gap::catalogue`).
+pub const EFFECT: super::Effect = super::Effect {
     name: "mould_adhesion",
     path: "effects.mould_adhesion",
     unit: "1",
     off: 0.0,
     range: [0.0, 100.0],
-    grid: [0.0, 25.0, 50.0],
     physical: true,
     relative_to: None,
     direction: super::Direction::Narrower,

@@ -12,14 +12,13 @@
 //! Only the element size is a continuous parameter a fit can search; the stiffness reading and
 //! the symmetry are discrete options compared as alternatives.
 
-/// The element-size candidate.
-pub const ELEMENT_SIZE: super::Candidate = super::Candidate {
+/// The element-size entry (its grid for the diagnosis is in `crate::gap::catalogue`).
+pub const ELEMENT_SIZE: super::Effect = super::Effect {
     name: "element_size",
     path: "material.radius",
     unit: "m",
     off: 0.0025,
     range: [0.0015, 0.004],
-    grid: [0.0015, 0.0025, 0.004],
     physical: false,
     relative_to: None,
     direction: super::Direction::Either,

@@ -57,14 +57,31 @@ pub fn coefficient(eta_p: Real, r: Real) -> Real {
     eta_p * viscous_length(r)
 }
 
-/// The candidate entry.
-pub const CANDIDATE: super::Candidate = super::Candidate {
+/// The viscous force on element i \[N\] of a contact with coefficient `c_v` \[N·s/m\] and
+/// unit normal `n` (i to j): `−c_v` times the tangential part of the relative velocity of the
+/// centres `v_centre = v_i − v_j` \[m/s\] (not of the contact points: two elements rolling on
+/// each other still shear the paste between them, so rolling is no way round the viscosity).
+/// It acts at the centres and adds no torque, like the transverse dissipative force of DPD;
+/// momentum is conserved. Zero when c_v = 0 (off).
+#[inline(always)]
+pub fn force(
+    c_v: Real,
+    n: &crate::math::Vector,
+    v_centre: &crate::math::Vector,
+) -> crate::math::Vector {
+    if c_v == 0.0 {
+        return crate::math::Vector::zeros();
+    }
+    -(v_centre - n * n.dot(v_centre)) * c_v
+}
+
+/// The effect's entry in the library (its grid for the diagnosis is in `crate::gap::catalogue`).
+pub const EFFECT: super::Effect = super::Effect {
     name: "plastic_viscosity",
     path: "effects.plastic_viscosity",
     unit: "Pa s",
     off: 0.0,
     range: [0.0, 100.0],
-    grid: [0.0, 5.0, 20.0],
     physical: true,
     relative_to: None,
     direction: super::Direction::Narrower,

@@ -15,14 +15,13 @@
 //! emulsions and particle suspensions in viscometers", J. Non-Newtonian Fluid Mech. 56 (1995)
 //! 221–251; N. Roussel (ed.), "Understanding the rheology of concrete", Woodhead (2012), ch. 5.
 
-/// The candidate entry.
-pub const CANDIDATE: super::Candidate = super::Candidate {
+/// The effect's entry in the library (its grid for the diagnosis is in `crate::gap::catalogue`).
+pub const EFFECT: super::Effect = super::Effect {
     name: "plate_slip",
     path: "effects.plate_slip",
     unit: "1",
     off: 0.0,
     range: [0.0, 0.9],
-    grid: [0.0, 0.4, 0.8],
     physical: true,
     relative_to: None,
     direction: super::Direction::Wider,

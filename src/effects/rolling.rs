@@ -42,14 +42,13 @@ pub fn torque(
     -w_r * (m / w)
 }
 
-/// The candidate entry.
-pub const CANDIDATE: super::Candidate = super::Candidate {
+/// The effect's entry in the library (its grid for the diagnosis is in `crate::gap::catalogue`).
+pub const EFFECT: super::Effect = super::Effect {
     name: "rolling_resistance",
     path: "effects.rolling_resistance",
     unit: "1",
     off: 0.0,
     range: [0.0, 0.5],
-    grid: [0.0, 0.15, 0.3],
     physical: true,
     relative_to: None,
     direction: super::Direction::Narrower,

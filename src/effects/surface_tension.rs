@@ -43,14 +43,13 @@ pub fn pull(gamma_d: Real, c_i: u16, c_j: u16) -> Real {
     gamma_d * 0.5 * (surface_weight(c_i) + surface_weight(c_j))
 }
 
-/// The candidate entry.
-pub const CANDIDATE: super::Candidate = super::Candidate {
+/// The effect's entry in the library (its grid for the diagnosis is in `crate::gap::catalogue`).
+pub const EFFECT: super::Effect = super::Effect {
     name: "surface_tension",
     path: "effects.surface_tension",
     unit: "N/m",
     off: 0.0,
     range: [0.0, 0.5],
-    grid: [0.0, 0.25, 0.5],
     physical: true,
     relative_to: None,
     direction: super::Direction::Narrower,

@@ -18,14 +18,13 @@
 
 use crate::math::Real;
 
-/// The candidate entry.
-pub const CANDIDATE: super::Candidate = super::Candidate {
+/// The effect's entry in the library (its grid for the diagnosis is in `crate::gap::catalogue`).
+pub const EFFECT: super::Effect = super::Effect {
     name: "thixotropy",
     path: "effects.thixotropy_buildup",
     unit: "1/s",
     off: 0.0,
     range: [0.0, 2.0],
-    grid: [0.0, 1.0, 2.0],
     physical: true,
     relative_to: None,
     direction: super::Direction::Narrower,

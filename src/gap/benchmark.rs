@@ -32,7 +32,7 @@ use super::pipeline::{Candidates, Options};
 use super::residuals::{series_at, simulated};
 use super::which::default_candidates;
 use super::GapError;
-use crate::effects::Candidate;
+use crate::gap::catalogue::Candidate;
 use crate::sim::RunOutcome;
 use crate::study::{Job, Override, Runner};
 use serde::Serialize;
@@ -94,7 +94,7 @@ impl Plan {
         let pick = ["rolling_resistance", "plate_slip"];
         let c: Vec<&'static Candidate> = pick
             .iter()
-            .map(|n| crate::effects::candidate(n).expect("a library candidate"))
+            .map(|n| crate::gap::catalogue::candidate(n).expect("a library candidate"))
             .collect();
         Plan {
             tests: &TESTS[1..4],

@@ -18,6 +18,7 @@
 pub mod benchmark;
 pub mod calibrate;
 pub mod candidates;
+pub mod catalogue;
 pub mod lab;
 pub mod observe;
 pub mod pipeline;

@@ -6,7 +6,7 @@ use super::lab::{LabData, LabTest};
 use super::residuals::{by_phase, correlations, residuals, Correlation, PhaseSummary, Residual};
 use super::which::{default_candidates, job, which, which_recalibrated, Which};
 use super::GapError;
-use crate::effects::Candidate;
+use crate::gap::catalogue::Candidate;
 use crate::study::{Override, Runner};
 use std::path::PathBuf;
 
@@ -64,9 +64,9 @@ impl Candidates {
         names
             .iter()
             .map(|n| {
-                crate::effects::candidate(n).ok_or_else(|| GapError::UnknownCandidate {
+                crate::gap::catalogue::candidate(n).ok_or_else(|| GapError::UnknownCandidate {
                     name: n.clone(),
-                    known: crate::effects::CANDIDATES
+                    known: crate::gap::catalogue::CANDIDATES
                         .iter()
                         .map(|c| c.name)
                         .collect::<Vec<_>>()

@@ -19,7 +19,7 @@ use super::lab::LabTest;
 use super::observe::{observations, primary};
 use super::residuals::simulated;
 use super::GapError;
-use crate::effects::Candidate;
+use crate::gap::catalogue::Candidate;
 use crate::study::{Cached, Job, Override, Runner};
 use serde::Serialize;
 
@@ -29,7 +29,7 @@ pub fn default_candidates(tests: &[&LabTest]) -> Vec<&'static Candidate> {
     let rest = tests
         .iter()
         .any(|t| t.scenario.config().procedure.rest_time > 0.0);
-    crate::effects::CANDIDATES
+    crate::gap::catalogue::CANDIDATES
         .iter()
         .filter(|c| c.physical && (c.name != "thixotropy" || rest))
         .collect()
@@ -329,7 +329,11 @@ pub fn which_recalibrated(
         } else {
             c.grid[0]
         };
-        [far, c.off + 0.5 * (far - c.off), c.off + 0.25 * (far - c.off)]
+        [
+            far,
+            c.off + 0.5 * (far - c.off),
+            c.off + 0.25 * (far - c.off),
+        ]
     };
     let mut notes = Vec::new();
     let mut tried = vec![0usize; cands.len()];

@@ -111,17 +111,11 @@ pub fn shear_force(
     }
 }
 
-/// The plastic viscosity's force on i \[N\]: `−c_v` times the tangential part of the
-/// relative velocity of the centres `v_centre = v_i − v_j` \[m/s\] (not of the contact points:
-/// two elements rolling on each other still shear the paste between them, so rolling is no
-/// way round the viscosity). It acts at the centres and adds no torque, like the transverse
-/// dissipative force of DPD; momentum is conserved. Zero when c_v = 0.
+/// The plastic viscosity's force on i \[N\]: its kernel is
+/// [`crate::effects::plastic_viscosity::force`], with the contact's c_v (zero when off).
 #[inline(always)]
 pub fn viscous_force(p: &ContactParams, n: &Vector, v_centre: &Vector) -> Vector {
-    if p.c_v == 0.0 {
-        return Vector::zeros();
-    }
-    -(v_centre - n * n.dot(v_centre)) * p.c_v
+    crate::effects::plastic_viscosity::force(p.c_v, n, v_centre)
 }
 
 /// Evaluate one contact: normal then tangential sub-model.

@@ -44,7 +44,13 @@ pub(super) fn fmi_code(e: &FmiError) -> u32 {
 }
 
 /// Handle one command: answer it, and change the run when accepted.
-pub(super) fn handle(c: &mut Component, ctl: &mut Control, cmd: &Command, run_id: u64, pace: Pace) -> Answer {
+pub(super) fn handle(
+    c: &mut Component,
+    ctl: &mut Control,
+    cmd: &Command,
+    run_id: u64,
+    pace: Pace,
+) -> Answer {
     let ended = c.phase().is_none_or(|p| p.is_final());
     let rej = |c: &Component, code_: u32, why: &str, ctl: &Control| {
         answer(c, run_id, cmd, code_, why, ctl.paused)
@@ -182,4 +188,3 @@ pub(super) fn handle(c: &mut Component, ctl: &mut Control, cmd: &Command, run_id
         ),
     }
 }
-

@@ -386,4 +386,3 @@ pub fn serve(
     sum.frame_publish_s = live.frame_publish_s;
     Ok(sum)
 }
-
