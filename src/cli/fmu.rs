@@ -72,7 +72,7 @@ pub fn run(a: FmuArgs) -> anyhow::Result<ExitCode> {
     } else {
         FmiVersion::V3
     };
-    let bytes = build_fmu(&sc, version, &lib).map_err(anyhow::Error::msg)?;
+    let bytes = build_fmu(&sc, version, &lib)?;
     std::fs::write(&a.output, &bytes)
         .with_context(|| format!("cannot write {}", a.output.display()))?;
     println!(

@@ -208,7 +208,7 @@ pub unsafe extern "C" fn fmi2Instantiate(
         };
         let (sc, text) = match load_resource(std::path::Path::new(&dir)) {
             Ok(x) => x,
-            Err(m) => return fail(m),
+            Err(e) => return fail(e.to_string()),
         };
         let want = super::token(&text);
         match c_str(guid) {

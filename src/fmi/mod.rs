@@ -97,12 +97,31 @@ impl<L: Logger> Instance<L> {
     }
 }
 
+/// Why an FMU's packed scenario could not be loaded.
+#[derive(Debug, thiserror::Error)]
+pub enum ResourceError {
+    /// The resource file could not be read.
+    #[error("cannot read the FMU's scenario {}: {source}", path.display())]
+    Read {
+        /// The file.
+        path: std::path::PathBuf,
+        /// Why.
+        #[source]
+        source: std::io::Error,
+    },
+    /// It does not load as a scenario.
+    #[error(transparent)]
+    Scenario(#[from] crate::scenario::ScenarioError),
+}
+
 /// Load the scenario from an FMU's resource directory.
-pub(crate) fn load_resource(dir: &std::path::Path) -> Result<(Scenario, String), String> {
+pub(crate) fn load_resource(dir: &std::path::Path) -> Result<(Scenario, String), ResourceError> {
     let p = dir.join(SCENARIO_RESOURCE);
-    let text = std::fs::read_to_string(&p)
-        .map_err(|e| format!("cannot read the FMU's scenario {}: {e}", p.display()))?;
-    let sc = Scenario::from_toml(&p.display().to_string(), &text).map_err(|e| e.to_string())?;
+    let text = std::fs::read_to_string(&p).map_err(|source| ResourceError::Read {
+        path: p.clone(),
+        source,
+    })?;
+    let sc = Scenario::from_toml(&p.display().to_string(), &text)?;
     Ok((sc, text))
 }
 

@@ -86,31 +86,62 @@ pub fn zip(entries: &[(String, Vec<u8>)]) -> Vec<u8> {
     out
 }
 
+/// Why an FMU could not be packed.
+#[derive(Debug, thiserror::Error)]
+pub enum PackageError {
+    /// The shared library could not be read.
+    #[error("cannot read the FMU library {} (build it with `cargo build --release`, or the lean `cargo build --release --lib --no-default-features --target-dir target/fmu`)", path.display())]
+    Library {
+        /// The library's path.
+        path: std::path::PathBuf,
+        /// Why.
+        #[source]
+        source: std::io::Error,
+    },
+    /// The scenario could not be written as TOML.
+    #[error("the scenario cannot be written as TOML")]
+    Toml(#[from] toml::ser::Error),
+    /// The written TOML does not load back.
+    #[error("the scenario's TOML does not load back")]
+    Reload(#[source] crate::scenario::ScenarioError),
+    /// It loads back as another scenario.
+    #[error("the scenario does not survive a TOML round trip")]
+    RoundTrip,
+    /// No FMI platform folder for this machine.
+    #[error("packing an FMU on {arch}-{os} is not supported yet")]
+    Platform {
+        /// The CPU architecture.
+        arch: &'static str,
+        /// The operating system.
+        os: &'static str,
+    },
+}
+
 /// The platform folder of the running machine.
-fn platform(version: FmiVersion) -> Result<&'static str, String> {
+fn platform(version: FmiVersion) -> Result<&'static str, PackageError> {
     match (version, std::env::consts::ARCH, std::env::consts::OS) {
         (FmiVersion::V3, "x86_64", "linux") => Ok("x86_64-linux"),
         (FmiVersion::V3, "aarch64", "linux") => Ok("aarch64-linux"),
         (FmiVersion::V2, "x86_64", "linux") => Ok("linux64"),
-        (_, arch, os) => Err(format!(
-            "packing an FMU on {arch}-{os} is not supported yet"
-        )),
+        (_, arch, os) => Err(PackageError::Platform { arch, os }),
     }
 }
 
 /// Build the FMU archive for `sc` from the shared library at `library`.
-pub fn build_fmu(sc: &Scenario, version: FmiVersion, library: &Path) -> Result<Vec<u8>, String> {
-    let lib = std::fs::read(library).map_err(|e| {
-        format!(
-            "cannot read the FMU library {}: {e} (it is built with the binary: `cargo build --release`)",
-            library.display()
-        )
+pub fn build_fmu(
+    sc: &Scenario,
+    version: FmiVersion,
+    library: &Path,
+) -> Result<Vec<u8>, PackageError> {
+    let lib = std::fs::read(library).map_err(|source| PackageError::Library {
+        path: library.to_path_buf(),
+        source,
     })?;
-    let text = toml::to_string(sc.config()).map_err(|e| e.to_string())?;
+    let text = toml::to_string(sc.config())?;
     // The resource must load to the same scenario.
-    let back = Scenario::from_toml("resource", &text).map_err(|e| e.to_string())?;
+    let back = Scenario::from_toml("resource", &text).map_err(PackageError::Reload)?;
     if back.config() != sc.config() {
-        return Err("the scenario does not survive a TOML round trip".into());
+        return Err(PackageError::RoundTrip);
     }
     let xml = model_description(sc, version, &text);
     let plat = platform(version)?;

@@ -508,6 +508,29 @@ pub fn which_recalibrated(
     })
 }
 
+/// A model whose calibration tests cannot be met at any f_s of the ladder's bounds.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Unreached {
+    /// The lowest f_s tried \[Pa\].
+    pub from_pa: f64,
+    /// The highest f_s tried \[Pa\].
+    pub to_pa: f64,
+    /// The mean residual closest to zero \[σ\].
+    pub closest_z: f64,
+    /// Where it was \[Pa\].
+    pub closest_pa: f64,
+}
+
+impl std::fmt::Display for Unreached {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "the calibration tests' mean residual keeps one sign from {:.1} to {:.1} Pa; closest {:+.1} sigma at {:.1} Pa",
+            self.from_pa, self.to_pa, self.closest_z, self.closest_pa
+        )
+    }
+}
+
 /// The lowest and highest f_s \[Pa\] the recalibrating method's ladder may reach.
 const LADDER_BOUNDS: [f64; 2] = [1.0, 2000.0];
 
@@ -529,7 +552,7 @@ fn calibrate_on_ladder(
     extra: &[Override],
     runner: &Runner,
     z_of: &dyn Fn(&LabTest, &Cached) -> Result<f64, GapError>,
-) -> Result<(Vec<Result<f64, String>>, usize), GapError> {
+) -> Result<(Vec<Result<f64, Unreached>>, usize), GapError> {
     let name = |m: usize| {
         models[m].map_or("the base model".to_string(), |m| {
             format!("{} = {}", m.0.path, m.1)
@@ -581,7 +604,7 @@ pub fn ladder_roots(
     eval: &mut dyn FnMut(&[(usize, i32)]) -> Result<Vec<f64>, GapError>,
     name: &dyn Fn(usize) -> String,
     note: &dyn Fn(&str),
-) -> Result<Vec<Result<f64, String>>, GapError> {
+) -> Result<Vec<Result<f64, Unreached>>, GapError> {
     let f_at = |k: i32| f0 * 1.6f64.powi(k);
     let first: Vec<(usize, i32)> = (0..n_models)
         .flat_map(|m| (-2..=2).map(move |k| (m, k)))
@@ -591,7 +614,7 @@ pub fn ladder_roots(
     let mut ladders: Vec<Vec<(i32, f64)>> = (0..n_models)
         .map(|m| (0..5).map(|i| (i as i32 - 2, z[m * 5 + i])).collect())
         .collect();
-    let mut out: Vec<Option<Result<f64, String>>> = vec![None; n_models];
+    let mut out: Vec<Option<Result<f64, Unreached>>> = vec![None; n_models];
     // The quadratic's zero on the five rungs of `w` (from + to −), as ln(f/f0).
     let root_on = |w: &[(i32, f64)]| -> Result<Option<f64>, GapError> {
         let xs: Vec<f64> = w.iter().map(|p| (f_at(p.0) / f0).ln()).collect();
@@ -651,13 +674,12 @@ pub fn ladder_roots(
                     .iter()
                     .min_by(|a, b| a.1.abs().total_cmp(&b.1.abs()))
                     .expect("five rungs");
-                out[m] = Some(Err(format!(
-                    "the calibration tests' mean residual keeps one sign from {:.1} to {:.1} Pa; closest {:+.1} sigma at {:.1} Pa",
-                    f_at(l[0].0),
-                    f_at(l[l.len() - 1].0),
-                    closest.1,
-                    f_at(closest.0)
-                )));
+                out[m] = Some(Err(Unreached {
+                    from_pa: f_at(l[0].0),
+                    to_pa: f_at(l[l.len() - 1].0),
+                    closest_z: closest.1,
+                    closest_pa: f_at(closest.0),
+                }));
                 continue;
             }
             reqs.extend(next.into_iter().map(|k| (m, k)));
@@ -816,11 +838,9 @@ mod tests {
         let f = |m: usize| *out[m].as_ref().unwrap();
         assert!((f(0) / 80.0 - 1.0).abs() < 1e-6, "{}", f(0));
         assert!((f(1) / 5.0 - 1.0).abs() < 1e-6, "{}", f(1));
-        let why = out[2].as_ref().unwrap_err();
-        assert!(
-            why.contains("keeps one sign") && why.contains("sigma"),
-            "{why}"
-        );
+        let why = out[2].unwrap_err();
+        assert!(why.from_pa < 1.5 && why.closest_z < -1.5, "{why:?}");
+        assert!(why.to_string().contains("keeps one sign"), "{why}");
         let asked = asked.into_inner();
         assert_eq!(asked[0], vec![-2, -1, 0, 1, 2], "solved on the first rungs");
         // 5 → rungs to 100 × 1.6^−7 = 3.7 Pa (one past the change at −6.4): two a round.
