@@ -74,7 +74,11 @@ pub const METRICS_HISTORY: usize = 256;
 
 /// Header of a particle frame.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-#[cfg_attr(feature = "iceoryx2", derive(ZeroCopySend), type_name("scmflow.FrameHeader.v1"))]
+#[cfg_attr(
+    feature = "iceoryx2",
+    derive(ZeroCopySend),
+    type_name("scmflow.FrameHeader.v1")
+)]
 #[repr(C)]
 pub struct FrameHeader {
     /// Random id of the engine run (a restarted engine counts steps from 0 again).
@@ -95,7 +99,11 @@ pub struct FrameHeader {
 
 /// One element in a frame (single precision: a viewer's needs, 32 bytes).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-#[cfg_attr(feature = "iceoryx2", derive(ZeroCopySend), type_name("scmflow.Element.v1"))]
+#[cfg_attr(
+    feature = "iceoryx2",
+    derive(ZeroCopySend),
+    type_name("scmflow.Element.v1")
+)]
 #[repr(C)]
 pub struct Element {
     /// Position \[m\].
@@ -113,7 +121,11 @@ pub const FRONT_BINS: usize = crate::catalogue::FRONT_BINS;
 
 /// The catalogue's outputs at one instant, with the inputs in force.
 #[derive(Clone, Copy, Debug, PartialEq)]
-#[cfg_attr(feature = "iceoryx2", derive(ZeroCopySend), type_name("scmflow.Metrics.v1"))]
+#[cfg_attr(
+    feature = "iceoryx2",
+    derive(ZeroCopySend),
+    type_name("scmflow.Metrics.v1")
+)]
 #[repr(C)]
 pub struct Metrics {
     /// Run id (see [`FrameHeader::run_id`]).
@@ -193,7 +205,11 @@ pub mod command {
 
 /// A control command.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-#[cfg_attr(feature = "iceoryx2", derive(ZeroCopySend), type_name("scmflow.Command.v1"))]
+#[cfg_attr(
+    feature = "iceoryx2",
+    derive(ZeroCopySend),
+    type_name("scmflow.Command.v1")
+)]
 #[repr(C)]
 pub struct Command {
     /// Client's sequence number, echoed in the answer.
@@ -231,7 +247,11 @@ pub mod code {
 
 /// The answer to one command.
 #[derive(Clone, Copy, Debug, PartialEq)]
-#[cfg_attr(feature = "iceoryx2", derive(ZeroCopySend), type_name("scmflow.Answer.v1"))]
+#[cfg_attr(
+    feature = "iceoryx2",
+    derive(ZeroCopySend),
+    type_name("scmflow.Answer.v1")
+)]
 #[repr(C)]
 pub struct Answer {
     /// The command's sequence number.
@@ -301,7 +321,11 @@ pub const MAX_SETS: usize = 8;
 
 /// A lockstep request: set inputs, then `do_step(current, size)`.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-#[cfg_attr(feature = "iceoryx2", derive(ZeroCopySend), type_name("scmflow.StepRequest.v1"))]
+#[cfg_attr(
+    feature = "iceoryx2",
+    derive(ZeroCopySend),
+    type_name("scmflow.StepRequest.v1")
+)]
 #[repr(C)]
 pub struct StepRequest {
     /// Current communication point \[s\].
@@ -320,7 +344,11 @@ pub struct StepRequest {
 
 /// The reply to a lockstep request.
 #[derive(Clone, Copy, Debug, PartialEq)]
-#[cfg_attr(feature = "iceoryx2", derive(ZeroCopySend), type_name("scmflow.StepReply.v1"))]
+#[cfg_attr(
+    feature = "iceoryx2",
+    derive(ZeroCopySend),
+    type_name("scmflow.StepReply.v1")
+)]
 #[repr(C)]
 pub struct StepReply {
     /// 0 OK, 3 error (FMI status numbering).
