@@ -77,8 +77,9 @@ pub(super) fn build(c: &ConeConfig, ctx: &Ctx, walls: &mut Vec<Wall>) -> (Kind, 
     )
 }
 
-/// Release: the mould starts rising at `lift_speed` \[m/s\].
-pub fn release(world: &mut World, mould: usize, lift_speed: Real) {
+/// The mould rises at `lift_speed` \[m/s\] (from release on, and whenever the speed is changed
+/// during the lift).
+pub fn lift(world: &mut World, mould: usize, lift_speed: Real) {
     world.set_wall_velocity(mould, Vector::new(0.0, 0.0, lift_speed));
 }
 

@@ -543,7 +543,6 @@ const LADDER_BOUNDS: [f64; 2] = [1.0, 2000.0];
 /// rungs around the change. A model whose residuals change sign nowhere within the bounds
 /// gets an error saying how close it came. Returns each model's f_s (or why not) and the
 /// number of DEM runs made.
-#[allow(clippy::type_complexity)]
 fn calibrate_on_ladder(
     models: &[Option<(&Candidate, f64)>],
     cal: &[&LabTest],
@@ -594,14 +593,16 @@ fn calibrate_on_ladder(
     Ok((out, n_runs))
 }
 
+/// The mean residual of the calibration tests for each (model, rung k) asked for.
+pub type RungResiduals<'a> = dyn FnMut(&[(usize, i32)]) -> Result<Vec<f64>, GapError> + 'a;
+
 /// The ladder search of [`calibrate_on_ladder`] on any mean-residual function: `eval` gives
 /// the mean residual of each (model, rung k) asked for, at f_s = f0 × 1.6^k; `name` names
 /// model m in the notes given to `note`.
-#[allow(clippy::type_complexity)]
 pub fn ladder_roots(
     n_models: usize,
     f0: f64,
-    eval: &mut dyn FnMut(&[(usize, i32)]) -> Result<Vec<f64>, GapError>,
+    eval: &mut RungResiduals,
     name: &dyn Fn(usize) -> String,
     note: &dyn Fn(&str),
 ) -> Result<Vec<Result<f64, Unreached>>, GapError> {

@@ -249,8 +249,7 @@ impl Simulation {
         }
         self.lift_speed = v;
         if let (Kind::Cone { mould, .. }, Phase::Releasing) = (&self.kind, self.phase) {
-            self.world
-                .set_wall_velocity(*mould, Vector::new(0.0, 0.0, v));
+            crate::apparatus::cone::lift(&mut self.world, *mould, v);
         }
         Ok(())
     }
@@ -398,7 +397,7 @@ impl Simulation {
         self.released_at = Some(t);
         match &self.kind {
             Kind::Cone { mould, .. } => {
-                crate::apparatus::cone::release(&mut self.world, *mould, self.lift_speed);
+                crate::apparatus::cone::lift(&mut self.world, *mould, self.lift_speed);
                 self.phase = Phase::Releasing;
             }
             Kind::Funnel { .. } => {
