@@ -531,6 +531,11 @@ impl std::fmt::Display for Unreached {
     }
 }
 
+/// The f_s \[Pa\] of rung `k` of the recalibrating method's ladder around `f0`: f0 × 1.6^k.
+fn rung(f0: f64, k: i32) -> f64 {
+    f0 * 1.6f64.powi(k)
+}
+
 /// The lowest and highest f_s \[Pa\] the recalibrating method's ladder may reach.
 const LADDER_BOUNDS: [f64; 2] = [1.0, 2000.0];
 
@@ -557,7 +562,7 @@ fn calibrate_on_ladder(
             format!("{} = {}", m.0.path, m.1)
         })
     };
-    let f_at = |k: i32| f0 * 1.6f64.powi(k);
+    let f_at = |k: i32| rung(f0, k);
     // (model, rung) pairs → their mean residual over the calibration tests.
     let mut n_runs = 0;
     let mut eval = |reqs: &[(usize, i32)]| -> Result<Vec<f64>, GapError> {
@@ -606,7 +611,7 @@ pub fn ladder_roots(
     name: &dyn Fn(usize) -> String,
     note: &dyn Fn(&str),
 ) -> Result<Vec<Result<f64, Unreached>>, GapError> {
-    let f_at = |k: i32| f0 * 1.6f64.powi(k);
+    let f_at = |k: i32| rung(f0, k);
     let first: Vec<(usize, i32)> = (0..n_models)
         .flat_map(|m| (-2..=2).map(move |k| (m, k)))
         .collect();
