@@ -28,6 +28,7 @@ pub const EFFECT: super::Effect = super::Effect {
     relative_to: Some(lab_lift_speed),
     direction: super::Direction::Wider,
     summary: "the mould's lift speed (the paper does not state it)",
+    pair: None,
 };
 
 /// A test's own lift speed \[m/s\].

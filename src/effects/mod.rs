@@ -18,15 +18,6 @@
 //! [`EFFECTS`] lists them; the diagnosis's grids over them are `crate::gap::catalogue`. Each has a direction test in
 //! `tests/effects.rs`: switched on alone, it moves the spread the way its file says.
 
-pub mod lift_speed;
-pub mod mould_adhesion;
-pub mod numerical;
-pub mod plastic_viscosity;
-pub mod plate_slip;
-pub mod rolling;
-pub mod surface_tension;
-pub mod thixotropy;
-
 /// How a candidate is expected to move the spread when its parameter grows.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
 #[serde(rename_all = "snake_case")]
@@ -64,6 +55,10 @@ pub struct Effect {
     pub direction: Direction,
     /// One line.
     pub summary: &'static str,
+    /// Its contact sub-model, for an effect on element–element contacts: the pair pass adds
+    /// it to every holding contact while the effect is on (`crate::model::law::terms`).
+    #[serde(skip)]
+    pub pair: Option<&'static crate::model::law::terms::PairTerm>,
 }
 
 impl Effect {
@@ -74,18 +69,27 @@ impl Effect {
     }
 }
 
-/// Every effect, physical first: the one registration line of an effect file. The gap
-/// diagnosis's grids over them are `crate::gap::catalogue::CANDIDATES`.
-pub const EFFECTS: &[&Effect] = &[
-    &rolling::EFFECT,
-    &plate_slip::EFFECT,
-    &mould_adhesion::EFFECT,
-    &surface_tension::EFFECT,
-    &thixotropy::EFFECT,
-    &plastic_viscosity::EFFECT,
-    &lift_speed::EFFECT,
-    &numerical::ELEMENT_SIZE,
-];
+/// The registration of the effect files: `file::ENTRY` declares the module `file` and puts its
+/// entry in [`EFFECTS`], in this order (physical first).
+macro_rules! library {
+    ($($(#[$doc:meta])* $file:ident :: $entry:ident),* $(,)?) => {
+        $($(#[$doc])* pub mod $file;)*
+        /// Every effect, physical first: one line each in the registration below. The gap
+        /// diagnosis's grids over them are `crate::gap::catalogue::CANDIDATES`.
+        pub const EFFECTS: &[&Effect] = &[$(&$file::$entry),*];
+    };
+}
+
+library! {
+    rolling::EFFECT,
+    plate_slip::EFFECT,
+    mould_adhesion::EFFECT,
+    surface_tension::EFFECT,
+    thixotropy::EFFECT,
+    plastic_viscosity::EFFECT,
+    lift_speed::EFFECT,
+    numerical::ELEMENT_SIZE,
+}
 
 /// An effect by name.
 pub fn effect(name: &str) -> Option<&'static Effect> {

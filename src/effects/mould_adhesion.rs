@@ -28,6 +28,7 @@ pub const EFFECT: super::Effect = super::Effect {
     relative_to: None,
     direction: super::Direction::Narrower,
     summary: "stronger mould contact (1 + a) f_s while the mould is lifted",
+    pair: None,
 };
 
 /// The mould's shear-strength factor for adhesion `a`.

@@ -23,6 +23,7 @@ pub const ELEMENT_SIZE: super::Effect = super::Effect {
     relative_to: None,
     direction: super::Direction::Either,
     summary: "element radius (the paper's 2.5 mm)",
+    pair: None,
 };
 
 /// The discrete numerical alternatives: (name, scenario assignment).

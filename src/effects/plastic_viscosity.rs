@@ -86,6 +86,7 @@ pub const EFFECT: super::Effect = super::Effect {
     relative_to: None,
     direction: super::Direction::Narrower,
     summary: "viscous shear force -c_v v_t parallel to the slider, c_v = eta_p l_v (Bingham plastic viscosity)",
+    pair: None,
 };
 
 #[cfg(test)]

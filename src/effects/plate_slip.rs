@@ -26,6 +26,7 @@ pub const EFFECT: super::Effect = super::Effect {
     relative_to: None,
     direction: super::Direction::Wider,
     summary: "reduced shear strength (1 - s) f_s at the base plate (wall slip)",
+    pair: None,
 };
 
 /// The plate's shear-strength factor for slip `s`.

@@ -42,6 +42,25 @@ pub fn torque(
     -w_r * (m / w)
 }
 
+/// The effect's contact sub-model: a lever μ_r R* = μ_r r / 2 (two equal spheres), the torque
+/// on i and its opposite on j, from the law's normal force.
+pub const TERM: crate::model::law::terms::PairTerm = crate::model::law::terms::PairTerm {
+    coefficient: |mu_r, r| mu_r * 0.5 * r,
+    apply: |lever, cx, out| {
+        let roll = torque(
+            lever,
+            cx.force.dot(cx.n).abs(),
+            cx.w_rel,
+            cx.n,
+            cx.inertia,
+            cx.dt,
+        );
+        out.add_torques(roll, -roll);
+    },
+    coordination: false,
+    torques: true,
+};
+
 /// The effect's entry in the library (its grid for the diagnosis is in `crate::gap::catalogue`).
 pub const EFFECT: super::Effect = super::Effect {
     name: "rolling_resistance",
@@ -53,6 +72,7 @@ pub const EFFECT: super::Effect = super::Effect {
     relative_to: None,
     direction: super::Direction::Narrower,
     summary: "rolling-resistance moment mu_r R* |F_n| between elements (Ai et al. 2011, model A)",
+    pair: Some(&TERM),
 };
 
 #[cfg(test)]

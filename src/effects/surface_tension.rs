@@ -43,6 +43,18 @@ pub fn pull(gamma_d: Real, c_i: u16, c_j: u16) -> Real {
     gamma_d * 0.5 * (surface_weight(c_i) + surface_weight(c_j))
 }
 
+/// The effect's contact sub-model: the force scale γ · 2r, and the pull of i toward j (+n on
+/// i, −n on j) weighted by both elements' missing neighbours.
+pub const TERM: crate::model::law::terms::PairTerm = crate::model::law::terms::PairTerm {
+    coefficient: |gamma, r| gamma * 2.0 * r,
+    apply: |gamma_d, cx, out| {
+        let (c_i, c_j) = cx.coordination;
+        out.add_force(cx.n * pull(gamma_d, c_i, c_j));
+    },
+    coordination: true,
+    torques: false,
+};
+
 /// The effect's entry in the library (its grid for the diagnosis is in `crate::gap::catalogue`).
 pub const EFFECT: super::Effect = super::Effect {
     name: "surface_tension",
@@ -54,6 +66,7 @@ pub const EFFECT: super::Effect = super::Effect {
     relative_to: None,
     direction: super::Direction::Narrower,
     summary: "surface tension gamma pulling free-surface elements together (gamma 2r per contact, weighted by missing neighbours)",
+    pair: Some(&TERM),
 };
 
 #[cfg(test)]

@@ -75,6 +75,10 @@ pub struct MaterialParams {
     /// unmodelled effect of the paper, off = 0; see `crate::effects::plastic_viscosity`).
     #[serde(default)]
     pub plastic_viscosity: Real,
+    /// The values of the other effects of the library, by name (an effect file added after
+    /// these typed ones needs no field of its own: `crate::model::law::terms`).
+    #[serde(default, skip_serializing_if = "std::collections::BTreeMap::is_empty")]
+    pub more: std::collections::BTreeMap<String, Real>,
 }
 
 impl MaterialParams {
@@ -93,6 +97,18 @@ impl MaterialParams {
             rolling_resistance: 0.0,
             surface_tension: 0.0,
             plastic_viscosity: 0.0,
+            more: Default::default(),
+        }
+    }
+
+    /// The value of the library's effect `name` (`crate::effects::EFFECTS`); 0 (off) when
+    /// the material does not set it.
+    pub fn effect(&self, name: &str) -> Real {
+        match name {
+            "rolling_resistance" => self.rolling_resistance,
+            "surface_tension" => self.surface_tension,
+            "plastic_viscosity" => self.plastic_viscosity,
+            other => self.more.get(other).copied().unwrap_or(0.0),
         }
     }
 
@@ -157,8 +173,6 @@ impl MaterialParams {
             tensile_dashpot: self.tensile_dashpot,
             friction: true,
             cohesion: true,
-            rolling: self.rolling_resistance * 0.5 * self.radius,
-            tension: self.surface_tension * 2.0 * self.radius,
             c_v: crate::effects::plastic_viscosity::coefficient(
                 self.plastic_viscosity,
                 self.radius,
@@ -199,6 +213,21 @@ impl MaterialParams {
         check_h("material.h", self.h)?;
         ParamError::non_negative("effects.plastic_viscosity", self.plastic_viscosity)
             .map_err(|e| e.described("plastic viscosity, Pa s"))?;
+        for (name, &v) in &self.more {
+            let field = format!("effects.{name}");
+            let Some(e) = crate::effects::effect(name) else {
+                let known: Vec<&str> = crate::effects::EFFECTS
+                    .iter()
+                    .filter_map(|e| e.path.strip_prefix("effects."))
+                    .collect();
+                return Err(ParamError::new(
+                    &field,
+                    v,
+                    &format!("an effect of the library (one of: {})", known.join(", ")),
+                ));
+            };
+            ParamError::within(&field, v, e.range[0], e.range[1])?;
+        }
         Ok(())
     }
 }
@@ -308,12 +337,6 @@ pub struct ContactParams {
     pub friction: bool,
     /// Tension carried by the joint (false for symmetry planes).
     pub cohesion: bool,
-    /// Rolling-resistance lever μ_r R* \[m\] (R* = r/2 for two equal spheres); 0 = off.
-    #[serde(default)]
-    pub rolling: Real,
-    /// Surface-tension force scale γ · 2r \[N\]; 0 = off.
-    #[serde(default)]
-    pub tension: Real,
     /// Viscous shear coefficient c_v = η_p ℓ_v \[N·s/m\], parallel to the slider; 0 = off.
     #[serde(default)]
     pub c_v: Real,
@@ -332,8 +355,6 @@ impl ContactParams {
         self.cohesion = false;
         self.c_s = 0.0;
         self.coulomb = mu;
-        self.rolling = 0.0;
-        self.tension = 0.0;
         self.c_v = 0.0;
         self
     }
@@ -342,8 +363,6 @@ impl ContactParams {
     pub fn symmetry(mut self) -> Self {
         self.friction = false;
         self.cohesion = false;
-        self.rolling = 0.0;
-        self.tension = 0.0;
         self.c_v = 0.0;
         self
     }

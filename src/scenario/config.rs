@@ -303,7 +303,6 @@ pub struct ScenarioConfig {
 /// Candidate unmodelled effects, as model options (all off by default: the paper's model).
 /// Each is documented in `src/effects/` with its physics, unit and reference.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, Default)]
-#[serde(deny_unknown_fields)]
 pub struct EffectsConfig {
     /// Rolling-resistance coefficient μ_r \[-\] (element–element contacts).
     #[serde(default)]
@@ -329,6 +328,11 @@ pub struct EffectsConfig {
     /// c_v = η_p ℓ_v (`crate::effects::plastic_viscosity`).
     #[serde(default, skip_serializing_if = "is_zero")]
     pub plastic_viscosity: Real,
+    /// The parameters of the library's other effects, by name (an effect file added after the
+    /// typed ones above needs no field of its own); a name that is no effect of the library is
+    /// refused by [`EffectsConfig::validate`], which stands in for `deny_unknown_fields`.
+    #[serde(flatten)]
+    pub more: std::collections::BTreeMap<String, Real>,
 }
 
 fn is_zero(v: &Real) -> bool {
@@ -421,6 +425,7 @@ impl ScenarioConfig {
             rolling_resistance: self.effects.rolling_resistance,
             surface_tension: self.effects.surface_tension,
             plastic_viscosity: self.effects.plastic_viscosity,
+            more: self.effects.more.clone(),
         }
     }
 

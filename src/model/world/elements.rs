@@ -18,7 +18,7 @@ impl World {
         let inertia = self.inertia;
         let r = self.radius;
         let pairs = &self.pair_loads;
-        let roll = &self.pair_roll;
+        let torque_j = &self.pair_torque_j;
         let rev_start = &self.rev_start;
         let rev_pair = &self.rev_pair;
         let walls = &self.walls;
@@ -50,9 +50,9 @@ impl World {
                         let pr = &pairs[q as usize];
                         f -= pr.force;
                         t += pr.torque;
-                        if !roll.is_empty() {
-                            // The rolling torque acts oppositely on j.
-                            t -= 2.0 * roll[q as usize];
+                        if !torque_j.is_empty() {
+                            // What the pair terms (rolling resistance) give j beyond i's torque.
+                            t += torque_j[q as usize];
                         }
                     }
                     let lo = wall_start[i] as usize - w0;

@@ -264,10 +264,11 @@ pub struct World {
     pub(crate) pairs: Vec<Pair>,
     /// Load of each pair on its i (j gets −force and the same torque), aligned with `pairs`.
     pub(crate) pair_loads: Vec<Load>,
-    /// Rolling-resistance torque of each pair on its i (j gets the opposite), aligned with
-    /// `pairs`; empty when rolling resistance is off.
-    #[serde(default)]
-    pub(crate) pair_roll: Vec<Vector>,
+    /// The torque of each pair on its j beyond its torque on i (a rolling-resistance moment
+    /// acts oppositely on the two), aligned with `pairs`; empty when no pair term adds torques
+    /// (`law::terms`). Recomputed every step.
+    #[serde(skip)]
+    pub(crate) pair_torque_j: Vec<Vector>,
     /// Scratch of the surface-tension effect (empty when it is off): whether each pair
     /// touches, and each element's touching neighbours (walls count
     /// `effects::surface_tension::WALL_COORDINATION`). Recomputed every step.
@@ -382,7 +383,7 @@ impl World {
             row_start: vec![0],
             pairs: Vec::new(),
             pair_loads: Vec::new(),
-            pair_roll: Vec::new(),
+            pair_torque_j: Vec::new(),
             pair_touch: Vec::new(),
             coordination: Vec::new(),
             rev_start: vec![0],

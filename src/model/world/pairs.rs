@@ -2,7 +2,12 @@
 //! writes its force and torque into its own record (parallel over row blocks; no two tasks
 //! write the same memory); before it, surface tension's coordination numbers.
 
+use super::super::law::terms::{PairContext, PairOut};
 use super::*;
+
+/// The extra torque on j of a pair with none: −0 in every component, the identity of `+`
+/// (so adding it leaves every bit of the element's torque as it was, signed zeros included).
+const NO_TORQUE: Vector = Vector::new(-0.0, -0.0, -0.0);
 
 impl World {
     /// Surface tension's coordination numbers: which pairs touch (or are joined) and how many
@@ -63,8 +68,11 @@ impl World {
     /// each element's sum over its own row (plus gravity) in its load, which the element pass
     /// completes (the same additions in the same order as a gather of the whole row there).
     pub(crate) fn pair_pass(&mut self) {
-        let tension = self.ee.tension > 0.0;
-        if tension {
+        // The effect library's pair terms that are on (`law::terms`), in registration order.
+        let terms = super::super::law::terms::active(&self.params.material);
+        let coordinated = terms.iter().any(|t| t.term.coordination);
+        let torques = terms.iter().any(|t| t.term.torques);
+        if coordinated {
             self.coordination_pass();
         } else {
             self.pair_touch.clear();
@@ -80,19 +88,19 @@ impl World {
         let r = self.radius;
         let two_r = 2.0 * r;
         let dt = self.params.dt;
-        let rolling = p.rolling > 0.0;
-        if rolling {
-            self.pair_roll.resize(self.pairs.len(), Vector::zeros());
+        if torques {
+            self.pair_torque_j.resize(self.pairs.len(), NO_TORQUE);
         } else {
-            self.pair_roll.clear();
+            self.pair_torque_j.clear();
         }
+        let terms = &terms[..];
         let inertia = self.inertia;
         let period = self.period;
         let periodic = period != [0.0; 2];
         let g = self.params.gravity * self.mass;
         let pairs = SharedMut(self.pairs.as_mut_ptr());
         let pair_loads = SharedMut(self.pair_loads.as_mut_ptr());
-        let pair_roll = SharedMut(self.pair_roll.as_mut_ptr());
+        let pair_torque_j = SharedMut(self.pair_torque_j.as_mut_ptr());
         self.pair_block_overlap
             .par_iter_mut()
             .zip(self.loads.par_chunks_mut(BLOCK))
@@ -105,9 +113,9 @@ impl World {
                 let block = unsafe { pairs.slice(p0, p1) };
                 // SAFETY: as above, `pair_loads` is aligned with `pairs`.
                 let block_loads = unsafe { pair_loads.slice(p0, p1) };
-                // SAFETY: as above; empty (and untouched) when rolling resistance is off.
-                let block_roll = if rolling {
-                    unsafe { pair_roll.slice(p0, p1) }
+                // SAFETY: as above; empty (and untouched) when no pair term adds torques.
+                let block_tj = if torques {
+                    unsafe { pair_torque_j.slice(p0, p1) }
                 } else {
                     &mut []
                 };
@@ -132,8 +140,8 @@ impl World {
                         let dist2 = d.norm_squared();
                         if !pr.bonded && dist2 >= two_r * two_r {
                             *pl = Load::default();
-                            if rolling {
-                                block_roll[lo + q] = Vector::zeros();
+                            if torques {
+                                block_tj[lo + q] = NO_TORQUE;
                             }
                             // The zero is added too: the same additions as a gather of the
                             // whole row (a sum of -0.0 stays the same bits).
@@ -155,34 +163,38 @@ impl World {
                                 pl.force = force;
                                 pl.torque = (nrm * r).cross(&tangential);
                                 m = m.max(overlap);
-                                if rolling {
-                                    let roll = crate::effects::rolling::torque(
-                                        p.rolling,
-                                        force.dot(&nrm).abs(),
-                                        &(bi.omega - bj.omega),
-                                        &nrm,
+                                if !terms.is_empty() {
+                                    let cx = PairContext {
+                                        n: &nrm,
+                                        overlap,
+                                        force: &force,
+                                        w_rel: &(bi.omega - bj.omega),
+                                        v_centre: &v_centre,
+                                        coordination: if coordinated {
+                                            (coordination[i], coordination[pr.j as usize])
+                                        } else {
+                                            (0, 0)
+                                        },
                                         inertia,
                                         dt,
-                                    );
-                                    pl.torque += roll;
-                                    block_roll[lo + q] = roll;
-                                }
-                                if tension {
-                                    // Attraction of i toward j (+n on i, −n on j).
-                                    pl.force += nrm
-                                        * crate::effects::surface_tension::pull(
-                                            p.tension,
-                                            coordination[i],
-                                            coordination[pr.j as usize],
-                                        );
+                                    };
+                                    let mut tj = NO_TORQUE;
+                                    let mut out =
+                                        PairOut::new(&mut pl.force, &mut pl.torque, &mut tj);
+                                    for t in terms {
+                                        (t.term.apply)(t.c, &cx, &mut out);
+                                    }
+                                    if torques {
+                                        block_tj[lo + q] = tj;
+                                    }
                                 }
                             }
                             ContactOutcome::Parted => {
                                 pr.bonded = false;
                                 pr.shear = Vector::zeros();
                                 *pl = Load::default();
-                                if rolling {
-                                    block_roll[lo + q] = Vector::zeros();
+                                if torques {
+                                    block_tj[lo + q] = NO_TORQUE;
                                 }
                             }
                         }
