@@ -13,6 +13,26 @@ pub mod funnel;
 
 pub use filling::{bcc_spacing, fcc_fill, fill_to_count, Rng};
 
+/// Which walls a wall modifier of the effect library acts on (never the symmetry planes).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum WallSet {
+    /// The cone's mould (none in the funnel and the block).
+    Mould,
+    /// Every wall but the mould: the plate, the funnel's walls and gate, the block's box.
+    AllButMould,
+}
+
+/// An effect that scales the shear strength (slider and joint) of some walls: the factor on
+/// their f_s for the effect's value. Declared in the effect's file
+/// (`crate::effects::Effect::wall`); `build` applies every one that is on.
+#[derive(Clone, Copy, Debug)]
+pub struct WallModifier {
+    /// The walls it acts on.
+    pub on: WallSet,
+    /// The factor on their f_s for the effect's value (1 when off).
+    pub factor: fn(Real) -> Real,
+}
+
 use crate::math::{Real, Vector};
 use crate::model::{auto_dt, ModelError, Shape, StabilityLimits, Wall, World, WorldParams};
 use crate::scenario::{ApparatusConfig, ScenarioConfig, Symmetry};
@@ -196,21 +216,26 @@ pub fn build(cfg: &ScenarioConfig) -> Result<Apparatus, ModelError> {
         ApparatusConfig::Funnel(f) => funnel::build(f, &ctx, &mut walls),
         ApparatusConfig::Block(b) => block::build(b, &ctx, &mut walls),
     };
-    // Unmodelled effects on the walls (off: factor 1): wall slip on every wall but the mould
-    // and the symmetry planes, adhesion on the mould (`crate::effects`).
-    let e = &cfg.effects;
+    // The effect library's wall modifiers (off: factor 1), each on its walls: wall slip on
+    // every wall but the mould and the symmetry planes, adhesion on the mould.
     let mould = match &kind {
         Kind::Cone { mould, .. } => Some(*mould),
         _ => None,
     };
-    for (k, w) in walls.iter_mut().enumerate() {
-        if w.symmetry {
+    for e in crate::effects::EFFECTS {
+        let Some(m) = e.wall else { continue };
+        let v = cfg.effects.value(e.name);
+        if v == e.off {
             continue;
         }
-        if Some(k) == mould {
-            w.f_s_factor = crate::effects::mould_adhesion::factor(e.mould_adhesion);
-        } else {
-            w.f_s_factor = crate::effects::plate_slip::factor(e.plate_slip);
+        for (k, w) in walls.iter_mut().enumerate() {
+            let on = match m.on {
+                WallSet::Mould => Some(k) == mould,
+                WallSet::AllButMould => Some(k) != mould,
+            };
+            if on && !w.symmetry {
+                w.f_s_factor *= (m.factor)(v);
+            }
         }
     }
     let mut world = World::new(params, walls)?;

@@ -29,6 +29,7 @@ pub const EFFECT: super::Effect = super::Effect {
     direction: super::Direction::Wider,
     summary: "the mould's lift speed (the paper does not state it)",
     pair: None,
+    wall: None,
 };
 
 /// A test's own lift speed \[m/s\].

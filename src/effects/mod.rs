@@ -59,6 +59,10 @@ pub struct Effect {
     /// it to every holding contact while the effect is on (`crate::model::law::terms`).
     #[serde(skip)]
     pub pair: Option<&'static crate::model::law::terms::PairTerm>,
+    /// Its wall modifier, for an effect on the walls' strength: the apparatus applies it
+    /// while the effect is on (`crate::apparatus::WallModifier`).
+    #[serde(skip)]
+    pub wall: Option<&'static crate::apparatus::WallModifier>,
 }
 
 impl Effect {

@@ -29,6 +29,13 @@ pub const EFFECT: super::Effect = super::Effect {
     direction: super::Direction::Narrower,
     summary: "stronger mould contact (1 + a) f_s while the mould is lifted",
     pair: None,
+    wall: Some(&WALLS),
+};
+
+/// The effect's wall modifier: the mould at `(1 + a) f_s`.
+pub const WALLS: crate::apparatus::WallModifier = crate::apparatus::WallModifier {
+    on: crate::apparatus::WallSet::Mould,
+    factor,
 };
 
 /// The mould's shear-strength factor for adhesion `a`.

@@ -24,6 +24,7 @@ pub const ELEMENT_SIZE: super::Effect = super::Effect {
     direction: super::Direction::Either,
     summary: "element radius (the paper's 2.5 mm)",
     pair: None,
+    wall: None,
 };
 
 /// The discrete numerical alternatives: (name, scenario assignment).

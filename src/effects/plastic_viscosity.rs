@@ -87,6 +87,7 @@ pub const EFFECT: super::Effect = super::Effect {
     direction: super::Direction::Narrower,
     summary: "viscous shear force -c_v v_t parallel to the slider, c_v = eta_p l_v (Bingham plastic viscosity)",
     pair: None,
+    wall: None,
 };
 
 #[cfg(test)]

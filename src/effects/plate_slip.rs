@@ -27,6 +27,14 @@ pub const EFFECT: super::Effect = super::Effect {
     direction: super::Direction::Wider,
     summary: "reduced shear strength (1 - s) f_s at the base plate (wall slip)",
     pair: None,
+    wall: Some(&WALLS),
+};
+
+/// The effect's wall modifier: every wall but the mould (the plate, the funnel's walls) at
+/// `(1 − s) f_s`.
+pub const WALLS: crate::apparatus::WallModifier = crate::apparatus::WallModifier {
+    on: crate::apparatus::WallSet::AllButMould,
+    factor,
 };
 
 /// The plate's shear-strength factor for slip `s`.

@@ -73,6 +73,7 @@ pub const EFFECT: super::Effect = super::Effect {
     direction: super::Direction::Narrower,
     summary: "rolling-resistance moment mu_r R* |F_n| between elements (Ai et al. 2011, model A)",
     pair: Some(&TERM),
+    wall: None,
 };
 
 #[cfg(test)]

@@ -67,6 +67,7 @@ pub const EFFECT: super::Effect = super::Effect {
     direction: super::Direction::Narrower,
     summary: "surface tension gamma pulling free-surface elements together (gamma 2r per contact, weighted by missing neighbours)",
     pair: Some(&TERM),
+    wall: None,
 };
 
 #[cfg(test)]

@@ -30,6 +30,7 @@ pub const EFFECT: super::Effect = super::Effect {
     direction: super::Direction::Narrower,
     summary: "f_s built up by 1 + A t_rest at rest, broken down as the front travels",
     pair: None,
+    wall: None,
 };
 
 /// Strength factor at release after `rest` seconds.

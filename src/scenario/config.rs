@@ -345,6 +345,20 @@ impl EffectsConfig {
         *self == Self::default()
     }
 
+    /// The value of the library's effect `name` (`crate::effects::EFFECTS`) under
+    /// `[effects]`: a typed field or one of [`EffectsConfig::more`]; 0 (off) when unset.
+    pub fn value(&self, name: &str) -> Real {
+        match name {
+            "rolling_resistance" => self.rolling_resistance,
+            "plate_slip" => self.plate_slip,
+            "mould_adhesion" => self.mould_adhesion,
+            "thixotropy_buildup" => self.thixotropy_buildup,
+            "surface_tension" => self.surface_tension,
+            "plastic_viscosity" => self.plastic_viscosity,
+            other => self.more.get(other).copied().unwrap_or(0.0),
+        }
+    }
+
     /// Check the ranges; the error names the field and the value.
     pub fn validate(&self) -> Result<(), ParamError> {
         let e = self;
