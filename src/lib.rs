@@ -34,6 +34,7 @@ pub mod output;
 #[cfg(feature = "record")]
 pub mod record;
 pub mod report;
+pub mod reproduce;
 pub mod rheometer;
 pub mod scenario;
 #[cfg(feature = "live")]
