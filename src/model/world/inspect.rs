@@ -1,0 +1,88 @@
+//! What the world holds, for tests, benchmarks and the outputs: memory, pairs, joined contacts.
+
+use super::*;
+
+impl World {
+    /// Bytes held by the world's per-element and per-contact arrays (capacities, not lengths).
+    pub fn memory_bytes(&self) -> usize {
+        use std::mem::size_of;
+        self.ids.capacity() * size_of::<u32>()
+            + self.bodies.capacity() * size_of::<Body>()
+            + self.loads.capacity() * size_of::<Load>()
+            + self.pair_loads.capacity() * size_of::<Load>()
+            + self.row_start.capacity() * size_of::<u32>()
+            + self.pairs.capacity() * size_of::<Pair>()
+            + self.rev_start.capacity() * size_of::<u32>()
+            + self.rev_pair.capacity() * size_of::<u32>()
+            + self.wall_start.capacity() * size_of::<u32>()
+            + self.wall_contacts.capacity() * size_of::<WallContact>()
+            + self.pos_at_rebuild.capacity() * size_of::<Vector>()
+            + self.block_stats.capacity() * size_of::<BlockStats>()
+            + self.pair_block_overlap.capacity() * size_of::<Real>()
+    }
+
+    /// Candidate pairs (i, j) of the Verlet list, by current index: every pair whose centres are
+    /// closer than `2r` is among them (and most closer than `2r + skin`).
+    pub fn candidate_pairs(&self) -> impl Iterator<Item = (usize, usize)> + '_ {
+        (0..self.bodies.len()).flat_map(move |i| {
+            self.pairs[self.row_start[i] as usize..self.row_start[i + 1] as usize]
+                .iter()
+                .map(move |p| (i, p.j as usize))
+        })
+    }
+
+    /// Length of the row index (n + 1 once the list is built for the current elements).
+    pub fn row_start_len(&self) -> usize {
+        self.row_start.len()
+    }
+
+    /// Rebuild the neighbour list now (elements are reordered; contact history is carried over).
+    pub fn rebuild_now(&mut self) {
+        self.rebuild();
+    }
+
+    /// Joined element–element contacts by stable ids: (lower id, higher id, shear history seen
+    /// from the lower id's element), sorted.
+    pub fn joined_contacts(&self) -> Vec<(u32, u32, Vector)> {
+        let mut v = Vec::new();
+        for i in 0..self
+            .bodies
+            .len()
+            .min(self.row_start.len().saturating_sub(1))
+        {
+            for p in &self.pairs[self.row_start[i] as usize..self.row_start[i + 1] as usize] {
+                if p.bonded {
+                    let (a, b) = (self.ids[i], self.ids[p.j as usize]);
+                    v.push(if a < b {
+                        (a, b, p.shear)
+                    } else {
+                        (b, a, -p.shear)
+                    });
+                }
+            }
+        }
+        v.sort_by_key(|e| (e.0, e.1));
+        v
+    }
+
+    /// Candidate pairs in the Verlet list.
+    pub fn pair_count(&self) -> usize {
+        self.pairs.len()
+    }
+
+    /// Joined element–element contacts (counted on demand, not every step).
+    pub fn contact_count(&self) -> usize {
+        self.pairs.iter().filter(|p| p.bonded).count()
+    }
+
+    /// Joined element–wall contacts, per wall.
+    pub fn wall_contact_counts(&self) -> Vec<usize> {
+        let mut c = vec![0; self.walls.len()];
+        for wc in &self.wall_contacts {
+            if wc.bonded {
+                c[wc.wall as usize] += 1;
+            }
+        }
+        c
+    }
+}

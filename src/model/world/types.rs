@@ -1,0 +1,220 @@
+//! The world's data: its parameters and limits, its errors, and the records of elements,
+//! loads, pairs and wall contacts.
+
+use super::*;
+
+/// Stability limits; a step that crosses one stops the run with [`ModelError::Unstable`].
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct StabilityLimits {
+    /// Largest allowed overlap as a fraction of the element radius \[-\].
+    pub max_overlap_ratio: Real,
+    /// Largest allowed element speed \[m/s\] (runaway kinetic energy).
+    pub max_speed: Real,
+}
+
+impl Default for StabilityLimits {
+    fn default() -> Self {
+        Self {
+            max_overlap_ratio: 0.5,
+            max_speed: 20.0,
+        }
+    }
+}
+
+/// An axis-aligned box \[m\]; elements outside it are removed and counted.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Aabb {
+    /// Lower corner \[m\].
+    pub min: Vector,
+    /// Upper corner \[m\].
+    pub max: Vector,
+}
+
+impl Aabb {
+    /// Whether `x` lies inside.
+    #[inline]
+    pub fn contains(&self, x: &Vector) -> bool {
+        x.x >= self.min.x
+            && x.y >= self.min.y
+            && x.z >= self.min.z
+            && x.x <= self.max.x
+            && x.y <= self.max.y
+            && x.z <= self.max.z
+    }
+}
+
+/// Validated parameters of a world.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct WorldParams {
+    /// Material and model options.
+    pub material: MaterialParams,
+    /// Gravity \[m/s²\].
+    pub gravity: Vector,
+    /// Time step \[s\].
+    pub dt: Real,
+    /// Verlet skin \[m\].
+    pub skin: Real,
+    /// Stability limits.
+    pub limits: StabilityLimits,
+    /// Domain; elements leaving it are removed.
+    pub domain: Aabb,
+    /// Periodic in x and y over the domain's extent (the virtual rheometer's shear cell): an
+    /// element leaving through one side re-enters through the other, and pairs interact
+    /// through the nearest image. Each periodic length must hold at least three neighbour
+    /// cells (3 (2r + skin)). False for every apparatus.
+    #[serde(default)]
+    pub periodic: bool,
+}
+
+/// Automatic time step: `safety · √(m_m / k_n)` \[s\]. With the default safety factor 0.1 this is
+/// 1/63 of the period of a single element–wall contact, and 1/44 of an element–element one.
+pub fn auto_dt(material: &MaterialParams, safety: Real) -> Real {
+    safety * (material.mass() / material.k_n()).sqrt()
+}
+
+/// Why a step failed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ModelError {
+    /// The integration went unstable; the message says what happened and what to change.
+    #[error("run unstable at step {step} (t = {time:.6} s): {what}. {advice}")]
+    Unstable {
+        /// Step at which it was detected.
+        step: u64,
+        /// Simulated time \[s\].
+        time: Real,
+        /// What happened, with the numbers.
+        what: String,
+        /// What to change.
+        advice: String,
+    },
+    /// A value is out of its range.
+    #[error(transparent)]
+    Param(#[from] crate::model::params::ParamError),
+    /// A set-up value is wrong.
+    #[error("{0}")]
+    Invalid(String),
+}
+
+/// Kinematic state of one element \[SI\] (what the pair pass reads; loads live apart).
+#[derive(Clone, Copy, Debug, PartialEq, Default, serde::Serialize, serde::Deserialize)]
+#[repr(C)]
+pub struct Body {
+    /// Position of the centre \[m\].
+    pub pos: Vector,
+    /// Velocity \[m/s\].
+    pub vel: Vector,
+    /// Angular velocity \[rad/s\].
+    pub omega: Vector,
+}
+
+/// Force and torque of one evaluation \[N\], \[N·m\].
+#[derive(Clone, Copy, Debug, PartialEq, Default, serde::Serialize, serde::Deserialize)]
+#[repr(C)]
+pub struct Load {
+    /// Force \[N\].
+    pub force: Vector,
+    /// Torque \[N·m\].
+    pub torque: Vector,
+}
+
+/// A candidate pair (i < j) of the Verlet list and its contact history.
+#[derive(Clone, Copy, Debug, PartialEq, Default, serde::Serialize, serde::Deserialize)]
+pub struct Pair {
+    /// Index of the partner j (> the row's i).
+    pub j: u32,
+    /// A joined contact exists (formed on touch, dropped when the joint parts).
+    pub bonded: bool,
+    /// Shear-spring history δ_s from i's side \[m\].
+    pub shear: Vector,
+}
+
+/// A candidate element–wall contact and its history.
+#[derive(Clone, Copy, Debug, PartialEq, Default, serde::Serialize, serde::Deserialize)]
+pub struct WallContact {
+    /// Wall index.
+    pub wall: u16,
+    /// A joined contact exists.
+    pub bonded: bool,
+    /// Shear-spring history \[m\].
+    pub shear: Vector,
+}
+
+/// Wall-clock seconds spent in each stage of the step (counters, not log lines).
+#[derive(Clone, Copy, Debug, PartialEq, Default, serde::Serialize, serde::Deserialize)]
+pub struct StageTimes {
+    /// Kick and drift.
+    pub integrate_s: f64,
+    /// Neighbour-list rebuilds.
+    pub rebuild_s: f64,
+    /// Pair pass (contact law).
+    pub pairs_s: f64,
+    /// Element pass (gather, walls, kick).
+    pub elements_s: f64,
+    /// Reduction of the per-block statistics and the stability checks.
+    #[serde(default)]
+    pub checks_s: f64,
+}
+
+impl StageTimes {
+    /// The five stages in step order, with their names.
+    pub fn named(&self) -> [(&'static str, f64); 5] {
+        [
+            ("integrate", self.integrate_s),
+            ("rebuild", self.rebuild_s),
+            ("pairs", self.pairs_s),
+            ("elements", self.elements_s),
+            ("checks", self.checks_s),
+        ]
+    }
+    /// Seconds in all stages.
+    pub fn total(&self) -> f64 {
+        self.named().iter().map(|s| s.1).sum()
+    }
+}
+
+/// Counts of elements removed from the domain.
+#[derive(Clone, Copy, Debug, PartialEq, Default, serde::Serialize, serde::Deserialize)]
+pub struct Removed {
+    /// Left through the bottom of the domain.
+    pub below: usize,
+    /// Left through any other face.
+    pub sides: usize,
+}
+
+/// Per-block results of the element pass, reduced in block order.
+#[derive(Clone, Copy, Debug, Default, serde::Serialize, serde::Deserialize)]
+pub(crate) struct BlockStats {
+    pub kinetic: Real,
+    pub max_overlap: Real,
+    pub max_speed2: Real,
+    pub nonfinite: bool,
+    pub wall_force: [Vector; MAX_WALLS],
+}
+
+/// The nearest-image separation of `d` in a world with periodic lengths `period` (x, y; 0 =
+/// not periodic).
+#[inline(always)]
+pub(crate) fn nearest_image(mut d: Vector, period: &[Real; 2]) -> Vector {
+    if period[0] > 0.0 {
+        d.x -= period[0] * (d.x / period[0]).round();
+    }
+    if period[1] > 0.0 {
+        d.y -= period[1] * (d.y / period[1]).round();
+    }
+    d
+}
+
+/// A raw pointer that may be shared between rayon tasks that write disjoint ranges.
+#[derive(Clone, Copy)]
+pub(crate) struct SharedMut<T>(pub *mut T);
+// SAFETY: used only to hand disjoint sub-slices to parallel tasks (see `slice`).
+unsafe impl<T: Send> Send for SharedMut<T> {}
+unsafe impl<T: Send> Sync for SharedMut<T> {}
+impl<T> SharedMut<T> {
+    /// # Safety
+    /// `start..end` must be in bounds and no other live slice may overlap it.
+    #[inline]
+    pub unsafe fn slice<'a>(self, start: usize, end: usize) -> &'a mut [T] {
+        std::slice::from_raw_parts_mut(self.0.add(start), end - start)
+    }
+}
