@@ -360,13 +360,16 @@ pub fn reproduce(
             }
         }
         let res = ctx.run(&jobs)?;
-        for c in res {
+        // Under the job's key: a result the cache found under another job's key (the same
+        // configuration, e.g. the quarter model at the calibrated f_s is that calibration's
+        // last trial) still answers for this job.
+        for (job, c) in jobs.iter().zip(res) {
             studies.insert(
-                c.key.clone(),
+                job.key.clone(),
                 serde_json::to_value(&c.outcome).unwrap_or_default(),
             );
             if let Some(e) = &c.error {
-                studies.insert(format!("{}-error", c.key), json!(e));
+                studies.insert(format!("{}-error", job.key), json!(e));
             }
         }
     }
