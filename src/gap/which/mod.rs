@@ -15,11 +15,11 @@ use crate::gap::candidates::{
     base_from_fills, candidate_grid, candidate_noise, effective_sigma, least_squares, noise_gate,
     score_grouped, score_noisy, verdict, Fit, Grid, Score, MARGIN_POSITIVE, MARGIN_STRONG,
 };
+use crate::gap::catalogue::Candidate;
 use crate::gap::lab::LabTest;
 use crate::gap::observe::{observations, primary};
 use crate::gap::residuals::simulated;
 use crate::gap::GapError;
-use crate::gap::catalogue::Candidate;
 use crate::study::{Cached, Job, Override, Runner};
 use serde::Serialize;
 
