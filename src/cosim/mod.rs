@@ -76,7 +76,10 @@ pub struct Component {
     core: Core,
 }
 
-const STATE_MAGIC: &[u8; 8] = b"SCMFSTA1";
+/// The state blob's format; bumped whenever the serialised layout changes, so that a blob of
+/// another build is refused instead of misread (2: effect values by name in the material,
+/// pair terms out of the contact parameters).
+const STATE_MAGIC: &[u8; 8] = b"SCMFSTA2";
 
 /// The intermediate-update callback's answer: go on, or return early.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

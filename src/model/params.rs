@@ -76,8 +76,9 @@ pub struct MaterialParams {
     #[serde(default)]
     pub plastic_viscosity: Real,
     /// The values of the other effects of the library, by name (an effect file added after
-    /// these typed ones needs no field of its own: `crate::model::law::terms`).
-    #[serde(default, skip_serializing_if = "std::collections::BTreeMap::is_empty")]
+    /// these typed ones needs no field of its own: `crate::model::law::terms`). Always
+    /// serialised: the FMU state is a positional (bincode) format.
+    #[serde(default)]
     pub more: std::collections::BTreeMap<String, Real>,
 }
 
