@@ -107,9 +107,22 @@ pub enum FmiError {
     /// A do_step argument is wrong.
     #[error("do_step: {0}")]
     BadStep(String),
-    /// The scenario with the parameters set cannot be built, or a step went unstable.
-    #[error("{0}")]
-    Model(String),
+    /// The scenario with the parameters set cannot be built, a step went unstable, or the
+    /// running engine refuses a value.
+    #[error(transparent)]
+    Model(#[from] crate::model::ModelError),
+    /// A parameter set before initialisation does not fit the scenario.
+    #[error("{variable}: {source}")]
+    Scenario {
+        /// The variable set.
+        variable: &'static str,
+        /// Why the scenario refuses it.
+        #[source]
+        source: crate::scenario::ScenarioError,
+    },
+    /// No variable of the catalogue has this name.
+    #[error("unknown variable `{0}`")]
+    UnknownName(String),
     /// A state blob cannot be read.
     #[error("FMU state: {0}")]
     State(String),

@@ -191,8 +191,7 @@ impl Component {
             &[InitializationMode],
             "initialization mode",
         )?;
-        let mut sim = Simulation::from_config(self.core.cfg.clone())
-            .map_err(|e| FmiError::Model(e.to_string()))?;
+        let mut sim = Simulation::from_config(self.core.cfg.clone())?;
         if let Some(t) = self.core.stop_time {
             sim.set_until(t);
         }
@@ -266,7 +265,7 @@ impl Component {
             self.core.time = sim.time();
             self.core.sample = Some(sim.measure());
             self.core.state = ComponentState::Failed;
-            return Err(FmiError::Model(e.to_string()));
+            return Err(FmiError::Model(e));
         }
         let ended = sim.phase().is_final();
         let short = ended && sim.time() < target - 0.5 * dt;

@@ -177,7 +177,7 @@ impl Component {
                 "gate_opening" => sim.set_gate_opening(x),
                 other => unreachable!("{other} is tunable but has no setter"),
             };
-            return r.map_err(|e| FmiError::Model(e.to_string()));
+            return Ok(r?);
         }
         let text = if v.kind == VariableType::Float64 {
             format!("{}={x:?}", v.scenario_path)
@@ -185,8 +185,10 @@ impl Component {
             format!("{}={}", v.scenario_path, x as i64)
         };
         let mut sc = Scenario::from_config(self.core.cfg.clone());
-        sc.apply_set(&text)
-            .map_err(|e| FmiError::Model(format!("{}: {e}", v.name)))?;
+        sc.apply_set(&text).map_err(|source| FmiError::Scenario {
+            variable: v.name,
+            source,
+        })?;
         self.core.cfg = sc.config().clone();
         Ok(())
     }
@@ -264,7 +266,7 @@ impl Component {
     /// Set one variable by name (the CLI's and the service's path).
     pub fn set(&mut self, name: &str, x: f64) -> Result<(), FmiError> {
         let v = catalogue::by_name(name)
-            .ok_or_else(|| FmiError::Model(format!("unknown variable `{name}`")))?;
+            .ok_or_else(|| FmiError::UnknownName(name.to_string()))?;
         self.set_values("set", &[v.value_reference], v.kind, &[x])
     }
 

@@ -12,7 +12,7 @@ pub mod world;
 
 pub use law::{evaluate, ContactOutcome};
 pub use params::{ContactParams, MaterialParams, ShearDashpot, StiffnessReading};
-pub use walls::{Shape, Wall, WallGeom};
+pub use walls::{Shape, ShapeError, Wall, WallGeom};
 pub use world::{
     auto_dt, Aabb, Body, Load, ModelError, StabilityLimits, StageTimes, World, WorldParams,
     MAX_WALLS,

@@ -93,29 +93,31 @@ impl Shape {
     }
 
     /// Check the shape is well formed; `name` is the wall's name for the message.
-    pub fn validate(&self, name: &str) -> Result<(), String> {
+    pub fn validate(&self, name: &str) -> Result<(), ShapeError> {
+        let bad = |problem: String| ShapeError {
+            wall: name.to_string(),
+            problem,
+        };
         match self {
             Shape::HalfSpace { normal, .. } => {
                 if (normal.norm() - 1.0).abs() > 1e-9 {
-                    return Err(format!(
-                        "wall `{name}`: normal must be a unit vector, got {normal:?}"
-                    ));
+                    return Err(bad(format!(
+                        "normal must be a unit vector, got {normal:?}"
+                    )));
                 }
             }
             Shape::Polygon { vertices } => {
                 if vertices.len() < 3 {
-                    return Err(format!(
-                        "wall `{name}`: a polygon needs at least 3 vertices"
-                    ));
+                    return Err(bad("a polygon needs at least 3 vertices".into()));
                 }
                 let n = (vertices[1] - vertices[0]).cross(&(vertices[2] - vertices[0]));
                 if n.norm() < 1e-12 {
-                    return Err(format!("wall `{name}`: polygon vertices are collinear"));
+                    return Err(bad("polygon vertices are collinear".into()));
                 }
             }
             Shape::Union { parts } => {
                 if parts.is_empty() {
-                    return Err(format!("wall `{name}`: a union needs at least one part"));
+                    return Err(bad("a union needs at least one part".into()));
                 }
                 for p in parts {
                     p.validate(name)?;
@@ -128,14 +130,24 @@ impl Shape {
                 ..
             } => {
                 if !(*radius_bottom > 0.0 && *radius_top > 0.0 && *height > 0.0) {
-                    return Err(format!(
-                        "wall `{name}`: frustum radii and height must be positive, got {radius_bottom}, {radius_top}, {height}"
-                    ));
+                    return Err(bad(format!(
+                        "frustum radii and height must be positive, got {radius_bottom}, {radius_top}, {height}"
+                    )));
                 }
             }
         }
         Ok(())
     }
+}
+
+/// A wall whose shape is not well formed.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error("wall `{wall}`: {problem}")]
+pub struct ShapeError {
+    /// The wall's name.
+    pub wall: String,
+    /// What is wrong with its shape.
+    pub problem: String,
 }
 
 fn closest_on_segment(a: &Vector, b: &Vector, x: &Vector) -> Vector {

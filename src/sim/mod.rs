@@ -8,6 +8,7 @@
 use crate::apparatus::{self, Kind};
 use crate::math::{Real, Vector};
 use crate::metrics::{front_dropping, gamma_m, main_body, Arrest, Discharge, DischargeState};
+use crate::model::params::ParamError;
 use crate::model::{ModelError, World};
 use crate::scenario::{Scenario, ScenarioConfig};
 use serde::Serialize;
@@ -169,10 +170,10 @@ impl Simulation {
         let app = apparatus::build(&cfg)?;
         let fill = app.world.len();
         if fill == 0 {
-            return Err(ModelError::Invalid(format!(
-                "scenario `{}`: the apparatus holds no element of radius {} m",
-                cfg.name, cfg.material.radius
-            )));
+            return Err(ModelError::EmptyFill {
+                scenario: cfg.name.clone(),
+                radius: cfg.material.radius,
+            });
         }
         Ok(Self {
             lift_speed: cfg.procedure.lift_speed,
@@ -243,9 +244,7 @@ impl Simulation {
     /// Mould lift speed input \[m/s\].
     pub fn set_lift_speed(&mut self, v: Real) -> Result<(), ModelError> {
         if !(v.is_finite() && (0.0..=5.0).contains(&v)) {
-            return Err(ModelError::Invalid(format!(
-                "lift_speed must be in [0, 5] m/s, got {v}"
-            )));
+            return Err(ParamError::new("lift_speed", v, "in [0, 5] m/s").into());
         }
         self.lift_speed = v;
         if let (Kind::Cone { mould, .. }, Phase::Releasing) = (&self.kind, self.phase) {
@@ -256,16 +255,20 @@ impl Simulation {
     /// Gate opening input \[-\].
     pub fn set_gate_opening(&mut self, g: Real) -> Result<(), ModelError> {
         if !(g.is_finite() && (0.0..=1.0).contains(&g)) {
-            return Err(ModelError::Invalid(format!(
-                "gate_opening must be in [0, 1], got {g}"
-            )));
+            return Err(ParamError::new("gate_opening", g, "in [0, 1]").into());
         }
         if !matches!(self.kind, Kind::Funnel { .. }) && g != self.gate_opening {
             // Setting the value it has is fine (FMI hosts set every input's start value).
-            return Err(ModelError::Invalid(format!(
-                "gate_opening applies to the V-funnel's gate; this apparatus ({}) has none, got {g}",
-                self.kind.name()
-            )));
+            return Err(ParamError::new(
+                "gate_opening",
+                g,
+                &format!(
+                    "{} as it is: it applies to the V-funnel's gate, and this apparatus ({}) has none",
+                    self.gate_opening,
+                    self.kind.name()
+                ),
+            )
+            .into());
         }
         self.gate_opening = g;
         Ok(())
@@ -325,19 +328,19 @@ impl Simulation {
         let nothing_filled = self.levelled && self.fill_elements == 0;
         if nothing_filled || (self.world.is_empty() && !matches!(self.kind, Kind::Funnel { .. })) {
             // A run with nothing left to measure must not end as a success with zeros.
-            return Err(ModelError::Invalid(format!(
-                "no elements left in the domain at t = {:.4} s ({} removed below, {} at the sides): \
-                 nothing to measure; check the apparatus size, material.radius and numerics.gravity",
-                self.world.time, self.world.removed.below, self.world.removed.sides
-            )));
+            return Err(ModelError::NothingLeft {
+                time: self.world.time,
+                below: self.world.removed.below,
+                sides: self.world.removed.sides,
+            });
         }
         if self.world.time <= t {
             // t + dt rounds back to t: the run could never end (validation bounds dt and
             // max_time so that this cannot happen; this is the guard behind it).
-            return Err(ModelError::Invalid(format!(
-                "no progress: a step of {:e} s does not advance the simulated time {t} s",
-                self.world.dt()
-            )));
+            return Err(ModelError::NoProgress {
+                dt: self.world.dt(),
+                time: t,
+            });
         }
         if self.world.time + 0.5 * self.world.dt() >= self.next_sample {
             self.sample();
@@ -382,12 +385,12 @@ impl Simulation {
                 e.thixotropy_buildup,
                 self.cfg.procedure.rest_time,
             );
-            self.world.set_strength(f_s * lambda, h).map_err(|e| {
-                ModelError::Invalid(format!(
-                    "thixotropic build-up to {:.3} x f_s at release: {e}",
-                    lambda
-                ))
-            })?;
+            self.world
+                .set_strength(f_s * lambda, h)
+                .map_err(|e| ModelError::Thixotropy {
+                    factor: lambda,
+                    source: Box::new(e),
+                })?;
             self.thix = lambda;
             self.thix_base_fs = f_s;
             self.thix_front = self.samples.last().map_or(0.0, |s| s.front_radius);

@@ -196,12 +196,12 @@ impl<'a> Runner<'a> {
             .num_threads(threads)
             .build()
             .expect("a thread pool");
-        let r: Result<RunOutcome, String> =
-            pool.install(|| crate::cosim::run_scenario(sc).map_err(|e| e.to_string()));
+        let r: Result<RunOutcome, crate::cosim::FmiError> =
+            pool.install(|| crate::cosim::run_scenario(sc));
         drop(slot);
         let (outcome, error) = match r {
             Ok(o) => (Some(o), None),
-            Err(e) => (None, Some(e)),
+            Err(e) => (None, Some(e.to_string())),
         };
         let c = Cached {
             key: job.key.clone(),

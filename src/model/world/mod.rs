@@ -16,7 +16,7 @@
 //! order: the same input gives bit-identical state with any thread count.
 
 use super::law::{evaluate, ContactOutcome};
-use super::params::{ContactParams, MaterialParams};
+use super::params::{ContactParams, MaterialParams, ParamError};
 use super::walls::Wall;
 use crate::math::{Real, Vector};
 use rayon::prelude::*;
@@ -109,17 +109,11 @@ impl World {
     pub fn new(params: WorldParams, walls: Vec<Wall>) -> Result<Self, ModelError> {
         params.material.validate()?;
         if !(params.dt.is_finite() && params.dt > 0.0) {
-            return Err(ModelError::Invalid(format!(
-                "numerics.dt must be a positive time step, got {}",
-                params.dt
-            )));
+            return Err(ParamError::new("numerics.dt", params.dt, "a positive time step").into());
         }
         let r = params.material.radius;
         if !(params.skin.is_finite() && params.skin > 0.0) {
-            return Err(ModelError::Invalid(format!(
-                "numerics.skin must be positive, got {}",
-                params.skin
-            )));
+            return Err(ParamError::new("numerics.skin", params.skin, "positive").into());
         }
         let ee = params
             .material
@@ -127,20 +121,26 @@ impl World {
         // A joined pair may open by A_m f_n / k_n before it parts; the skin must cover that.
         let reach = ee.tensile_cap / ee.k_n;
         if params.skin < 2.0 * reach {
-            return Err(ModelError::Invalid(format!(
-                "numerics.skin ({:.3e} m) must exceed twice the tensile opening A_m f_n / k_n = {:.3e} m; \
-                 raise the skin or lower f_s",
-                params.skin, reach
-            )));
+            return Err(ParamError::new(
+                "numerics.skin",
+                params.skin,
+                &format!(
+                    "more than twice the tensile opening A_m f_n / k_n = {reach:.3e} m (raise the \
+                     skin or lower f_s)"
+                ),
+            )
+            .into());
         }
         if walls.len() > MAX_WALLS {
-            return Err(ModelError::Invalid(format!(
-                "at most {MAX_WALLS} walls, got {}",
-                walls.len()
-            )));
+            return Err(ParamError::new(
+                "walls (their number)",
+                walls.len() as Real,
+                &format!("at most {MAX_WALLS}"),
+            )
+            .into());
         }
         for w in &walls {
-            w.shape.validate(&w.name).map_err(ModelError::Invalid)?;
+            w.shape.validate(&w.name)?;
         }
         let mut period = [0.0; 2];
         if params.periodic {
@@ -148,11 +148,12 @@ impl World {
             let cell = 2.0 * r + params.skin;
             for (k, axis) in ["x", "y"].iter().enumerate() {
                 if !(ext[k].is_finite() && ext[k] >= 3.0 * cell) {
-                    return Err(ModelError::Invalid(format!(
-                        "a periodic domain must be at least three neighbour cells (3 x {cell:.4} m) \
-                         long in {axis}, got {:.4} m",
-                        ext[k]
-                    )));
+                    return Err(ParamError::new(
+                        &format!("the periodic domain's length in {axis} [m]"),
+                        ext[k],
+                        &format!("at least three neighbour cells (3 x {cell:.4} m)"),
+                    )
+                    .into());
                 }
                 period[k] = ext[k];
             }
@@ -338,10 +339,17 @@ impl World {
         super::params::check_h("h", h)?;
         let reach = 2.0 * self.params.material.contact_area() * f_s / self.ee.k_n;
         if self.params.skin < 2.0 * reach {
-            return Err(ModelError::Invalid(format!(
-                "f_s = {f_s} Pa opens joints by {reach:.3e} m, more than half the skin {:.3e} m",
-                self.params.skin
-            )));
+            let most = f_s * 0.5 * self.params.skin / reach;
+            return Err(ParamError::new(
+                "f_s",
+                f_s,
+                &format!(
+                    "at most {most:.4} Pa: it opens joints by {reach:.3e} m, more than half the \
+                     skin {:.3e} m",
+                    self.params.skin
+                ),
+            )
+            .into());
         }
         self.params.material.f_s = f_s;
         self.params.material.h = h;

@@ -90,9 +90,47 @@ pub enum ModelError {
     /// A value is out of its range.
     #[error(transparent)]
     Param(#[from] crate::model::params::ParamError),
-    /// A set-up value is wrong.
-    #[error("{0}")]
-    Invalid(String),
+    /// A wall's shape is not well formed.
+    #[error(transparent)]
+    Shape(#[from] crate::model::walls::ShapeError),
+    /// The apparatus of a scenario holds no element.
+    #[error("scenario `{scenario}`: the apparatus holds no element of radius {radius} m")]
+    EmptyFill {
+        /// The scenario's name.
+        scenario: String,
+        /// The element radius \[m\].
+        radius: Real,
+    },
+    /// Every element has left the domain: nothing to measure.
+    #[error(
+        "no elements left in the domain at t = {time:.4} s ({below} removed below, {sides} at the sides): \
+         nothing to measure; check the apparatus size, material.radius and numerics.gravity"
+    )]
+    NothingLeft {
+        /// Simulated time \[s\].
+        time: Real,
+        /// Elements removed below the domain.
+        below: usize,
+        /// Elements removed at its sides.
+        sides: usize,
+    },
+    /// A step does not advance the simulated time (t + dt rounds back to t).
+    #[error("no progress: a step of {dt:e} s does not advance the simulated time {time} s")]
+    NoProgress {
+        /// The time step \[s\].
+        dt: Real,
+        /// Simulated time \[s\].
+        time: Real,
+    },
+    /// The thixotropic build-up at release raises f_s beyond what the world allows.
+    #[error("thixotropic build-up to {factor:.3} x f_s at release: {source}")]
+    Thixotropy {
+        /// The build-up factor.
+        factor: Real,
+        /// Why the stronger material is refused.
+        #[source]
+        source: Box<ModelError>,
+    },
 }
 
 /// Kinematic state of one element \[SI\] (what the pair pass reads; loads live apart).
