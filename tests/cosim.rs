@@ -62,7 +62,7 @@ fn bad_values_and_references_are_refused_with_a_message() {
     let mut c = Component::new(&small_pipe());
     let mut out = [0.0; 1];
     let e = c.get_float64(&[9999], &mut out).unwrap_err();
-    assert_eq!(e, FmiError::UnknownValueReference(9999));
+    assert!(matches!(e, FmiError::UnknownValueReference(9999)), "{e}");
     let e = c.set_float64(&[vr("h")], &[1.5]).unwrap_err();
     assert!(matches!(e, FmiError::OutOfRange { name: "h", .. }), "{e}");
     assert!(e.to_string().contains("1.5"), "{e}");

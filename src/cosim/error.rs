@@ -33,7 +33,7 @@ impl std::fmt::Display for ComponentState {
 }
 
 /// Why a call was refused or failed. The component is unchanged by a refused call.
-#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[derive(Debug, thiserror::Error)]
 pub enum FmiError {
     /// The call is not allowed in the current state.
     #[error("{call} is not allowed in {state} (allowed in: {allowed})")]

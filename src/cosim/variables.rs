@@ -265,8 +265,7 @@ impl Component {
 
     /// Set one variable by name (the CLI's and the service's path).
     pub fn set(&mut self, name: &str, x: f64) -> Result<(), FmiError> {
-        let v = catalogue::by_name(name)
-            .ok_or_else(|| FmiError::UnknownName(name.to_string()))?;
+        let v = catalogue::by_name(name).ok_or_else(|| FmiError::UnknownName(name.to_string()))?;
         self.set_values("set", &[v.value_reference], v.kind, &[x])
     }
 

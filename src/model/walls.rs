@@ -101,9 +101,7 @@ impl Shape {
         match self {
             Shape::HalfSpace { normal, .. } => {
                 if (normal.norm() - 1.0).abs() > 1e-9 {
-                    return Err(bad(format!(
-                        "normal must be a unit vector, got {normal:?}"
-                    )));
+                    return Err(bad(format!("normal must be a unit vector, got {normal:?}")));
                 }
             }
             Shape::Polygon { vertices } => {
