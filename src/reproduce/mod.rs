@@ -385,3 +385,37 @@ pub fn reproduce(
         validation.as_ref(),
     )
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The options are checked before any run, naming the option and its value.
+    #[test]
+    fn bad_options_are_refused_naming_them() {
+        assert!(Options::default().validate().is_ok());
+        let o = Options {
+            time_tolerance: 0.7,
+            ..Options::default()
+        };
+        let e = o.validate().unwrap_err().to_string();
+        assert!(e.contains("--time-tolerance") && e.contains("0.7"), "{e}");
+        let o = Options {
+            sensitivity: vec![1.25, f64::NAN],
+            ..Options::default()
+        };
+        let e = o.validate().unwrap_err().to_string();
+        assert!(e.contains("--sensitivity"), "{e}");
+        // A refused reproduction runs nothing: its error comes first.
+        let dir = std::env::temp_dir().join(format!("scmflow-repro-{}", std::process::id()));
+        let o = Options {
+            runs: dir.join("runs"),
+            out: dir.join("out"),
+            time_tolerance: 0.0,
+            ..Options::default()
+        };
+        let r = reproduce(&o, &crate::study::Quiet);
+        assert!(matches!(r, Err(ReproduceError::Param(_))), "{r:?}");
+        assert!(!dir.exists());
+    }
+}
