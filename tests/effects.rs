@@ -115,5 +115,20 @@ fn every_effect_names_a_settable_parameter() {
         s.apply_set(&format!("{}={:?}", c.path, c.range[1]))
             .unwrap_or_else(|e| panic!("{}: {e}", c.name));
         assert!(c.range[0] <= c.off && c.off <= c.range[1], "{}", c.name);
+        // The hooks read the value through its key: what was set is what they see.
+        if !c.key().is_empty() {
+            assert_eq!(s.config().effects.value(c.key()), c.range[1], "{}", c.name);
+            if c.pair.is_some() {
+                // A contact term reads it from the material the world runs with.
+                let m = s.config().material_params();
+                assert_eq!(m.effect(c.key()), c.range[1], "{}", c.name);
+            }
+        } else {
+            assert!(
+                c.pair.is_none() && c.wall.is_none() && c.strength.is_none(),
+                "{}",
+                c.name
+            );
+        }
     }
 }

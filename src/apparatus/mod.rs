@@ -224,7 +224,7 @@ pub fn build(cfg: &ScenarioConfig) -> Result<Apparatus, ModelError> {
     };
     for e in crate::effects::EFFECTS {
         let Some(m) = e.wall else { continue };
-        let v = cfg.effects.value(e.name);
+        let v = cfg.effects.value(e.key());
         if v == e.off {
             continue;
         }

@@ -30,6 +30,7 @@ pub const EFFECT: super::Effect = super::Effect {
     summary: "the mould's lift speed (the paper does not state it)",
     pair: None,
     wall: None,
+    strength: None,
 };
 
 /// A test's own lift speed \[m/s\].

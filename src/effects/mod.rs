@@ -63,9 +63,31 @@ pub struct Effect {
     /// while the effect is on (`crate::apparatus::WallModifier`).
     #[serde(skip)]
     pub wall: Option<&'static crate::apparatus::WallModifier>,
+    /// Its procedure hook, for an effect that changes the material's strength over the test:
+    /// the simulation applies it at release and at every metrics sample while the effect is
+    /// on ([`StrengthHook`]).
+    #[serde(skip)]
+    pub strength: Option<&'static StrengthHook>,
+}
+
+/// A procedure hook that scales the material's f_s over the test (thixotropy): a factor at
+/// release, then how it changes as the flow front travels. Several multiply.
+#[derive(Clone, Copy, Debug)]
+pub struct StrengthHook {
+    /// The factor on f_s at release for the effect's value `v` in scenario `cfg` (1: none).
+    pub at_release: fn(v: f64, cfg: &crate::scenario::ScenarioConfig) -> f64,
+    /// The factor after the front travelled `dr` \[m\] since the last sample, from `factor`.
+    pub as_front_travels: fn(factor: f64, dr: f64, cfg: &crate::scenario::ScenarioConfig) -> f64,
 }
 
 impl Effect {
+    /// The parameter's key under the scenario's `[effects]` table (its path without
+    /// `effects.`: `thixotropy_buildup` for thixotropy); empty for an effect whose parameter
+    /// lives elsewhere (the lift speed, the element size).
+    pub fn key(&self) -> &'static str {
+        self.path.strip_prefix("effects.").unwrap_or("")
+    }
+
     /// The scenario value of the parameter for a test of configuration `test` at grid value
     /// `v`: `v` itself, or `v` × the test's own value for a relative candidate.
     pub fn value_for(&self, test: &crate::scenario::ScenarioConfig, v: f64) -> f64 {

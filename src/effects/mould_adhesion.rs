@@ -30,6 +30,7 @@ pub const EFFECT: super::Effect = super::Effect {
     summary: "stronger mould contact (1 + a) f_s while the mould is lifted",
     pair: None,
     wall: Some(&WALLS),
+    strength: None,
 };
 
 /// The effect's wall modifier: the mould at `(1 + a) f_s`.

@@ -25,6 +25,7 @@ pub const ELEMENT_SIZE: super::Effect = super::Effect {
     summary: "element radius (the paper's 2.5 mm)",
     pair: None,
     wall: None,
+    strength: None,
 };
 
 /// The discrete numerical alternatives: (name, scenario assignment).

@@ -88,6 +88,7 @@ pub const EFFECT: super::Effect = super::Effect {
     summary: "viscous shear force -c_v v_t parallel to the slider, c_v = eta_p l_v (Bingham plastic viscosity)",
     pair: None,
     wall: None,
+    strength: None,
 };
 
 #[cfg(test)]

@@ -28,6 +28,7 @@ pub const EFFECT: super::Effect = super::Effect {
     summary: "reduced shear strength (1 - s) f_s at the base plate (wall slip)",
     pair: None,
     wall: Some(&WALLS),
+    strength: None,
 };
 
 /// The effect's wall modifier: every wall but the mould (the plate, the funnel's walls) at

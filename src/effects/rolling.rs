@@ -74,6 +74,7 @@ pub const EFFECT: super::Effect = super::Effect {
     summary: "rolling-resistance moment mu_r R* |F_n| between elements (Ai et al. 2011, model A)",
     pair: Some(&TERM),
     wall: None,
+    strength: None,
 };
 
 #[cfg(test)]

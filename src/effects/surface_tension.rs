@@ -68,6 +68,7 @@ pub const EFFECT: super::Effect = super::Effect {
     summary: "surface tension gamma pulling free-surface elements together (gamma 2r per contact, weighted by missing neighbours)",
     pair: Some(&TERM),
     wall: None,
+    strength: None,
 };
 
 #[cfg(test)]

@@ -31,6 +31,14 @@ pub const EFFECT: super::Effect = super::Effect {
     summary: "f_s built up by 1 + A t_rest at rest, broken down as the front travels",
     pair: None,
     wall: None,
+    strength: Some(&STRENGTH),
+};
+
+/// The effect's procedure hook: the build-up over the scenario's rest time at release, and the
+/// breakdown over its breakdown length as the front travels.
+pub const STRENGTH: super::StrengthHook = super::StrengthHook {
+    at_release: |buildup, cfg| at_release(buildup, cfg.procedure.rest_time),
+    as_front_travels: |factor, dr, cfg| broken_down(factor, dr, cfg.effects.breakdown_length()),
 };
 
 /// Strength factor at release after `rest` seconds.

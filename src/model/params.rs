@@ -102,10 +102,10 @@ impl MaterialParams {
         }
     }
 
-    /// The value of the library's effect `name` (`crate::effects::EFFECTS`); 0 (off) when
-    /// the material does not set it.
-    pub fn effect(&self, name: &str) -> Real {
-        match name {
+    /// The value of the effect parameter `key` (`crate::effects::Effect::key`: its scenario
+    /// path without `effects.`); 0 (off) when the material does not set it.
+    pub fn effect(&self, key: &str) -> Real {
+        match key {
             "rolling_resistance" => self.rolling_resistance,
             "surface_tension" => self.surface_tension,
             "plastic_viscosity" => self.plastic_viscosity,
@@ -216,10 +216,11 @@ impl MaterialParams {
             .map_err(|e| e.described("plastic viscosity, Pa s"))?;
         for (name, &v) in &self.more {
             let field = format!("effects.{name}");
-            let Some(e) = crate::effects::effect(name) else {
+            let Some(e) = crate::effects::EFFECTS.iter().find(|e| e.key() == name) else {
                 let known: Vec<&str> = crate::effects::EFFECTS
                     .iter()
-                    .filter_map(|e| e.path.strip_prefix("effects."))
+                    .map(|e| e.key())
+                    .filter(|k| !k.is_empty())
                     .collect();
                 return Err(ParamError::new(
                     &field,

@@ -345,10 +345,10 @@ impl EffectsConfig {
         *self == Self::default()
     }
 
-    /// The value of the library's effect `name` (`crate::effects::EFFECTS`) under
-    /// `[effects]`: a typed field or one of [`EffectsConfig::more`]; 0 (off) when unset.
-    pub fn value(&self, name: &str) -> Real {
-        match name {
+    /// The value under `[effects]` of the parameter `key` (`crate::effects::Effect::key`): a
+    /// typed field or one of [`EffectsConfig::more`]; 0 (off) when unset.
+    pub fn value(&self, key: &str) -> Real {
+        match key {
             "rolling_resistance" => self.rolling_resistance,
             "plate_slip" => self.plate_slip,
             "mould_adhesion" => self.mould_adhesion,

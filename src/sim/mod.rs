@@ -151,9 +151,10 @@ pub struct Simulation {
     end_reason: Option<EndReason>,
     until: Real,
     wall_time: Real,
-    /// Thixotropic strength factor λ in force (1 when the effect is off or broken down).
-    thix: Real,
-    /// f_s before the thixotropic factor \[Pa\].
+    /// The strength hooks in force (`effects::StrengthHook`: thixotropy), each with its
+    /// effect's index in `effects::EFFECTS` and its factor on f_s; empty when none is on.
+    strength_hooks: Vec<(usize, Real)>,
+    /// f_s before the hooks' factors \[Pa\].
     thix_base_fs: Real,
     /// Front radius at the last breakdown update \[m\].
     thix_front: Real,
@@ -194,7 +195,7 @@ impl Simulation {
             arrest: Arrest::new(cfg.metrics.arrest_speed, cfg.metrics.arrest_time),
             end_reason: None,
             wall_time: 0.0,
-            thix: 1.0,
+            strength_hooks: Vec::new(),
             thix_base_fs: cfg.material.f_s,
             thix_front: 0.0,
             cfg,
@@ -283,9 +284,9 @@ impl Simulation {
     }
     /// Change f_s \[Pa\] and h \[-\] at the next step boundary.
     pub fn set_strength(&mut self, f_s: Real, h: Real) -> Result<(), ModelError> {
-        if self.thix != 1.0 {
+        if !self.strength_hooks.is_empty() {
             // A new f_s is the base strength; the built-up factor stays.
-            self.world.set_strength(f_s * self.thix, h)?;
+            self.world.set_strength(f_s * self.strength_factor(), h)?;
         } else {
             self.world.set_strength(f_s, h)?;
         }
@@ -293,9 +294,14 @@ impl Simulation {
         Ok(())
     }
 
+    /// The product of the strength hooks' factors on f_s (1 when none is in force).
+    fn strength_factor(&self) -> Real {
+        self.strength_hooks.iter().fold(1.0, |p, (_, f)| p * f)
+    }
+
     /// f_s as set (before any thixotropic build-up) \[Pa\].
     pub fn base_f_s(&self) -> Real {
-        if self.thix != 1.0 {
+        if !self.strength_hooks.is_empty() {
             self.thix_base_fs
         } else {
             self.world.params().material.f_s
@@ -377,21 +383,28 @@ impl Simulation {
     }
 
     fn release(&mut self) -> Result<(), ModelError> {
-        let e = &self.cfg.effects;
-        if e.thixotropy_buildup > 0.0 && self.cfg.procedure.rest_time > 0.0 {
+        // The effect library's strength hooks (thixotropy's build-up during the rest).
+        let hooks: Vec<(usize, Real)> = crate::effects::EFFECTS
+            .iter()
+            .enumerate()
+            .filter_map(|(k, e)| {
+                let hook = e.strength?;
+                let v = self.cfg.effects.value(e.key());
+                let factor = (hook.at_release)(v, &self.cfg);
+                (v != e.off && factor != 1.0).then_some((k, factor))
+            })
+            .collect();
+        if !hooks.is_empty() {
             let f_s = self.world.params().material.f_s;
             let h = self.world.params().material.h;
-            let lambda = crate::effects::thixotropy::at_release(
-                e.thixotropy_buildup,
-                self.cfg.procedure.rest_time,
-            );
+            let lambda = hooks.iter().fold(1.0, |p, (_, f)| p * f);
             self.world
                 .set_strength(f_s * lambda, h)
                 .map_err(|e| ModelError::Thixotropy {
                     factor: lambda,
                     source: Box::new(e),
                 })?;
-            self.thix = lambda;
+            self.strength_hooks = hooks;
             self.thix_base_fs = f_s;
             self.thix_front = self.samples.last().map_or(0.0, |s| s.front_radius);
         }
@@ -525,18 +538,21 @@ impl Simulation {
 
     fn sample(&mut self) {
         let s = self.measure();
-        if self.thix != 1.0 {
+        if !self.strength_hooks.is_empty() {
             // Breakdown of the built-up structure with the distance the front travelled.
             let dr = s.front_radius - self.thix_front;
             self.thix_front = s.front_radius;
-            self.thix = crate::effects::thixotropy::broken_down(
-                self.thix,
-                dr,
-                self.cfg.effects.breakdown_length(),
-            );
+            for (k, factor) in &mut self.strength_hooks {
+                let hook = crate::effects::EFFECTS[*k]
+                    .strength
+                    .expect("a strength hook");
+                *factor = (hook.as_front_travels)(*factor, dr, &self.cfg);
+            }
             let h = self.world.params().material.h;
             // A weaker strength always passes the skin check that the stronger one passed.
-            let _ = self.world.set_strength(self.thix_base_fs * self.thix, h);
+            let _ = self
+                .world
+                .set_strength(self.thix_base_fs * self.strength_factor(), h);
         }
         let t = s.t;
         match &self.kind {

@@ -104,7 +104,7 @@ pub fn active(material: &MaterialParams) -> Vec<ActiveTerm> {
         .iter()
         .filter_map(|e| {
             let term = e.pair?;
-            let v = material.effect(e.name);
+            let v = material.effect(e.key());
             (v != e.off).then(|| ActiveTerm {
                 term,
                 c: (term.coefficient)(v, material.radius),
