@@ -222,12 +222,7 @@ pub fn build(cfg: &ScenarioConfig) -> Result<Apparatus, ModelError> {
         Kind::Cone { mould, .. } => Some(*mould),
         _ => None,
     };
-    for e in crate::effects::EFFECTS {
-        let Some(m) = e.wall else { continue };
-        let v = cfg.effects.value(e.key());
-        if v == e.off {
-            continue;
-        }
+    for (_, m, v) in crate::effects::on(|e| e.wall, |key| cfg.effects.value(key)) {
         for (k, w) in walls.iter_mut().enumerate() {
             let on = match m.on {
                 WallSet::Mould => Some(k) == mould,

@@ -117,6 +117,21 @@ library! {
     numerical::ELEMENT_SIZE,
 }
 
+/// The effects that are on and bring the hook `hook` picks (`|e| e.pair`, `|e| e.wall`,
+/// `|e| e.strength`), in registration order: each with its index in [`EFFECTS`], the hook and
+/// its value, read by `value` from the effect's key ([`Effect::key`]). An effect whose value
+/// is its off value is left out: the one test of "on" for every kind of hook.
+pub fn on<H: 'static>(
+    hook: fn(&Effect) -> Option<&'static H>,
+    value: impl Fn(&str) -> f64,
+) -> impl Iterator<Item = (usize, &'static H, f64)> {
+    EFFECTS.iter().enumerate().filter_map(move |(k, e)| {
+        let h = hook(e)?;
+        let v = value(e.key());
+        (v != e.off).then_some((k, h, v))
+    })
+}
+
 /// An effect by name.
 pub fn effect(name: &str) -> Option<&'static Effect> {
     EFFECTS.iter().copied().find(|c| c.name == name)

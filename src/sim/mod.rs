@@ -384,16 +384,12 @@ impl Simulation {
 
     fn release(&mut self) -> Result<(), ModelError> {
         // The effect library's strength hooks (thixotropy's build-up during the rest).
-        let hooks: Vec<(usize, Real)> = crate::effects::EFFECTS
-            .iter()
-            .enumerate()
-            .filter_map(|(k, e)| {
-                let hook = e.strength?;
-                let v = self.cfg.effects.value(e.key());
-                let factor = (hook.at_release)(v, &self.cfg);
-                (v != e.off && factor != 1.0).then_some((k, factor))
-            })
-            .collect();
+        let cfg = &self.cfg;
+        let hooks: Vec<(usize, Real)> =
+            crate::effects::on(|e| e.strength, |key| cfg.effects.value(key))
+                .map(|(k, hook, v)| (k, (hook.at_release)(v, cfg)))
+                .filter(|&(_, factor)| factor != 1.0)
+                .collect();
         if !hooks.is_empty() {
             let f_s = self.world.params().material.f_s;
             let h = self.world.params().material.h;

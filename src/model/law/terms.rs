@@ -100,15 +100,10 @@ pub struct ActiveTerm {
 
 /// The pair terms of the effect library that are on for `material`, in registration order.
 pub fn active(material: &MaterialParams) -> Vec<ActiveTerm> {
-    crate::effects::EFFECTS
-        .iter()
-        .filter_map(|e| {
-            let term = e.pair?;
-            let v = material.effect(e.key());
-            (v != e.off).then(|| ActiveTerm {
-                term,
-                c: (term.coefficient)(v, material.radius),
-            })
+    crate::effects::on(|e| e.pair, |key| material.effect(key))
+        .map(|(_, term, v)| ActiveTerm {
+            term,
+            c: (term.coefficient)(v, material.radius),
         })
         .collect()
 }
