@@ -1,14 +1,13 @@
 //! The reproduction's report: `reproduction.md`, `reproduction.json` and the figures, from
 //! whatever has been run.
 
-use super::ReproduceError;
+use super::{gamma, ReproduceError};
 use crate::calibrate::validation::{Predicted, Validation, TABLE2};
 use crate::report::svg::{Chart, Series};
 use crate::study::Cached;
 use serde_json::json;
 use std::fmt::Write as _;
 
-/// Γm of a round spread of diameter `d` from the 100 mm cone \[mm\].
 /// Write one file of the report in `out`.
 fn put(
     out: &std::path::Path,
@@ -19,10 +18,6 @@ fn put(
         dir: out.to_path_buf(),
         source,
     })
-}
-
-fn gamma(d: f64) -> f64 {
-    crate::metrics::gamma_m(d, d, 100.0)
 }
 
 fn test_row(c: &Cached, test: &str) -> serde_json::Value {
