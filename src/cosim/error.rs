@@ -123,7 +123,10 @@ pub enum FmiError {
     /// No variable of the catalogue has this name.
     #[error("unknown variable `{0}`")]
     UnknownName(String),
-    /// A state blob cannot be read.
+    /// A state blob cannot be read, or is not this component's.
     #[error("FMU state: {0}")]
     State(String),
+    /// A state cannot be encoded, or a blob's body not decoded (bincode's error kept).
+    #[error("FMU state: {0}")]
+    StateCodec(#[from] bincode::Error),
 }

@@ -36,7 +36,7 @@ impl Component {
     /// `fmi3SerializeFMUState`: a self-describing byte blob.
     pub fn serialize_state(s: &ComponentSnapshot) -> Result<Vec<u8>, FmiError> {
         let mut out = STATE_MAGIC.to_vec();
-        let body = bincode::serialize(&*s.0).map_err(|e| FmiError::State(e.to_string()))?;
+        let body = bincode::serialize(&*s.0)?;
         out.extend_from_slice(&(body.len() as u64).to_le_bytes());
         out.extend_from_slice(&body);
         Ok(out)
@@ -56,8 +56,7 @@ impl Component {
                 bytes.len() - 16
             )));
         }
-        let core: Core =
-            bincode::deserialize(&bytes[16..]).map_err(|e| FmiError::State(e.to_string()))?;
+        let core: Core = bincode::deserialize(&bytes[16..])?;
         Ok(ComponentSnapshot(Box::new(core)))
     }
 }
