@@ -352,7 +352,9 @@ pub struct ContactParams {
 impl ContactParams {
     /// The granular law of LAMMPS' `gran/hooke/history` with the same springs and normal
     /// dashpot: Coulomb friction μ |f_n| in place of the joint's strength, no cohesion, no
-    /// tangential dashpot, none of the effects. What the peer benchmark compares against.
+    /// tangential dashpot, no viscous term. What the peer benchmark compares against. The
+    /// effect library's pair terms are the material's, not the contact's
+    /// (`crate::model::law::terms`): the benchmark's material has none on.
     pub fn coulomb(mut self, mu: Real) -> Self {
         self.cohesion = false;
         self.c_s = 0.0;
