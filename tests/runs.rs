@@ -140,3 +140,27 @@ fn quarter_and_full_models_agree() {
     );
     assert!(q1 > 80.0, "no spread: {q1}");
 }
+
+/// The hot passes compiled for AVX2 (chosen at run time where the processor has it) give the
+/// same bits as the portable baseline: the same run with each, forces and torques included,
+/// with the viscous term, rolling resistance and surface tension on (every branch of the
+/// pair pass). On a processor without AVX2 both runs take the baseline, and the test says so.
+#[test]
+fn avx2_and_the_baseline_are_bit_identical() {
+    use scmflow::model::isa::{self, Isa};
+    let mut s = small_pipe();
+    s.apply_set("symmetry=full").unwrap();
+    s.apply_set("effects.plastic_viscosity=2").unwrap();
+    s.apply_set("effects.rolling_resistance=0.1").unwrap();
+    s.apply_set("effects.surface_tension=0.05").unwrap();
+    let before = isa::current();
+    isa::force(Isa::Generic);
+    let a = run_with_threads(&s, 2, 0.15);
+    let wide = isa::force(Isa::Avx2);
+    let b = run_with_threads(&s, 2, 0.15);
+    isa::force(before);
+    if wide != Isa::Avx2 {
+        eprintln!("this processor has no AVX2: both runs took the baseline");
+    }
+    assert!(a == b, "the baseline and {wide:?} states differ");
+}

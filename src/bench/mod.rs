@@ -130,6 +130,8 @@ pub struct Throughput {
     pub elements: usize,
     /// Rayon threads.
     pub threads: usize,
+    /// The instruction set of the hot passes (`crate::model::isa`): `generic` or `avx2`.
+    pub isa: crate::model::isa::Isa,
     /// Steps run (the first, which builds the lists and forces of the initial state, is not
     /// timed).
     pub steps: u64,
@@ -235,6 +237,7 @@ pub fn run(
             law,
             elements: n,
             threads,
+            isa: crate::model::isa::current(),
             steps,
             wall_s: wall,
             particle_steps_per_s: ps,

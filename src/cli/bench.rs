@@ -4,6 +4,7 @@
 
 use clap::Args;
 use scmflow::bench::{self, peers, Law, Problem, Throughput};
+use scmflow::model::isa::{self, Isa};
 use scmflow::scenario::Scenario;
 use serde::Serialize;
 use std::process::ExitCode;
@@ -24,6 +25,11 @@ pub struct BenchArgs {
     /// (scmflow's law at the same springs). Comma separated for both.
     #[arg(long, default_value = "coulomb", value_delimiter = ',')]
     pub law: Vec<String>,
+    /// Instruction sets of the hot passes to measure, comma separated: `generic` (the x86-64
+    /// baseline) and/or `avx2` (the default where the processor has it; the results are the
+    /// same bits either way). Default: the one in use.
+    #[arg(long, value_delimiter = ',', value_name = "ISAS")]
+    pub isa: Vec<String>,
     /// Divide the step counts by this factor (a quick look).
     #[arg(long, default_value_t = 1)]
     pub divide: u64,
@@ -57,6 +63,23 @@ pub struct BenchArgs {
 }
 
 pub(super) use scmflow::bench::median;
+
+/// The instruction sets of `--isa` (default: the one in use); one the processor lacks is an
+/// error, not a silent fallback.
+fn isas(names: &[String]) -> anyhow::Result<Vec<Isa>> {
+    if names.is_empty() {
+        return Ok(vec![isa::current()]);
+    }
+    names
+        .iter()
+        .map(|n| match n.as_str() {
+            "generic" => Ok(Isa::Generic),
+            "avx2" if isa::detected() == Isa::Avx2 => Ok(Isa::Avx2),
+            "avx2" => anyhow::bail!("--isa avx2: this processor has no AVX2"),
+            other => anyhow::bail!("--isa {other:?}: expected generic or avx2"),
+        })
+        .collect()
+}
 
 #[derive(Serialize, Debug)]
 struct Rollback {
@@ -176,23 +199,32 @@ pub fn bench(a: BenchArgs) -> anyhow::Result<ExitCode> {
     if a.peers {
         return with_peers(&a, &problems, &laws);
     }
+    let isas = isas(&a.isa)?;
     let mut cases = Vec::new();
     for p in &problems {
         for &law in &laws {
             for &t in &a.threads {
-                let mut runs = Vec::new();
+                // Instruction sets interleaved within each repetition, so that the machine's
+                // drift falls on all alike.
+                let mut runs: Vec<Vec<Throughput>> = vec![Vec::new(); isas.len()];
                 for _ in 0..a.repeat {
-                    let r = bench::run(p, (p.steps / a.divide).max(2), t, law)?;
-                    if !a.json {
-                        progress(&r);
+                    for (k, &isa) in isas.iter().enumerate() {
+                        isa::force(isa);
+                        let r = bench::run(p, (p.steps / a.divide).max(2), t, law)?;
+                        if !a.json {
+                            progress(&r);
+                        }
+                        runs[k].push(r);
                     }
-                    runs.push(r);
                 }
-                runs.sort_by(|x, y| x.particle_steps_per_s.total_cmp(&y.particle_steps_per_s));
-                cases.push(runs.swap_remove(a.repeat / 2));
+                for mut runs in runs {
+                    runs.sort_by(|x, y| x.particle_steps_per_s.total_cmp(&y.particle_steps_per_s));
+                    cases.push(runs.swap_remove(a.repeat / 2));
+                }
             }
         }
     }
+    isa::force(isa::detected());
     if a.json {
         println!(
             "{}",
@@ -207,10 +239,11 @@ pub fn bench(a: BenchArgs) -> anyhow::Result<ExitCode> {
 fn progress(r: &Throughput) {
     let ns = r.stage_ns;
     eprintln!(
-        "  {} {} threads={} elements={} steps={}: {:.2} M particle-steps/s ({:.0} ns each), {:.0} B/element; \
+        "  {} {} {} threads={} elements={} steps={}: {:.2} M particle-steps/s ({:.0} ns each), {:.0} B/element; \
          ns per particle-step integrate/rebuild/pairs/elements/checks {:.1}/{:.1}/{:.1}/{:.1}/{:.1}; digest {}",
         r.name,
         r.law.name(),
+        r.isa.name(),
         r.threads,
         r.elements,
         r.steps,
@@ -227,12 +260,13 @@ fn progress(r: &Throughput) {
 }
 
 fn print_table(cases: &[Throughput]) {
-    println!("case law      threads elements   steps  M p-steps/s  ns/p-step  B/element  pairs/el  rebuilds  KE trans [J]  max x [m]  digest");
+    println!("case law      isa     threads elements   steps  M p-steps/s  ns/p-step  B/element  pairs/el  rebuilds  KE trans [J]  max x [m]  digest");
     for c in cases {
         println!(
-            "{:4} {:8} {:7} {:8} {:7} {:12.2} {:10.0} {:10.0} {:9.2} {:9}  {:12.4e}  {:9.4}  {}",
+            "{:4} {:8} {:7} {:7} {:8} {:7} {:12.2} {:10.0} {:10.0} {:9.2} {:9}  {:12.4e}  {:9.4}  {}",
             c.name,
             c.law.name(),
+            c.isa.name(),
             c.threads,
             c.elements,
             c.steps,

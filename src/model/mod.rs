@@ -4,6 +4,7 @@
 //! Extend it by adding a wall [`walls::Shape`] (geometry only) or a sub-model in [`law`]
 //! (force only); the step in [`world`] composes them.
 
+pub mod isa;
 pub mod law;
 pub mod neighbor;
 pub mod params;

@@ -22,6 +22,7 @@
 //! `v_rel` is the velocity of i's contact point minus j's. A positive normal force pushes i away
 //! from j (along −n).
 
+pub mod lanes;
 pub mod normal;
 pub mod shear;
 pub mod terms;

@@ -33,104 +33,109 @@ impl World {
             .zip(self.block_stats.par_iter_mut())
             .enumerate()
             .for_each(|(b, ((chunk, loads), stats))| {
-                let i0 = b * BLOCK;
-                let (w0, w1) = (
-                    wall_start[i0] as usize,
-                    wall_start[i0 + chunk.len()] as usize,
-                );
-                // SAFETY: wall contacts of different blocks are disjoint CSR ranges.
-                let block_wc = unsafe { wcs.slice(w0, w1) };
-                let mut s = BlockStats::default();
-                for (k, (body, load)) in chunk.iter_mut().zip(loads.iter_mut()).enumerate() {
-                    let i = i0 + k;
-                    // Gravity and the element's own row, summed by the pair pass.
-                    let mut f = load.force;
-                    let mut t = load.torque;
-                    for &q in &rev_pair[rev_start[i] as usize..rev_start[i + 1] as usize] {
-                        let pr = &pairs[q as usize];
-                        f -= pr.force;
-                        t += pr.torque;
-                        if !torque_j.is_empty() {
-                            // What the pair terms (rolling resistance) give j beyond i's torque.
-                            t += torque_j[q as usize];
+                crate::model::isa::dispatch!({
+                    let i0 = b * BLOCK;
+                    let (w0, w1) = (
+                        wall_start[i0] as usize,
+                        wall_start[i0 + chunk.len()] as usize,
+                    );
+                    // SAFETY: wall contacts of different blocks are disjoint CSR ranges.
+                    let block_wc = unsafe { wcs.slice(w0, w1) };
+                    let mut s = BlockStats::default();
+                    for (k, (body, load)) in chunk.iter_mut().zip(loads.iter_mut()).enumerate() {
+                        let i = i0 + k;
+                        // Gravity and the element's own row, summed by the pair pass.
+                        let mut f = load.force;
+                        let mut t = load.torque;
+                        for &q in &rev_pair[rev_start[i] as usize..rev_start[i + 1] as usize] {
+                            let pr = &pairs[q as usize];
+                            f -= pr.force;
+                            t += pr.torque;
+                            if !torque_j.is_empty() {
+                                // What the pair terms (rolling resistance) give j beyond i's torque.
+                                t += torque_j[q as usize];
+                            }
                         }
-                    }
-                    let lo = wall_start[i] as usize - w0;
-                    let hi = wall_start[i + 1] as usize - w0;
-                    for wc in &mut block_wc[lo..hi] {
-                        let wall = &walls[wc.wall as usize];
-                        if !wall.active {
-                            continue;
-                        }
-                        let Some(geom) = wall.query(&body.pos) else {
-                            continue;
-                        };
-                        // A symmetry plane is a mirror: the element meets its own mirror image
-                        // (centre 2d away, velocity reflected) with the element–element law.
-                        // The image's contact point moves with the element's tangentially, so
-                        // only the normal part acts: no friction, but the joint (cohesion)
-                        // across the plane is kept, as in the full model.
-                        let mirror = wall.symmetry;
-                        let overlap = if mirror {
-                            2.0 * (r - geom.distance)
-                        } else {
-                            r - geom.distance
-                        };
-                        if !wc.bonded {
-                            if overlap <= 0.0 {
+                        let lo = wall_start[i] as usize - w0;
+                        let hi = wall_start[i + 1] as usize - w0;
+                        for wc in &mut block_wc[lo..hi] {
+                            let wall = &walls[wc.wall as usize];
+                            if !wall.active {
                                 continue;
                             }
-                            wc.bonded = true;
-                            wc.shear = Vector::zeros();
-                        }
-                        let nrm = geom.normal;
-                        let (law, v_rel) = if mirror {
-                            (&ee, nrm * (2.0 * (body.vel - wall.velocity).dot(&nrm)))
-                        } else {
-                            (
-                                &wall.contact,
-                                body.vel + body.omega.cross(&nrm) * r - wall.velocity,
-                            )
-                        };
-                        // A mirror image moves with the element tangentially: no viscous shear.
-                        let v_centre = if mirror {
-                            Vector::zeros()
-                        } else {
-                            body.vel - wall.velocity
-                        };
-                        match evaluate(law, &nrm, overlap, &v_rel, &v_centre, &mut wc.shear, dt) {
-                            ContactOutcome::Holds { force, tangential } => {
-                                f += force;
-                                t += (nrm * r).cross(&tangential);
-                                s.wall_force[wc.wall as usize] -= force;
-                                s.max_overlap =
-                                    s.max_overlap
-                                        .max(if mirror { 0.5 * overlap } else { overlap });
-                            }
-                            ContactOutcome::Parted => {
-                                wc.bonded = false;
+                            let Some(geom) = wall.query(&body.pos) else {
+                                continue;
+                            };
+                            // A symmetry plane is a mirror: the element meets its own mirror image
+                            // (centre 2d away, velocity reflected) with the element–element law.
+                            // The image's contact point moves with the element's tangentially, so
+                            // only the normal part acts: no friction, but the joint (cohesion)
+                            // across the plane is kept, as in the full model.
+                            let mirror = wall.symmetry;
+                            let overlap = if mirror {
+                                2.0 * (r - geom.distance)
+                            } else {
+                                r - geom.distance
+                            };
+                            if !wc.bonded {
+                                if overlap <= 0.0 {
+                                    continue;
+                                }
+                                wc.bonded = true;
                                 wc.shear = Vector::zeros();
                             }
+                            let nrm = geom.normal;
+                            let (law, v_rel) = if mirror {
+                                (&ee, nrm * (2.0 * (body.vel - wall.velocity).dot(&nrm)))
+                            } else {
+                                (
+                                    &wall.contact,
+                                    body.vel + body.omega.cross(&nrm) * r - wall.velocity,
+                                )
+                            };
+                            // A mirror image moves with the element tangentially: no viscous shear.
+                            let v_centre = if mirror {
+                                Vector::zeros()
+                            } else {
+                                body.vel - wall.velocity
+                            };
+                            match evaluate(law, &nrm, overlap, &v_rel, &v_centre, &mut wc.shear, dt)
+                            {
+                                ContactOutcome::Holds { force, tangential } => {
+                                    f += force;
+                                    t += (nrm * r).cross(&tangential);
+                                    s.wall_force[wc.wall as usize] -= force;
+                                    s.max_overlap = s.max_overlap.max(if mirror {
+                                        0.5 * overlap
+                                    } else {
+                                        overlap
+                                    });
+                                }
+                                ContactOutcome::Parted => {
+                                    wc.bonded = false;
+                                    wc.shear = Vector::zeros();
+                                }
+                            }
+                        }
+                        load.force = f;
+                        load.torque = t;
+                        if kick && (kinematic == 0 || ids[i] >= kinematic) {
+                            body.vel += f * half_inv_m;
+                            body.omega += t * half_inv_i;
+                        }
+                        let v2 = body.vel.norm_squared();
+                        s.kinetic += 0.5 * mass * v2 + 0.5 * inertia * body.omega.norm_squared();
+                        s.max_speed2 = s.max_speed2.max(v2);
+                        if !body.pos.x.is_finite()
+                            || !body.pos.y.is_finite()
+                            || !body.pos.z.is_finite()
+                            || !v2.is_finite()
+                        {
+                            s.nonfinite = true;
                         }
                     }
-                    load.force = f;
-                    load.torque = t;
-                    if kick && (kinematic == 0 || ids[i] >= kinematic) {
-                        body.vel += f * half_inv_m;
-                        body.omega += t * half_inv_i;
-                    }
-                    let v2 = body.vel.norm_squared();
-                    s.kinetic += 0.5 * mass * v2 + 0.5 * inertia * body.omega.norm_squared();
-                    s.max_speed2 = s.max_speed2.max(v2);
-                    if !body.pos.x.is_finite()
-                        || !body.pos.y.is_finite()
-                        || !body.pos.z.is_finite()
-                        || !v2.is_finite()
-                    {
-                        s.nonfinite = true;
-                    }
-                }
-                *stats = s;
+                    *stats = s;
+                })
             });
     }
 }

@@ -2,6 +2,7 @@
 //! writes its force and torque into its own record (parallel over row blocks; no two tasks
 //! write the same memory); before it, surface tension's coordination numbers.
 
+use super::super::law::lanes::{self, evaluate_lanes, Lanes, LANES};
 use super::super::law::terms::{PairContext, PairOut};
 use super::*;
 
@@ -67,6 +68,11 @@ impl World {
     /// Evaluate every candidate pair once; store forces and torques in the pair records, and
     /// each element's sum over its own row (plus gravity) in its load, which the element pass
     /// completes (the same additions in the same order as a gather of the whole row there).
+    ///
+    /// A block first sorts its pairs: the ones apart (not joined, not touching) get a zero
+    /// load at once; the others are evaluated [`LANES`] at a time by the branch-free law of
+    /// [`crate::model::law::lanes`] (bit for bit the scalar law). The row sums follow, in row
+    /// order.
     pub(crate) fn pair_pass(&mut self) {
         // The effect library's pair terms that are on (`law::terms`), in registration order.
         let terms = super::super::law::terms::active(&self.params.material);
@@ -78,29 +84,33 @@ impl World {
             self.pair_touch.clear();
             self.coordination.clear();
         }
-        let coordination = &self.coordination;
         let n = self.bodies.len();
         let nblocks = n.div_ceil(BLOCK);
         self.pair_block_overlap.resize(nblocks, 0.0);
-        let bodies = &self.bodies;
-        let rows = &self.row_start;
-        let p = self.ee;
-        let r = self.radius;
-        let two_r = 2.0 * r;
-        let dt = self.params.dt;
         if torques {
             self.pair_torque_j.resize(self.pairs.len(), NO_TORQUE);
         } else {
             self.pair_torque_j.clear();
         }
-        let terms = &terms[..];
-        let inertia = self.inertia;
-        let period = self.period;
-        let periodic = period != [0.0; 2];
-        let g = self.params.gravity * self.mass;
+        let cx = PairBlocks {
+            bodies: &self.bodies,
+            rows: &self.row_start,
+            coordination: &self.coordination,
+            terms: &terms,
+            coordinated,
+            torques,
+            p: self.ee,
+            r: self.radius,
+            dt: self.params.dt,
+            inertia: self.inertia,
+            period: self.period,
+            g: self.params.gravity * self.mass,
+            n,
+        };
         let pairs = SharedMut(self.pairs.as_mut_ptr());
         let pair_loads = SharedMut(self.pair_loads.as_mut_ptr());
         let pair_torque_j = SharedMut(self.pair_torque_j.as_mut_ptr());
+        let rows = &self.row_start;
         self.pair_block_overlap
             .par_iter_mut()
             .zip(self.loads.par_chunks_mut(BLOCK))
@@ -112,99 +122,219 @@ impl World {
                 // SAFETY: rows of different blocks own disjoint pair ranges (CSR is monotone).
                 let block = unsafe { pairs.slice(p0, p1) };
                 // SAFETY: as above, `pair_loads` is aligned with `pairs`.
-                let block_loads = unsafe { pair_loads.slice(p0, p1) };
+                let loads = unsafe { pair_loads.slice(p0, p1) };
                 // SAFETY: as above; empty (and untouched) when no pair term adds torques.
-                let block_tj = if torques {
+                let tj = if torques {
                     unsafe { pair_torque_j.slice(p0, p1) }
                 } else {
                     &mut []
                 };
-                let mut m: Real = 0.0;
-                for (i, own) in (i0..i1).zip(own.iter_mut()) {
-                    // The element's own row, summed here in row order (gravity first): the
-                    // element pass goes on from this partial sum with the reverse pairs.
-                    let (mut f_own, mut t_own) = (g, Vector::zeros());
-                    let bi = &bodies[i];
-                    let lo = rows[i] as usize - p0;
-                    let hi = rows[i + 1] as usize - p0;
-                    for (q, (pr, pl)) in block[lo..hi]
-                        .iter_mut()
-                        .zip(&mut block_loads[lo..hi])
-                        .enumerate()
-                    {
-                        let bj = &bodies[pr.j as usize];
-                        let mut d = bj.pos - bi.pos;
-                        if periodic {
-                            d = nearest_image(d, &period);
-                        }
-                        let dist2 = d.norm_squared();
-                        if !pr.bonded && dist2 >= two_r * two_r {
-                            *pl = Load::default();
-                            if torques {
-                                block_tj[lo + q] = NO_TORQUE;
-                            }
-                            // The zero is added too: the same additions as a gather of the
-                            // whole row (a sum of -0.0 stays the same bits).
-                            f_own += pl.force;
-                            t_own += pl.torque;
-                            continue;
-                        }
-                        let dist = dist2.sqrt();
-                        let nrm = d / dist;
-                        let overlap = two_r - dist;
-                        if !pr.bonded {
-                            pr.bonded = true;
-                            pr.shear = Vector::zeros();
-                        }
-                        let v_rel = bi.vel - bj.vel + (bi.omega + bj.omega).cross(&nrm) * r;
-                        let v_centre = bi.vel - bj.vel;
-                        match evaluate(&p, &nrm, overlap, &v_rel, &v_centre, &mut pr.shear, dt) {
-                            ContactOutcome::Holds { force, tangential } => {
-                                pl.force = force;
-                                pl.torque = (nrm * r).cross(&tangential);
-                                m = m.max(overlap);
-                                if !terms.is_empty() {
-                                    let cx = PairContext {
-                                        n: &nrm,
-                                        overlap,
-                                        force: &force,
-                                        w_rel: &(bi.omega - bj.omega),
-                                        v_centre: &v_centre,
-                                        coordination: if coordinated {
-                                            (coordination[i], coordination[pr.j as usize])
-                                        } else {
-                                            (0, 0)
-                                        },
-                                        inertia,
-                                        dt,
-                                    };
-                                    let mut tj = NO_TORQUE;
-                                    let mut out =
-                                        PairOut::new(&mut pl.force, &mut pl.torque, &mut tj);
-                                    for t in terms {
-                                        (t.term.apply)(t.c, &cx, &mut out);
-                                    }
-                                    if torques {
-                                        block_tj[lo + q] = tj;
-                                    }
-                                }
-                            }
-                            ContactOutcome::Parted => {
-                                pr.bonded = false;
-                                pr.shear = Vector::zeros();
-                                *pl = Load::default();
-                                if torques {
-                                    block_tj[lo + q] = NO_TORQUE;
-                                }
-                            }
-                        }
-                        f_own += pl.force;
-                        t_own += pl.torque;
-                    }
-                    own.force = f_own;
-                    own.torque = t_own;
-                }
-                *max_ov = m;
+                *max_ov = crate::model::isa::dispatch!(cx.block(b, block, loads, tj, own));
             });
+    }
+}
+
+/// What every block of the pair pass reads.
+struct PairBlocks<'a> {
+    bodies: &'a [Body],
+    rows: &'a [u32],
+    coordination: &'a [u16],
+    terms: &'a [super::super::law::terms::ActiveTerm],
+    coordinated: bool,
+    torques: bool,
+    p: ContactParams,
+    r: Real,
+    dt: Real,
+    inertia: Real,
+    period: [Real; 2],
+    g: Vector,
+    n: usize,
+}
+
+/// Pairs of a block waiting for a full set of lanes: their block-local index, their row's
+/// element and the centre-to-centre vector already computed.
+struct Pending {
+    q: [usize; LANES],
+    i: [usize; LANES],
+    d: Lanes<LANES>,
+    dist2: [Real; LANES],
+    len: usize,
+}
+
+impl PairBlocks<'_> {
+    /// Block `b`: every pair's load (and, with torque terms, j's extra torque), then each
+    /// element's own-row sum into `own`; returns the block's largest overlap.
+    #[inline(always)]
+    fn block(
+        &self,
+        b: usize,
+        block: &mut [Pair],
+        loads: &mut [Load],
+        tj: &mut [Vector],
+        own: &mut [Load],
+    ) -> Real {
+        let rows = self.rows;
+        let i0 = b * BLOCK;
+        let i1 = (i0 + BLOCK).min(self.n);
+        let p0 = rows[i0] as usize;
+        let two_r = 2.0 * self.r;
+        let periodic = self.period != [0.0; 2];
+        let mut m: Real = 0.0;
+        let mut pend = Pending {
+            q: [0; LANES],
+            i: [0; LANES],
+            d: Lanes::default(),
+            dist2: [0.0; LANES],
+            len: 0,
+        };
+        for i in i0..i1 {
+            let bi = &self.bodies[i];
+            for q in rows[i] as usize - p0..rows[i + 1] as usize - p0 {
+                let pr = &block[q];
+                let mut d = self.bodies[pr.j as usize].pos - bi.pos;
+                if periodic {
+                    d = nearest_image(d, &self.period);
+                }
+                let dist2 = d.norm_squared();
+                if !pr.bonded && dist2 >= two_r * two_r {
+                    loads[q] = Load::default();
+                    if self.torques {
+                        tj[q] = NO_TORQUE;
+                    }
+                    continue;
+                }
+                let l = pend.len;
+                pend.q[l] = q;
+                pend.i[l] = i;
+                pend.d.set(l, &d);
+                pend.dist2[l] = dist2;
+                pend.len += 1;
+                if pend.len == LANES {
+                    m = m.max(self.flush(&mut pend, block, loads, tj));
+                }
+            }
+        }
+        if pend.len > 0 {
+            m = m.max(self.flush(&mut pend, block, loads, tj));
+        }
+        // The element's own row, summed in row order (gravity first): the element pass goes
+        // on from this partial sum with the reverse pairs. Pairs apart add their zero load
+        // too: the same additions as a gather of the whole row (a sum of -0.0 keeps its bits).
+        for (i, own) in (i0..i1).zip(own.iter_mut()) {
+            let (mut f, mut t) = (self.g, Vector::zeros());
+            for pl in &loads[rows[i] as usize - p0..rows[i + 1] as usize - p0] {
+                f += pl.force;
+                t += pl.torque;
+            }
+            own.force = f;
+            own.torque = t;
+        }
+        m
+    }
+
+    /// Evaluate the pending pairs (lanes beyond `len` repeat lane 0 and are not written back);
+    /// returns their largest overlap among the holding ones.
+    #[inline(always)]
+    #[allow(clippy::needless_range_loop)] // a lane indexes several arrays at once
+    fn flush(
+        &self,
+        pend: &mut Pending,
+        block: &mut [Pair],
+        loads: &mut [Load],
+        tj: &mut [Vector],
+    ) -> Real {
+        let len = pend.len;
+        pend.len = 0;
+        for l in len..LANES {
+            pend.q[l] = pend.q[0];
+            pend.i[l] = pend.i[0];
+            let d0 = pend.d.get(0);
+            pend.d.set(l, &d0);
+            pend.dist2[l] = pend.dist2[0];
+        }
+        let (mut vi, mut vj, mut wi, mut wj) = (
+            Lanes::<LANES>::default(),
+            Lanes::default(),
+            Lanes::default(),
+            Lanes::default(),
+        );
+        let mut shear = Lanes::<LANES>::default();
+        for l in 0..LANES {
+            let pr = &block[pend.q[l]];
+            let (bi, bj) = (&self.bodies[pend.i[l]], &self.bodies[pr.j as usize]);
+            vi.set(l, &bi.vel);
+            vj.set(l, &bj.vel);
+            wi.set(l, &bi.omega);
+            wj.set(l, &bj.omega);
+            // A contact that forms now starts with no history.
+            if pr.bonded {
+                shear.set(l, &pr.shear);
+            }
+        }
+        let dist = pend.dist2.map(Real::sqrt);
+        let d = &pend.d;
+        let nrm = Lanes {
+            x: std::array::from_fn(|l| d.x[l] / dist[l]),
+            y: std::array::from_fn(|l| d.y[l] / dist[l]),
+            z: std::array::from_fn(|l| d.z[l] / dist[l]),
+        };
+        let two_r = 2.0 * self.r;
+        let overlap: [Real; LANES] = dist.map(|x| two_r - x);
+        let v_centre = lanes::sub(&vi, &vj);
+        let v_rel = lanes::add(
+            &v_centre,
+            &lanes::scale_all(&lanes::cross(&lanes::add(&wi, &wj), &nrm), self.r),
+        );
+        let out = evaluate_lanes(
+            &self.p, &nrm, &overlap, &v_rel, &v_centre, &mut shear, self.dt,
+        );
+        let torque = lanes::cross(&lanes::scale_all(&nrm, self.r), &out.tangential);
+        let mut m: Real = 0.0;
+        for l in 0..len {
+            let q = pend.q[l];
+            let pr = &mut block[q];
+            let pl = &mut loads[q];
+            if out.parted[l] {
+                pr.bonded = false;
+                pr.shear = Vector::zeros();
+                *pl = Load::default();
+                if self.torques {
+                    tj[q] = NO_TORQUE;
+                }
+                continue;
+            }
+            pr.bonded = true;
+            pr.shear = shear.get(l);
+            pl.force = out.force.get(l);
+            pl.torque = torque.get(l);
+            m = m.max(overlap[l]);
+            if !self.terms.is_empty() {
+                let (i, j) = (pend.i[l], pr.j as usize);
+                let force = pl.force;
+                let cx = PairContext {
+                    n: &nrm.get(l),
+                    overlap: overlap[l],
+                    force: &force,
+                    w_rel: &(wi.get(l) - wj.get(l)),
+                    v_centre: &v_centre.get(l),
+                    coordination: if self.coordinated {
+                        (self.coordination[i], self.coordination[j])
+                    } else {
+                        (0, 0)
+                    },
+                    inertia: self.inertia,
+                    dt: self.dt,
+                };
+                let mut t_j = NO_TORQUE;
+                let mut po = PairOut::new(&mut pl.force, &mut pl.torque, &mut t_j);
+                for t in self.terms {
+                    (t.term.apply)(t.c, &cx, &mut po);
+                }
+                if self.torques {
+                    tj[q] = t_j;
+                }
+            }
+        }
+        m
     }
 }
