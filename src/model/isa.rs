@@ -5,7 +5,8 @@
 //! **The same bits on either.** The passes compiled for AVX2 are the same source compiled
 //! again; wider registers change how many lanes an instruction carries, never what is computed
 //! in a lane (IEEE operations are exact per lane, and Rust never fuses `a·b + c`, so no FMA
-//! appears). `tests/determinism.rs` runs a world on both and compares the state digests.
+//! appears). `runs::avx2_and_the_baseline_are_bit_identical` (tests/runs.rs) runs a whole
+//! pipe on both and compares the states bit for bit.
 //!
 //! `SCMFLOW_ISA=generic` in the environment (or [`force`]) keeps the baseline, for checking
 //! that claim or for timing the difference.
