@@ -101,6 +101,7 @@ impl World {
             torques,
             p: self.ee,
             r: self.radius,
+            two_r: 2.0 * self.radius,
             dt: self.params.dt,
             inertia: self.inertia,
             period: self.period,
@@ -144,6 +145,8 @@ struct PairBlocks<'a> {
     torques: bool,
     p: ContactParams,
     r: Real,
+    /// Centre distance at touch, `2r`.
+    two_r: Real,
     dt: Real,
     inertia: Real,
     period: [Real; 2],
@@ -177,7 +180,7 @@ impl PairBlocks<'_> {
         let i0 = b * BLOCK;
         let i1 = (i0 + BLOCK).min(self.n);
         let p0 = rows[i0] as usize;
-        let two_r = 2.0 * self.r;
+        let two_r = self.two_r;
         let periodic = self.period != [0.0; 2];
         let mut m: Real = 0.0;
         let mut pend = Pending {
@@ -278,8 +281,7 @@ impl PairBlocks<'_> {
             y: std::array::from_fn(|l| d.y[l] / dist[l]),
             z: std::array::from_fn(|l| d.z[l] / dist[l]),
         };
-        let two_r = 2.0 * self.r;
-        let overlap: [Real; LANES] = dist.map(|x| two_r - x);
+        let overlap: [Real; LANES] = dist.map(|x| self.two_r - x);
         let v_centre = lanes::sub(&vi, &vj);
         let v_rel = lanes::add(
             &v_centre,
