@@ -200,6 +200,7 @@ pub fn bench(a: BenchArgs) -> anyhow::Result<ExitCode> {
         return with_peers(&a, &problems, &laws);
     }
     let isas = isas(&a.isa)?;
+    let in_use = isa::current();
     let mut cases = Vec::new();
     for p in &problems {
         for &law in &laws {
@@ -208,8 +209,8 @@ pub fn bench(a: BenchArgs) -> anyhow::Result<ExitCode> {
                 // drift falls on all alike.
                 let mut runs: Vec<Vec<Throughput>> = vec![Vec::new(); isas.len()];
                 for _ in 0..a.repeat {
-                    for (k, &isa) in isas.iter().enumerate() {
-                        isa::force(isa);
+                    for (k, &set) in isas.iter().enumerate() {
+                        isa::force(set);
                         let r = bench::run(p, (p.steps / a.divide).max(2), t, law)?;
                         if !a.json {
                             progress(&r);
@@ -224,7 +225,8 @@ pub fn bench(a: BenchArgs) -> anyhow::Result<ExitCode> {
             }
         }
     }
-    isa::force(isa::detected());
+    // Back to the set in use before (SCMFLOW_ISA included), not to what the processor has.
+    isa::force(in_use);
     if a.json {
         println!(
             "{}",
