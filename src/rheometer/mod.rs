@@ -234,11 +234,23 @@ pub fn check(rates: &[Real], cell: &Cell) -> Result<(), RheometerError> {
 
 /// Measure the flow curve of the scenario's material at `rates` (in the order given).
 /// `progress` is called after each rate with the point just measured.
+///
+/// The cell is stepped on a worker of the current rayon pool (`model::on_pool`), so a call
+/// from outside any pool does not hand each pass of each step to a worker.
 pub fn measure(
     cfg: &ScenarioConfig,
     rates: &[Real],
     cell: &Cell,
-    progress: &mut dyn FnMut(&Point),
+    progress: &mut (dyn FnMut(&Point) + Send),
+) -> Result<FlowCurve, RheometerError> {
+    crate::model::on_pool(|| measure_here(cfg, rates, cell, progress))
+}
+
+fn measure_here(
+    cfg: &ScenarioConfig,
+    rates: &[Real],
+    cell: &Cell,
+    progress: &mut (dyn FnMut(&Point) + Send),
 ) -> Result<FlowCurve, RheometerError> {
     check(rates, cell)?;
     cfg.validate()?;

@@ -589,12 +589,13 @@ impl Simulation {
     /// half a step: a target closer than that takes no step).
     pub fn advance_to(&mut self, t: Real) -> Result<(), ModelError> {
         let start = std::time::Instant::now();
-        let r = (|| {
+        // On a worker of the pool: one thread hand-off per call, not three per step.
+        let r = crate::model::on_pool(|| {
             while !self.phase.is_final() && self.world.time < t - 0.5 * self.world.dt() {
                 self.step()?;
             }
             Ok(())
-        })();
+        });
         self.wall_time += start.elapsed().as_secs_f64();
         r
     }

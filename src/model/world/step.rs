@@ -5,6 +5,10 @@ use super::*;
 
 impl World {
     /// Advance one time step.
+    ///
+    /// Its passes run on the current rayon pool. A loop of steps from a thread outside any
+    /// pool should run through [`crate::model::on_pool`]: otherwise every pass is handed to
+    /// a worker and back (at 800 elements on one thread that cost a third of the CPU time).
     pub fn step(&mut self) -> Result<(), ModelError> {
         if self.needs_rebuild {
             // First step after set-up: forces of the initial configuration.
