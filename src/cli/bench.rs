@@ -49,7 +49,8 @@ pub struct BenchArgs {
     /// (this binary, a fresh run cache, default --jobs): `table2` (`scmflow reproduce
     /// --no-validation`: f_s calibrated on the cone, Table 2's four pipes with it and with the
     /// paper's values; without the viscous Fig. 11 validation), `gap` (`scmflow gap` on the gap benchmark's
-    /// five-test lab file `studies/gap-bench-v4/cases/case-01.toml`). Comma separated.
+    /// five-test lab file `studies/gap-bench-v4/cases/case-01.toml`, with the paper's model that
+    /// made it: `--set effects.plastic_viscosity=0`). Comma separated.
     #[arg(long, value_delimiter = ',', value_name = "STUDIES")]
     pub study: Vec<String>,
     /// Instead of throughput: the cost of a co-simulation rollback (get/set state, serialise,
@@ -456,6 +457,11 @@ fn studies(a: &BenchArgs) -> anyhow::Result<ExitCode> {
                     "/studies/gap-bench-v4/cases/case-01.toml"
                 )
                 .into(),
+                // The benchmark's lab files were made by the paper's model, before the
+                // built-ins carried the calibrated plastic viscosity: with it, no f_s in
+                // 10..640 Pa reaches their spreads and the diagnosis stops at calibration.
+                "--set".into(),
+                "effects.plastic_viscosity=0".into(),
                 "--runs".into(),
                 runs.clone().into(),
                 "--out".into(),
@@ -486,10 +492,28 @@ fn studies(a: &BenchArgs) -> anyhow::Result<ExitCode> {
                     .count()
             })
             .unwrap_or(0);
-        eprintln!(
-            "  {name}: {:.1} min, {count} runs, exit {status}",
-            wall / 60.0
-        );
+        if status.success() {
+            eprintln!(
+                "  {name}: {:.1} min, {count} runs, exit {status}",
+                wall / 60.0
+            );
+        } else {
+            // A study that stopped early has no wall time to report: say why it stopped.
+            let why = std::fs::read_to_string(&log)
+                .ok()
+                .and_then(|t| {
+                    t.lines()
+                        .rev()
+                        .find(|l| !l.trim().is_empty())
+                        .map(String::from)
+                })
+                .unwrap_or_default();
+            eprintln!(
+                "  {name}: FAILED after {:.1} min and {count} runs ({status}); its time is not the study's\n  last line of {}: {why}",
+                wall / 60.0,
+                log.display()
+            );
+        }
         rows.push(StudyTime {
             study: name.clone(),
             command,
@@ -499,6 +523,7 @@ fn studies(a: &BenchArgs) -> anyhow::Result<ExitCode> {
             log: log.display().to_string(),
         });
     }
+    let failed = rows.iter().any(|r| r.exit_code != Some(0));
     if a.json {
         println!("{}", serde_json::to_string_pretty(&rows)?);
     } else {
@@ -514,5 +539,9 @@ fn studies(a: &BenchArgs) -> anyhow::Result<ExitCode> {
             );
         }
     }
-    Ok(ExitCode::SUCCESS)
+    Ok(if failed {
+        ExitCode::FAILURE
+    } else {
+        ExitCode::SUCCESS
+    })
 }
