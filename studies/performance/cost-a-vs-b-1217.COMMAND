@@ -1,0 +1,1 @@
+# bench JSON rows, 2026-12-17 23:37-23:43 UTC, binary of 6f8db20, idle machine: for rep in 1 2 3; do scmflow bench --law paper --cases A --divide 4 --threads 1 --json; scmflow bench --law paper --cases B --threads 1 --json; done
