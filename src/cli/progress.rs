@@ -61,6 +61,16 @@ impl scmflow::study::Progress for Log {
         eprintln!("  [start] {key:<28} ({elapsed:.0} s elapsed)");
     }
     fn finished(&self, done: usize, total: usize, c: &scmflow::study::Cached, seconds: f64) {
+        self.finished_eta(done, total, c, seconds, None);
+    }
+    fn finished_eta(
+        &self,
+        done: usize,
+        total: usize,
+        c: &scmflow::study::Cached,
+        seconds: f64,
+        remaining: Option<f64>,
+    ) {
         let what = match (&c.error, &c.outcome) {
             (Some(e), _) => format!("FAILED: {e}"),
             (_, Some(o)) => match (o.spread_mm, o.funnel_time_s) {
@@ -70,13 +80,29 @@ impl scmflow::study::Progress for Log {
             },
             _ => "done".into(),
         };
+        // The batch's time left, once some run has set its pace (an estimate that errs long).
+        let left = match remaining {
+            Some(r) if done + 1 < total => format!("; batch ≈ {} left", duration(r)),
+            _ => String::new(),
+        };
         eprintln!(
-            "  [{:>3}/{total}] {:<28} {what} in {seconds:.0} s",
+            "  [{:>3}/{total}] {:<28} {what} in {seconds:.0} s{left}",
             done + 1,
             c.key
         );
     }
     fn note(&self, line: &str) {
         eprintln!("{line}");
+    }
+}
+
+/// A duration for a person: seconds under two minutes, then minutes, then hours.
+fn duration(s: f64) -> String {
+    if s < 120.0 {
+        format!("{s:.0} s")
+    } else if s < 7200.0 {
+        format!("{:.0} min", s / 60.0)
+    } else {
+        format!("{:.1} h", s / 3600.0)
     }
 }

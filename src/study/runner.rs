@@ -17,6 +17,18 @@ pub trait Progress: Sync {
     fn started(&self, _key: &str, _elapsed: f64) {}
     /// A job finished running in `seconds`.
     fn finished(&self, _done: usize, _total: usize, _result: &Cached, _seconds: f64) {}
+    /// The same with an estimate of the batch's wall time left \[s\] (`None` before any run
+    /// has finished). The default reports it through [`Progress::finished`] alone.
+    fn finished_eta(
+        &self,
+        done: usize,
+        total: usize,
+        result: &Cached,
+        seconds: f64,
+        _remaining: Option<f64>,
+    ) {
+        self.finished(done, total, result, seconds);
+    }
     /// A study's own line (a stage begins, a calibration trial, a warning).
     fn note(&self, _line: &str) {}
 }
@@ -137,6 +149,10 @@ impl<'a> Runner<'a> {
             })
             .collect();
         let order = longest_first(&cost);
+        let eta = Mutex::new(Eta {
+            left_cost: cost.iter().sum(),
+            ..Eta::default()
+        });
         let next = AtomicUsize::new(0);
         let done = AtomicUsize::new(0);
         let busy = AtomicUsize::new(0);
@@ -153,7 +169,16 @@ impl<'a> Runner<'a> {
                     }
                     let k = order[at];
                     let slot = Slot::reserve(&busy, self.threads, at + 1 == total);
-                    let r = self.one(&jobs[k], &scenarios[k], &done, total, start, slot);
+                    let r = self.one(
+                        &jobs[k],
+                        &scenarios[k],
+                        cost[k],
+                        &eta,
+                        &done,
+                        total,
+                        start,
+                        slot,
+                    );
                     done.fetch_add(1, Ordering::SeqCst);
                     results.lock().expect("not poisoned")[k] = Some(r);
                 });
@@ -167,10 +192,13 @@ impl<'a> Runner<'a> {
             .collect()
     }
 
+    #[allow(clippy::too_many_arguments)] // the batch's shared state, passed as it is
     fn one(
         &self,
         job: &Job,
         sc: &Scenario,
+        cost: u64,
+        eta: &Mutex<Eta>,
         done: &AtomicUsize,
         total: usize,
         start: Instant,
@@ -178,6 +206,7 @@ impl<'a> Runner<'a> {
     ) -> Result<Cached, StudyError> {
         let toml = sc.to_toml();
         if let Some(c) = self.cache.lookup(&job.key, &toml) {
+            eta.lock().expect("not poisoned").left_cost -= cost;
             self.progress
                 .cached(done.load(Ordering::SeqCst), total, &job.key);
             return Ok(c);
@@ -212,13 +241,39 @@ impl<'a> Runner<'a> {
             error,
         };
         self.cache.write(&c)?;
-        self.progress.finished(
-            done.load(Ordering::SeqCst),
-            total,
-            &c,
-            t0.elapsed().as_secs_f64(),
-        );
+        let seconds = t0.elapsed().as_secs_f64();
+        let remaining = {
+            let mut e = eta.lock().expect("not poisoned");
+            e.left_cost -= cost;
+            e.done_cost += cost;
+            e.done_core_s += seconds * threads as f64;
+            e.remaining((self.workers * self.threads).min(self.cores).max(1))
+        };
+        self.progress
+            .finished_eta(done.load(Ordering::SeqCst), total, &c, seconds, remaining);
         Ok(c)
+    }
+}
+
+/// What a batch knows of its own pace: the estimated cost (elements × steps) of the runs
+/// finished and of those left (running ones included), and the core-seconds the finished
+/// ones took.
+#[derive(Default)]
+struct Eta {
+    done_cost: u64,
+    done_core_s: f64,
+    left_cost: u64,
+}
+
+impl Eta {
+    /// Wall seconds left on `parallel` cores at the pace of the finished runs. The runs in
+    /// progress count as not begun, so the estimate errs long; `None` before a run finished.
+    fn remaining(&self, parallel: usize) -> Option<f64> {
+        if self.done_cost == 0 || self.done_core_s <= 0.0 {
+            return None;
+        }
+        let core_s_per_cost = self.done_core_s / self.done_cost as f64;
+        Some(self.left_cost as f64 * core_s_per_cost / parallel.max(1) as f64)
     }
 }
 
@@ -278,6 +333,25 @@ impl Drop for Slot<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Time left: the cost left at the finished runs' core-seconds per unit of cost, shared
+    /// by the cores; nothing to say before a run finished.
+    #[test]
+    fn the_time_left_follows_the_pace_of_the_finished_runs() {
+        let mut e = Eta {
+            left_cost: 1000,
+            ..Eta::default()
+        };
+        assert_eq!(e.remaining(2), None);
+        // 200 units took 40 core-seconds: 0.2 s per unit; 800 left on 2 cores = 80 s.
+        e.done_cost = 200;
+        e.done_core_s = 40.0;
+        e.left_cost = 800;
+        assert_eq!(e.remaining(2), Some(80.0));
+        assert_eq!(e.remaining(1), Some(160.0));
+        e.left_cost = 0;
+        assert_eq!(e.remaining(2), Some(0.0));
+    }
 
     #[test]
     fn longest_runs_start_first() {
