@@ -149,17 +149,20 @@ impl<'a> Runner<'a> {
             })
             .collect();
         let order = longest_first(&cost);
-        let eta = Mutex::new(Eta {
-            left_cost: cost.iter().sum(),
-            ..Eta::default()
-        });
         let next = AtomicUsize::new(0);
-        let done = AtomicUsize::new(0);
         let busy = AtomicUsize::new(0);
         let results: Mutex<Vec<Option<Result<Cached, StudyError>>>> =
             Mutex::new((0..jobs.len()).map(|_| None).collect());
-        let start = Instant::now();
         let total = jobs.len();
+        let batch = Batch {
+            done: AtomicUsize::new(0),
+            total,
+            start: Instant::now(),
+            eta: Mutex::new(Eta {
+                left_cost: cost.iter().sum(),
+                ..Eta::default()
+            }),
+        };
         std::thread::scope(|s| {
             for _ in 0..self.workers.min(total.max(1)) {
                 s.spawn(|| loop {
@@ -169,17 +172,8 @@ impl<'a> Runner<'a> {
                     }
                     let k = order[at];
                     let slot = Slot::reserve(&busy, self.threads, at + 1 == total);
-                    let r = self.one(
-                        &jobs[k],
-                        &scenarios[k],
-                        cost[k],
-                        &eta,
-                        &done,
-                        total,
-                        start,
-                        slot,
-                    );
-                    done.fetch_add(1, Ordering::SeqCst);
+                    let r = self.one(&jobs[k], &scenarios[k], cost[k], &batch, slot);
+                    batch.done.fetch_add(1, Ordering::SeqCst);
                     results.lock().expect("not poisoned")[k] = Some(r);
                 });
             }
@@ -192,18 +186,15 @@ impl<'a> Runner<'a> {
             .collect()
     }
 
-    #[allow(clippy::too_many_arguments)] // the batch's shared state, passed as it is
     fn one(
         &self,
         job: &Job,
         sc: &Scenario,
         cost: u64,
-        eta: &Mutex<Eta>,
-        done: &AtomicUsize,
-        total: usize,
-        start: Instant,
+        batch: &Batch,
         mut slot: Slot<'_>,
     ) -> Result<Cached, StudyError> {
+        let (done, total, eta) = (&batch.done, batch.total, &batch.eta);
         let toml = sc.to_toml();
         if let Some(c) = self.cache.lookup(&job.key, &toml) {
             eta.lock().expect("not poisoned").left_cost -= cost;
@@ -218,7 +209,7 @@ impl<'a> Runner<'a> {
             });
         }
         self.progress
-            .started(&job.key, start.elapsed().as_secs_f64());
+            .started(&job.key, batch.start.elapsed().as_secs_f64());
         let t0 = Instant::now();
         let threads = slot.take(self.cores);
         let pool = rayon::ThreadPoolBuilder::new()
@@ -253,6 +244,15 @@ impl<'a> Runner<'a> {
             .finished_eta(done.load(Ordering::SeqCst), total, &c, seconds, remaining);
         Ok(c)
     }
+}
+
+/// What the workers of one batch share.
+struct Batch {
+    /// Jobs finished (run or from the cache).
+    done: AtomicUsize,
+    total: usize,
+    start: Instant,
+    eta: Mutex<Eta>,
 }
 
 /// What a batch knows of its own pace: the estimated cost (elements × steps) of the runs
