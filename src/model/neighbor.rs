@@ -11,6 +11,16 @@ use super::world::{nearest_image, Body, Load, Pair, WallContact, World, BLOCK};
 use crate::math::{Real, Vector};
 use rayon::prelude::*;
 
+/// Empty `v` for `n` items, keeping its buffer: growing by 1/16 beyond `n` when it must grow
+/// at all, so that a list that grows a little each rebuild is not reallocated each time, and
+/// is not doubled as `Vec`'s own growth would.
+fn reuse<T>(v: &mut Vec<T>, n: usize) {
+    v.clear();
+    if v.capacity() < n {
+        v.reserve_exact(n + n / 16);
+    }
+}
+
 struct BlockLists {
     pair_counts: Vec<u32>,
     pairs: Vec<Pair>,
@@ -267,7 +277,8 @@ impl World {
         }
 
         // 1. Removal of elements that left the domain.
-        let mut kept: Vec<u32> = Vec::with_capacity(n_old);
+        let mut kept = std::mem::take(&mut self.spare.kept);
+        reuse(&mut kept, n_old);
         for (i, b) in self.bodies.iter().enumerate() {
             if domain.contains(&b.pos) {
                 kept.push(i as u32);
@@ -308,32 +319,40 @@ impl World {
             period,
         };
         let (bodies_old, ids_old) = (&self.bodies, &self.ids);
-        let mut order: Vec<(u64, u32, u32)> = kept
-            .par_iter()
-            .map(|&i| {
-                let b = &bodies_old[i as usize];
-                (grid.key_of(grid.cell_of(&b.pos)), ids_old[i as usize], i)
-            })
-            .collect();
+        let mut order = std::mem::take(&mut self.spare.order);
+        reuse(&mut order, kept.len());
+        order.par_extend(kept.par_iter().map(|&i| {
+            let b = &bodies_old[i as usize];
+            (grid.key_of(grid.cell_of(&b.pos)), ids_old[i as usize], i)
+        }));
         order.par_sort_unstable_by_key(|&(k, id, _)| (k, id));
 
-        // 3. Permute element arrays (in parallel: each new slot reads its old element).
+        // 3. Permute element arrays (in parallel: each new slot reads its old element), into
+        // the spare buffers of the rebuild before.
         let n = order.len();
-        let mut old_to_new = vec![u32::MAX; n_old];
+        let mut old_to_new = std::mem::take(&mut self.spare.old_to_new);
+        reuse(&mut old_to_new, n_old);
+        old_to_new.resize(n_old, u32::MAX);
         for (new, &(_, _, old)) in order.iter().enumerate() {
             old_to_new[old as usize] = new as u32;
         }
         let (old_bodies, old_loads) = (&self.bodies, &self.loads);
-        let bodies: Vec<Body> = order
-            .par_iter()
-            .map(|&(_, _, old)| old_bodies[old as usize])
-            .collect();
-        let loads: Vec<Load> = order
-            .par_iter()
-            .map(|&(_, _, old)| old_loads[old as usize])
-            .collect();
-        let ids: Vec<u32> = order.par_iter().map(|&(_, id, _)| id).collect();
-        let keys: Vec<u64> = order.par_iter().map(|&(k, _, _)| k).collect();
+        let mut bodies = std::mem::take(&mut self.spare.bodies);
+        reuse(&mut bodies, n);
+        bodies.par_extend(
+            order
+                .par_iter()
+                .map(|&(_, _, old)| old_bodies[old as usize]),
+        );
+        let mut loads = std::mem::take(&mut self.spare.loads);
+        reuse(&mut loads, n);
+        loads.par_extend(order.par_iter().map(|&(_, _, old)| old_loads[old as usize]));
+        let mut ids = std::mem::take(&mut self.spare.ids);
+        reuse(&mut ids, n);
+        ids.par_extend(order.par_iter().map(|&(_, id, _)| id));
+        let mut keys = std::mem::take(&mut self.spare.keys);
+        reuse(&mut keys, n);
+        keys.par_extend(order.par_iter().map(|&(k, _, _)| k));
 
         // 4. What the old lists know of each element, read per new element inside the
         // parallel pass below: its joined pairs (both directions) and its wall contacts.
@@ -427,13 +446,18 @@ impl World {
             })
             .collect();
 
-        // 6. Concatenate in block order.
+        // 6. Concatenate in block order, into the old lists' own buffers (nothing reads them
+        // any more).
         let total_pairs: usize = lists.iter().map(|l| l.pairs.len()).sum();
         let total_walls: usize = lists.iter().map(|l| l.walls.len()).sum();
-        let mut row_start = Vec::with_capacity(n + 1);
-        let mut wall_start = Vec::with_capacity(n + 1);
-        let mut pairs = Vec::with_capacity(total_pairs);
-        let mut wall_contacts = Vec::with_capacity(total_walls);
+        let mut row_start = std::mem::take(&mut self.row_start);
+        let mut wall_start = std::mem::take(&mut self.wall_start);
+        let mut pairs = std::mem::take(&mut self.pairs);
+        let mut wall_contacts = std::mem::take(&mut self.wall_contacts);
+        reuse(&mut row_start, n + 1);
+        reuse(&mut wall_start, n + 1);
+        reuse(&mut pairs, total_pairs);
+        reuse(&mut wall_contacts, total_walls);
         row_start.push(0u32);
         wall_start.push(0u32);
         for l in lists {
@@ -449,27 +473,41 @@ impl World {
         }
 
         // Transposed index: pair indices by partner, in increasing pair order.
-        let mut rev_start = vec![0u32; n + 1];
+        let mut rev_start = std::mem::take(&mut self.rev_start);
+        reuse(&mut rev_start, n + 1);
+        rev_start.resize(n + 1, 0);
         for pr in &pairs {
             rev_start[pr.j as usize + 1] += 1;
         }
         for k in 0..n {
             rev_start[k + 1] += rev_start[k];
         }
-        let mut rev_pair = vec![0u32; pairs.len()];
-        let mut fill = rev_start.clone();
+        let mut rev_pair = std::mem::take(&mut self.rev_pair);
+        reuse(&mut rev_pair, pairs.len());
+        rev_pair.resize(pairs.len(), 0);
+        let mut fill = std::mem::take(&mut self.spare.fill);
+        reuse(&mut fill, n + 1);
+        fill.extend_from_slice(&rev_start);
         for (q, pr) in pairs.iter().enumerate() {
             let slot = &mut fill[pr.j as usize];
             rev_pair[*slot as usize] = q as u32;
             *slot += 1;
         }
 
-        self.pos_at_rebuild = bodies.iter().map(|b| b.pos).collect();
-        self.bodies = bodies;
-        self.loads = loads;
-        self.ids = ids;
+        reuse(&mut self.pos_at_rebuild, n);
+        self.pos_at_rebuild.extend(bodies.iter().map(|b| b.pos));
+        self.spare.bodies = std::mem::replace(&mut self.bodies, bodies);
+        self.spare.loads = std::mem::replace(&mut self.loads, loads);
+        self.spare.ids = std::mem::replace(&mut self.ids, ids);
+        self.spare.kept = kept;
+        self.spare.order = order;
+        self.spare.keys = keys;
+        self.spare.old_to_new = old_to_new;
+        self.spare.fill = fill;
         self.row_start = row_start;
-        self.pair_loads = vec![Load::default(); pairs.len()];
+        reuse(&mut self.pair_loads, pairs.len());
+        self.pair_loads
+            .par_extend(rayon::iter::repeat_n(Load::default(), pairs.len()));
         self.pairs = pairs;
         self.rev_start = rev_start;
         self.rev_pair = rev_pair;
@@ -478,5 +516,61 @@ impl World {
         self.wall_offset_at_rebuild = self.walls.iter().map(|w| w.offset).collect();
         self.needs_rebuild = false;
         self.rebuilds += 1;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::math::Vector;
+    use crate::model::{auto_dt, Aabb, MaterialParams, StabilityLimits, World, WorldParams};
+
+    /// A rebuild writes into the buffers of the rebuild before: the element arrays alternate
+    /// between two buffers, and the lists stay in theirs while they do not outgrow them. (A
+    /// rebuild that allocated its arrays afresh would give new addresses: the old arrays are
+    /// still alive when the new ones are made.)
+    #[test]
+    fn a_rebuild_reuses_the_buffers_of_the_one_before() {
+        let material = MaterialParams::paper();
+        let params = WorldParams {
+            dt: auto_dt(&material, 0.1),
+            material,
+            gravity: Vector::zeros(),
+            skin: 0.3 * 0.0025,
+            limits: StabilityLimits::default(),
+            domain: Aabb {
+                min: Vector::repeat(-1.0),
+                max: Vector::repeat(1.0),
+            },
+            periodic: false,
+        };
+        let mut w = World::new(params, vec![]).unwrap();
+        let pts: Vec<Vector> = (0..600)
+            .map(|k| {
+                let (x, y, z) = (k % 10, (k / 10) % 10, k / 100);
+                Vector::new(x as f64, y as f64, z as f64) * 0.0052
+            })
+            .collect();
+        w.add_elements(&pts);
+        w.rebuild_now();
+        let pairs = w.pair_count();
+        assert!(pairs > 1000, "{pairs}");
+        let addresses = |w: &World| {
+            (
+                w.bodies.as_ptr() as usize,
+                w.pairs.as_ptr() as usize,
+                w.pair_loads.as_ptr() as usize,
+                w.rev_pair.as_ptr() as usize,
+            )
+        };
+        let a1 = addresses(&w);
+        w.rebuild_now();
+        let a2 = addresses(&w);
+        w.rebuild_now();
+        let a3 = addresses(&w);
+        assert_eq!(w.pair_count(), pairs);
+        assert_ne!(a1.0, a2.0, "the permuted bodies go to the spare buffer");
+        assert_eq!(a1.0, a3.0, "... and back");
+        assert_eq!((a1.1, a1.2, a1.3), (a2.1, a2.2, a2.3), "the lists stay in place");
+        assert_eq!((a1.1, a1.2, a1.3), (a3.1, a3.2, a3.3));
     }
 }

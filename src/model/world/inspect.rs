@@ -19,6 +19,7 @@ impl World {
             + self.pos_at_rebuild.capacity() * size_of::<Vector>()
             + self.block_stats.capacity() * size_of::<BlockStats>()
             + self.pair_block_overlap.capacity() * size_of::<Real>()
+            + self.spare.bytes()
     }
 
     /// Candidate pairs (i, j) of the Verlet list, by current index: every pair whose centres are

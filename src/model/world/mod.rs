@@ -102,6 +102,9 @@ pub struct World {
     pub kinetic_energy: Real,
     /// Force exerted by the elements on each wall in the last step \[N\].
     pub wall_loads: Vec<Vector>,
+    /// The rebuild's spare buffers (not state).
+    #[serde(skip)]
+    pub(crate) spare: Spare,
 }
 
 impl World {
@@ -197,6 +200,7 @@ impl World {
             last_max_overlap: 0.0,
             kinetic_energy: 0.0,
             wall_loads: vec![Vector::zeros(); nw],
+            spare: Spare::default(),
         };
         world.refresh_wall_params();
         Ok(world)

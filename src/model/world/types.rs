@@ -256,3 +256,49 @@ impl<T> SharedMut<T> {
         std::slice::from_raw_parts_mut(self.0.add(start), end - start)
     }
 }
+
+/// The buffers a neighbour-list rebuild permutes the element arrays into, and its own
+/// scratch, kept from one rebuild to the next. A rebuild of 50,000 elements writes ≈ 20 MB of
+/// new arrays; allocated afresh each time, glibc hands that memory back to the kernel and
+/// takes it again, and the passes after every rebuild pay it as page faults (measured:
+/// 13 % of the step at 50,784 elements). With these, and the lists rebuilt in their own
+/// buffers, a rebuild allocates nothing once the sizes have settled.
+///
+/// Not state: a clone gets empty buffers, and they are never serialised.
+#[derive(Debug, Default)]
+pub(crate) struct Spare {
+    pub bodies: Vec<Body>,
+    pub loads: Vec<Load>,
+    pub ids: Vec<u32>,
+    /// Indices of the elements still in the domain.
+    pub kept: Vec<u32>,
+    /// (cell key, id, old index) of each kept element, sorted.
+    pub order: Vec<(u64, u32, u32)>,
+    /// Each new element's cell key.
+    pub keys: Vec<u64>,
+    pub old_to_new: Vec<u32>,
+    /// The transpose's fill cursors.
+    pub fill: Vec<u32>,
+}
+
+impl Clone for Spare {
+    fn clone(&self) -> Self {
+        Spare::default()
+    }
+}
+
+impl Spare {
+    /// Bytes held (capacity).
+    pub fn bytes(&self) -> usize {
+        use std::mem::size_of;
+        self.bodies.capacity() * size_of::<Body>()
+            + self.loads.capacity() * size_of::<Load>()
+            + (self.ids.capacity()
+                + self.kept.capacity()
+                + self.old_to_new.capacity()
+                + self.fill.capacity())
+                * size_of::<u32>()
+            + self.order.capacity() * size_of::<(u64, u32, u32)>()
+            + self.keys.capacity() * size_of::<u64>()
+    }
+}
