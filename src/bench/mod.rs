@@ -264,3 +264,83 @@ pub fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
     v[v.len() / 2]
 }
+
+/// A thread-count speed-up measured from paired repetitions: in each repetition the runs at
+/// every thread count were made back to back, so the machine's drift (±15 % over minutes on a
+/// shared machine) falls on both sides of each ratio alike.
+#[derive(Serialize, Debug, Clone)]
+pub struct Scaling {
+    /// The problem's name.
+    pub case: String,
+    /// The contact law.
+    pub law: Law,
+    /// The instruction set of the hot passes.
+    pub isa: crate::model::isa::Isa,
+    /// The thread count the ratios are taken from.
+    pub from_threads: usize,
+    /// ... and the one they are taken to.
+    pub to_threads: usize,
+    /// Particle-steps per second at `to_threads` over those at `from_threads`, repetition by
+    /// repetition.
+    pub ratios: Vec<f64>,
+    /// Their median.
+    pub median: f64,
+}
+
+impl Scaling {
+    /// The speed-up from `from` to `to`, two series of runs of one configuration in
+    /// repetition order (`from[k]` and `to[k]` made back to back). None without a pair.
+    pub fn paired(from: &[Throughput], to: &[Throughput]) -> Option<Scaling> {
+        let (a, b) = (from.first()?, to.first()?);
+        let ratios: Vec<f64> = from
+            .iter()
+            .zip(to)
+            .map(|(x, y)| y.particle_steps_per_s / x.particle_steps_per_s)
+            .collect();
+        Some(Scaling {
+            case: a.name.clone(),
+            law: a.law,
+            isa: a.isa,
+            from_threads: a.threads,
+            to_threads: b.threads,
+            median: median(ratios.clone()),
+            ratios,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The paired speed-up is taken repetition by repetition, from the first series to the
+    /// second, on a small lattice run for a few steps.
+    #[test]
+    fn the_speed_up_pairs_each_repetition_with_its_own() {
+        let p = Problem {
+            name: "tiny",
+            counts: [6, 6, 4],
+            steps: 3,
+        };
+        let one: Vec<Throughput> = (0..3).map(|_| run(&p, 3, 1, Law::Paper).unwrap()).collect();
+        let two: Vec<Throughput> = (0..3).map(|_| run(&p, 3, 2, Law::Paper).unwrap()).collect();
+        let s = Scaling::paired(&one, &two).unwrap();
+        assert_eq!(
+            (s.case.as_str(), s.from_threads, s.to_threads),
+            ("tiny", 1, 2)
+        );
+        assert_eq!(s.ratios.len(), 3);
+        for (k, r) in s.ratios.iter().enumerate() {
+            assert_eq!(
+                *r,
+                two[k].particle_steps_per_s / one[k].particle_steps_per_s
+            );
+        }
+        let mut sorted = s.ratios.clone();
+        sorted.sort_by(f64::total_cmp);
+        assert_eq!(s.median, sorted[1]);
+        assert!(Scaling::paired(&one, &[]).is_none());
+        // The digest does not depend on the thread count.
+        assert_eq!(one[0].state_digest, two[0].state_digest);
+    }
+}

@@ -203,23 +203,33 @@ pub fn bench(a: BenchArgs) -> anyhow::Result<ExitCode> {
     let isas = isas(&a.isa)?;
     let in_use = isa::current();
     let mut cases = Vec::new();
+    let mut scaling = Vec::new();
     for p in &problems {
         for &law in &laws {
-            for &t in &a.threads {
-                // Instruction sets interleaved within each repetition, so that the machine's
-                // drift falls on all alike.
-                let mut runs: Vec<Vec<Throughput>> = vec![Vec::new(); isas.len()];
-                for _ in 0..a.repeat {
+            // Thread counts and instruction sets interleaved within each repetition, so that
+            // the machine's drift falls on all alike and every repetition gives a paired
+            // speed-up.
+            let mut runs: Vec<Vec<Vec<Throughput>>> =
+                vec![vec![Vec::new(); isas.len()]; a.threads.len()];
+            for _ in 0..a.repeat {
+                for (ti, &t) in a.threads.iter().enumerate() {
                     for (k, &set) in isas.iter().enumerate() {
                         isa::force(set);
                         let r = bench::run(p, (p.steps / a.divide).max(2), t, law)?;
                         if !a.json {
                             progress(&r);
                         }
-                        runs[k].push(r);
+                        runs[ti][k].push(r);
                     }
                 }
-                for mut runs in runs {
+            }
+            for k in 0..isas.len() {
+                for ti in 1..a.threads.len() {
+                    scaling.extend(bench::Scaling::paired(&runs[0][k], &runs[ti][k]));
+                }
+            }
+            for by_isa in runs {
+                for mut runs in by_isa {
                     runs.sort_by(|x, y| x.particle_steps_per_s.total_cmp(&y.particle_steps_per_s));
                     cases.push(runs.swap_remove(a.repeat / 2));
                 }
@@ -231,10 +241,13 @@ pub fn bench(a: BenchArgs) -> anyhow::Result<ExitCode> {
     if a.json {
         println!(
             "{}",
-            serde_json::to_string_pretty(&serde_json::json!({ "cases": cases }))?
+            serde_json::to_string_pretty(
+                &serde_json::json!({ "cases": cases, "scaling": scaling })
+            )?
         );
     } else {
         print_table(&cases);
+        print_scaling(&scaling);
     }
     Ok(ExitCode::SUCCESS)
 }
@@ -281,6 +294,29 @@ fn print_table(cases: &[Throughput]) {
             c.kinetic_translational_j,
             c.max_x_m,
             c.state_digest
+        );
+    }
+}
+
+fn print_scaling(scaling: &[bench::Scaling]) {
+    for s in scaling {
+        let (lo, hi) = s
+            .ratios
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &r| {
+                (l.min(r), h.max(r))
+            });
+        println!(
+            "{} {} {}: {} -> {} threads {:.2}x (median of {} paired repetition(s), {:.2}-{:.2})",
+            s.case,
+            s.law.name(),
+            s.isa.name(),
+            s.from_threads,
+            s.to_threads,
+            s.median,
+            s.ratios.len(),
+            lo,
+            hi
         );
     }
 }

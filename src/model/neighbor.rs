@@ -570,7 +570,11 @@ mod tests {
         assert_eq!(w.pair_count(), pairs);
         assert_ne!(a1.0, a2.0, "the permuted bodies go to the spare buffer");
         assert_eq!(a1.0, a3.0, "... and back");
-        assert_eq!((a1.1, a1.2, a1.3), (a2.1, a2.2, a2.3), "the lists stay in place");
+        assert_eq!(
+            (a1.1, a1.2, a1.3),
+            (a2.1, a2.2, a2.3),
+            "the lists stay in place"
+        );
         assert_eq!((a1.1, a1.2, a1.3), (a3.1, a3.2, a3.3));
     }
 }
