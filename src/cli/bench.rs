@@ -223,9 +223,9 @@ pub fn bench(a: BenchArgs) -> anyhow::Result<ExitCode> {
                     }
                 }
             }
-            for k in 0..isas.len() {
-                for ti in 1..a.threads.len() {
-                    scaling.extend(bench::Scaling::paired(&runs[0][k], &runs[ti][k]));
+            for other in &runs[1..] {
+                for (from, to) in runs[0].iter().zip(other) {
+                    scaling.extend(bench::Scaling::paired(from, to));
                 }
             }
             for by_isa in runs {
