@@ -260,9 +260,10 @@ impl<T> SharedMut<T> {
 /// The buffers a neighbour-list rebuild permutes the element arrays into, and its own
 /// scratch, kept from one rebuild to the next. A rebuild of 50,000 elements writes ≈ 20 MB of
 /// new arrays; allocated afresh each time, glibc hands that memory back to the kernel and
-/// takes it again, and the passes after every rebuild pay it as page faults (measured:
-/// 13 % of the step at 50,784 elements). With these, and the lists rebuilt in their own
-/// buffers, a rebuild allocates nothing once the sizes have settled.
+/// takes it again, and the passes after every rebuild pay it as page faults (at 50,784
+/// elements, one thread: 1.08× faster with the buffers kept, docs/performance.md). With
+/// these, and the lists rebuilt in their own buffers, a rebuild allocates nothing once the
+/// sizes have settled.
 ///
 /// Not state: a clone gets empty buffers, and they are never serialised.
 #[derive(Debug, Default)]
