@@ -521,8 +521,7 @@ impl World {
 
 #[cfg(test)]
 mod tests {
-    use crate::math::Vector;
-    use crate::model::{auto_dt, Aabb, MaterialParams, StabilityLimits, World, WorldParams};
+    use crate::model::World;
 
     /// A rebuild writes into the buffers of the rebuild before: the element arrays alternate
     /// between two buffers, and the lists stay in theirs while they do not outgrow them. (A
@@ -530,27 +529,15 @@ mod tests {
     /// still alive when the new ones are made.)
     #[test]
     fn a_rebuild_reuses_the_buffers_of_the_one_before() {
-        let material = MaterialParams::paper();
-        let params = WorldParams {
-            dt: auto_dt(&material, 0.1),
-            material,
-            gravity: Vector::zeros(),
-            skin: 0.3 * 0.0025,
-            limits: StabilityLimits::default(),
-            domain: Aabb {
-                min: Vector::repeat(-1.0),
-                max: Vector::repeat(1.0),
-            },
-            periodic: false,
+        // The bench's block, 10 x 10 x 6 elements on its plate.
+        let problem = crate::bench::Problem {
+            name: "small",
+            counts: [10, 10, 6],
+            steps: 0,
         };
-        let mut w = World::new(params, vec![]).unwrap();
-        let pts: Vec<Vector> = (0..600)
-            .map(|k| {
-                let (x, y, z) = (k % 10, (k / 10) % 10, k / 100);
-                Vector::new(x as f64, y as f64, z as f64) * 0.0052
-            })
-            .collect();
-        w.add_elements(&pts);
+        let mut w = crate::apparatus::build(problem.scenario().unwrap().config())
+            .unwrap()
+            .world;
         w.rebuild_now();
         let pairs = w.pair_count();
         assert!(pairs > 1000, "{pairs}");
