@@ -315,6 +315,8 @@ fn control_fuzz_never_kills_the_engine_nor_changes_the_run() {
 #[test]
 fn killed_clients_and_engines_do_not_stall_and_a_restarted_engine_is_seen() {
     let inst = instance("faults");
+    // A second's rest keeps the first engine stepping (in real time) while the clients are
+    // killed: the small pipe alone arrests at ≈ 1.2 s.
     let mut e = serve(
         &inst,
         &[
@@ -325,6 +327,8 @@ fn killed_clients_and_engines_do_not_stall_and_a_restarted_engine_is_seen() {
             "3.0",
             "--frame-interval",
             "0.05",
+            "--set",
+            "procedure.rest_time=1.0",
         ],
     );
     let _c0 = connect(&inst);
@@ -463,7 +467,18 @@ fn a_killed_writer_leaves_a_readable_file_that_recover_repairs() {
     let inst = instance("crash");
     let f = tmp("crash.mcap");
     let fs = f.to_str().unwrap();
-    let mut e = serve(&inst, &["--pace", "realtime", "--record", fs]);
+    // A second's rest keeps the run going past 1.6 s (it ends by arrest at ≈ 2.2 s).
+    let mut e = serve(
+        &inst,
+        &[
+            "--pace",
+            "realtime",
+            "--record",
+            fs,
+            "--set",
+            "procedure.rest_time=1.0",
+        ],
+    );
     let c = connect(&inst);
     wait_metrics(&c, |m| m.time > 1.6);
     e.0.kill().unwrap();

@@ -83,6 +83,53 @@ fn lifted_cylinder_releases_a_spreading_column() {
     assert_eq!(o.lost_bonds, 0);
 }
 
+/// A mould that carries a little mortar away on its wall frees the test once its rim is 2 r
+/// above the rest. Here (a small cone at a stiff f_s, its mould at twice the mortar's strength,
+/// lifted at 0.06 m/s) elements hang on the mould as it rises; before the rule, the mould could
+/// not be taken away while it held them, the flow phase never began, and the run went to its
+/// time limit with its spread long at rest (the gap study's slow-lift runs: 26 of 470 ended so).
+/// The rim clears the slumped mortar after ≈ 0.6 s (the 36 mm cone's full height + 2 r would
+/// take 0.68 s); the old rule freed this test at 2.92 s, the end of its 3 s.
+#[test]
+fn a_mould_that_carries_mortar_away_frees_the_test() {
+    let mut s = small_cone("quarter");
+    for kv in [
+        "f_s=400",
+        "procedure.lift_speed=0.06",
+        "effects.mould_adhesion=1",
+        "effects.plastic_viscosity=0",
+    ] {
+        s.apply_set(kv).unwrap();
+    }
+    let mut sim = Simulation::new(&s).unwrap();
+    while !sim.phase().is_final() {
+        sim.advance_to(sim.time() + 0.05).unwrap();
+    }
+    let o = sim.outcome();
+    let h = o.history.as_ref().unwrap();
+    let free = h.free_at_s.unwrap();
+    assert!(
+        (0.3..1.0).contains(&free),
+        "free at {free} s after release (clear of the slumped mortar at ≈ 0.6 s)"
+    );
+    assert_eq!(o.end_reason, scmflow::sim::EndReason::Arrested, "{o:?}");
+    // The mould still rises with what it carries, above the mortar on the plate.
+    let w = sim.world();
+    let mould = w.walls().iter().position(|w| w.name == "mould").unwrap();
+    assert!(
+        w.walls()[mould].active,
+        "the mould was taken away: it carried nothing"
+    );
+    let rim = w.walls()[mould].offset.z;
+    let riding = w.bodies().iter().filter(|b| b.pos.z > rim - 0.01).count();
+    assert!(riding > 0, "nothing rides with the mould");
+    assert!(
+        riding < w.len() / 4,
+        "{riding} of {} elements ride",
+        w.len()
+    );
+}
+
 /// A small flow cone (0.6 × the JIS cone: Ø60/Ø42 × 36 mm).
 fn small_cone(symmetry: &str) -> Scenario {
     let mut s = Scenario::builtin("mortar-cone").unwrap();

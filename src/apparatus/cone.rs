@@ -1,6 +1,6 @@
 //! The JIS mortar flow cone and the pipe cones: a frustum mould on a plate, filled, levelled
-//! at the rim and lifted at release; the mould is taken away once its rim is above every
-//! element.
+//! at the rim and lifted at release; the test is free once the rim is above the mortar on the
+//! plate, and the mould is taken away once its rim is above every element.
 
 use super::{half_space, wall, Ctx, Kind};
 use crate::math::{Real, Vector};
@@ -96,4 +96,22 @@ pub fn take_away_when_clear(world: &mut World, mould: usize) -> bool {
         }
     }
     false
+}
+
+/// The test is free before the mould is taken away once its rim is 2 r above the mortar on
+/// the plate: the elements of `body`, the largest connected cluster (the one the spread is
+/// measured over). What else lies higher is mortar stuck to the mould's wall or hanging from
+/// it, which rides away with the mould as it does in the lab; the mould keeps rising and is
+/// taken away once it clears that too. Without this, a few elements held on the wall by the
+/// cohesive slider keep a test whose spread is at rest from ever flowing, up to its time limit.
+pub fn clear_of_mortar(world: &World, mould: usize, body: &[bool]) -> bool {
+    let bottom = world.walls()[mould].offset.z;
+    let top = world
+        .bodies()
+        .iter()
+        .zip(body)
+        .filter(|(_, &b)| b)
+        .map(|(b, _)| b.pos.z)
+        .fold(Real::NEG_INFINITY, Real::max);
+    top.is_finite() && bottom > top + 2.0 * world.radius()
 }

@@ -422,7 +422,8 @@ impl Simulation {
     }
 
     /// Prescribed wall motion for this step: the gate slides towards its target opening;
-    /// the lifted mould is taken away once it clears the mortar.
+    /// the test is free once the lifted mould clears the mortar on the plate, and the mould is
+    /// taken away once it clears every element.
     fn drive_walls(&mut self) {
         if let Kind::Funnel {
             gates,
@@ -444,8 +445,12 @@ impl Simulation {
                 opening,
             );
         }
-        if let (Kind::Cone { mould, .. }, Phase::Releasing) = (&self.kind, self.phase) {
-            if crate::apparatus::cone::take_away_when_clear(&mut self.world, *mould) {
+        if let Kind::Cone { mould, .. } = &self.kind {
+            // A mould that carries mortar away keeps rising into the flow phase until it is
+            // clear of every element too (or what it carries leaves the domain at the top).
+            let rising = self.phase == Phase::Releasing
+                || (self.phase == Phase::Flowing && self.world.walls()[*mould].active);
+            if rising && crate::apparatus::cone::take_away_when_clear(&mut self.world, *mould) {
                 self.phase = Phase::Flowing;
             }
         }
@@ -459,12 +464,18 @@ impl Simulation {
 
     /// Metrics now.
     pub fn measure(&self) -> Sample {
+        self.measure_with_body().0
+    }
+
+    /// Metrics now, and on a plate the main body they were measured over.
+    fn measure_with_body(&self) -> (Sample, Vec<bool>) {
         let m = &self.cfg.metrics;
         let on_plate = !matches!(self.kind, Kind::Funnel { .. });
         let mut body_fraction = 1.0;
+        let mut body = Vec::new();
         let (front_radius, radii, d1, d2, g) = if on_plate {
             let pos: Vec<Vector> = self.world.bodies().iter().map(|b| b.pos).collect();
-            let body = main_body(&pos, 3.0 * self.world.radius());
+            body = main_body(&pos, 3.0 * self.world.radius());
             let in_body = body.iter().filter(|k| **k).count();
             body_fraction = if pos.is_empty() {
                 0.0
@@ -497,7 +508,7 @@ impl Simulation {
             }
             _ => 0.0,
         };
-        Sample {
+        let sample = Sample {
             t: self.world.time,
             phase: self.phase,
             elements: self.world.len(),
@@ -529,11 +540,20 @@ impl Simulation {
                 self.world.params().material.h,
             ],
             funnel_time: self.discharge.funnel_time,
-        }
+        };
+        (sample, body)
     }
 
     fn sample(&mut self) {
-        let s = self.measure();
+        let (s, body) = self.measure_with_body();
+        if let (Kind::Cone { mould, .. }, Phase::Releasing) = (&self.kind, self.phase) {
+            // A body that has broken up is no mortar to clear: wait for the mould to clear all.
+            if s.main_body_fraction >= 0.5
+                && crate::apparatus::cone::clear_of_mortar(&self.world, *mould, &body)
+            {
+                self.phase = Phase::Flowing;
+            }
+        }
         if !self.strength_hooks.is_empty() {
             // Breakdown of the built-up structure with the distance the front travelled.
             let dr = s.front_radius - self.thix_front;

@@ -9,8 +9,10 @@ use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 
 /// Revision of the engine's results: bumped whenever a change alters what a run computes
-/// (a cached result of another revision is run again).
-pub const RESULTS_REVISION: u32 = 2;
+/// (a cached result of another revision is run again). 3: the test is free once the mould's
+/// rim clears the mortar on the plate (what the mould carries rides away with it), and the
+/// front's arrest is judged on its mean speed over the hold.
+pub const RESULTS_REVISION: u32 = 3;
 
 /// A cached result: the outcome, or the error of a run that failed (an honest result too).
 #[derive(Clone, Debug, Serialize, Deserialize)]
