@@ -245,9 +245,10 @@ pub struct MetricsConfig {
     pub stray_elements: usize,
     /// Reference diameter d0 of Γm \[m\] (bottom of the flow cone, 0.100).
     pub d0: Real,
-    /// The front counts as arrested below this speed \[m/s\].
+    /// The front counts as arrested when its mean speed over `arrest_time` is below this: its
+    /// radius stayed within `arrest_speed · arrest_time` \[m/s\] (`crate::metrics::Arrest`).
     pub arrest_speed: Real,
-    /// … held for this long \[s\].
+    /// … over this window \[s\].
     pub arrest_time: Real,
     /// The funnel counts as empty when this fraction of the fill is left above the gate \[-\].
     pub empty_fraction: Real,

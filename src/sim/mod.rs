@@ -582,7 +582,7 @@ impl Simulation {
                 }
             }
             _ => {
-                if self.phase == Phase::Flowing && self.arrest.sample(t, s.front_speed) {
+                if self.phase == Phase::Flowing && self.arrest.sample(t, s.front_radius) {
                     self.finish(Phase::Arrested, EndReason::Arrested);
                 }
             }
