@@ -5,9 +5,9 @@
 //! The front radius is measured over the main body, which gains or loses an edge element now
 //! and then: the radius jitters by about a millimetre between 10 ms samples with the mortar at
 //! rest. A hold on every sample's speed (|Δr/Δt| < `speed` at each sample for `time`) restarts
-//! at each jitter and held the gap study's runs 12 % longer than the flow lasted; the range of
-//! the radius over the window is the same threshold on the mean speed, blind to jitter that
-//! comes back.
+//! at each jitter: by an estimate from the runs' mean-diameter series it cost the gap study 12 %
+//! of its core-seconds. The range of the radius over the window is the same threshold on the
+//! mean speed, blind to jitter that comes back.
 
 use crate::math::Real;
 use std::collections::VecDeque;

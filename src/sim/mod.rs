@@ -26,7 +26,7 @@ pub enum Phase {
     Resting = 1,
     /// Mould being lifted / gate opening.
     Releasing = 2,
-    /// Flowing freely.
+    /// Flowing freely (a mould that carries mortar on its wall may still be rising).
     Flowing = 3,
     /// Front arrested: the test has ended.
     Arrested = 4,
