@@ -89,7 +89,7 @@ pub fn take_away_when_clear(world: &mut World, mould: usize) -> bool {
     let bottom = world.walls()[mould].offset.z;
     if world.steps % 50 == 0 {
         let top = world.bodies().iter().map(|b| b.pos.z).fold(0.0, Real::max);
-        if bottom > top + 2.0 * world.radius() {
+        if rim_above(world, bottom, top) {
             world.set_wall_velocity(mould, Vector::zeros());
             world.set_wall_active(mould, false);
             return true;
@@ -113,5 +113,11 @@ pub fn clear_of_mortar(world: &World, mould: usize, body: &[bool]) -> bool {
         .filter(|(_, &b)| b)
         .map(|(b, _)| b.pos.z)
         .fold(Real::NEG_INFINITY, Real::max);
-    top.is_finite() && bottom > top + 2.0 * world.radius()
+    top.is_finite() && rim_above(world, bottom, top)
+}
+
+/// The mould's rim at `bottom` clears mortar whose highest element centre is at `top`: the
+/// one clearance both the freeing and the taking away use.
+fn rim_above(world: &World, bottom: Real, top: Real) -> bool {
+    bottom > top + 2.0 * world.radius()
 }
