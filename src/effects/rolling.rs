@@ -18,6 +18,7 @@
 //! models in discrete element simulations", Powder Technology 206 (2011) 269–282.
 
 use crate::math::{Real, Vector};
+use crate::model::law::lanes::{self, Lanes, LANES};
 
 /// The rolling-resistance torque on i for a contact with lever `mu_r_r = μ_r R*` \[m\], normal
 /// force magnitude `f_n` \[N\], relative angular velocity `w_rel = ω_i − ω_j` \[rad/s\] and
@@ -42,6 +43,39 @@ pub fn torque(
     -w_r * (m / w)
 }
 
+/// [`torque`] on [`LANES`] contacts, bit for bit per lane (the same operations in the same
+/// order; a lane without rolling gets +0, as the scalar form's early return).
+#[inline(always)]
+#[allow(clippy::needless_range_loop)] // a lane indexes several arrays at once
+pub fn torque_lanes(
+    mu_r_r: Real,
+    f_n: &[Real; LANES],
+    w_rel: &Lanes<LANES>,
+    n: &Lanes<LANES>,
+    inertia: Real,
+    dt: Real,
+) -> Lanes<LANES> {
+    let w_r = lanes::sub(w_rel, &lanes::scale(n, &lanes::dot(w_rel, n)));
+    let w = lanes::norm_squared(&w_r).map(Real::sqrt);
+    let mut s = [0.0; LANES];
+    for l in 0..LANES {
+        let m = (mu_r_r * f_n[l]).min(inertia * w[l] / (24.0 * dt));
+        s[l] = m / w[l];
+    }
+    let t = lanes::scale(&neg(&w_r), &s);
+    lanes::select(&w.map(|w| w <= 0.0), &Lanes::default(), &t)
+}
+
+/// −a per component (nalgebra's `-a`).
+#[inline(always)]
+fn neg(a: &Lanes<LANES>) -> Lanes<LANES> {
+    Lanes {
+        x: a.x.map(|v| -v),
+        y: a.y.map(|v| -v),
+        z: a.z.map(|v| -v),
+    }
+}
+
 /// The effect's contact sub-model: a lever μ_r R* = μ_r r / 2 (two equal spheres), the torque
 /// on i and its opposite on j, from the law's normal force.
 pub const TERM: crate::model::law::terms::PairTerm = crate::model::law::terms::PairTerm {
@@ -57,6 +91,11 @@ pub const TERM: crate::model::law::terms::PairTerm = crate::model::law::terms::P
         );
         out.add_torques(roll, -roll);
     },
+    lanes: Some(|lever, cx, out| {
+        let f_n = lanes::dot(cx.force, cx.n).map(Real::abs);
+        let roll = torque_lanes(lever, &f_n, cx.w_rel, cx.n, cx.inertia, cx.dt);
+        out.add_torques(&roll, &neg(&roll));
+    }),
     coordination: false,
     torques: true,
 };

@@ -24,6 +24,7 @@
 //! Research 35 (2005) 817–822 (the surface-tension correction of the spread).
 
 use crate::math::Real;
+use crate::model::law::lanes::{self, LANES};
 
 /// Neighbours of an element in the bulk (no surface weight at or above this).
 pub const BULK_COORDINATION: Real = 6.0;
@@ -51,6 +52,12 @@ pub const TERM: crate::model::law::terms::PairTerm = crate::model::law::terms::P
         let (c_i, c_j) = cx.coordination;
         out.add_force(cx.n * pull(gamma_d, c_i, c_j));
     },
+    lanes: Some(|gamma_d, cx, out| {
+        let p: [Real; LANES] = std::array::from_fn(|l| {
+            pull(gamma_d, cx.coordination_i[l], cx.coordination_j[l])
+        });
+        out.add_force(&lanes::scale(cx.n, &p));
+    }),
     coordination: true,
     torques: false,
 };

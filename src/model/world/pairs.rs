@@ -3,7 +3,7 @@
 //! write the same memory); before it, surface tension's coordination numbers.
 
 use super::super::law::lanes::{self, evaluate_lanes, Lanes, LANES};
-use super::super::law::terms::{PairContext, PairOut};
+use super::super::law::terms::{LanesOut, PairLanes};
 use super::*;
 
 /// The extra torque on j of a pair with none: −0 in every component, the identity of `+`
@@ -310,33 +310,82 @@ impl PairBlocks<'_> {
             pl.force = out.force.get(l);
             pl.torque = torque.get(l);
             m = m.max(overlap[l]);
-            if !self.terms.is_empty() {
-                let (i, j) = (pend.i[l], pr.j as usize);
-                let force = pl.force;
-                let cx = PairContext {
-                    n: &nrm.get(l),
-                    overlap: overlap[l],
-                    force: &force,
-                    w_rel: &(wi.get(l) - wj.get(l)),
-                    v_centre: &v_centre.get(l),
-                    coordination: if self.coordinated {
-                        (self.coordination[i], self.coordination[j])
-                    } else {
-                        (0, 0)
-                    },
-                    inertia: self.inertia,
-                    dt: self.dt,
-                };
-                let mut t_j = NO_TORQUE;
-                let mut po = PairOut::new(&mut pl.force, &mut pl.torque, &mut t_j);
-                for t in self.terms {
-                    (t.term.apply)(t.c, &cx, &mut po);
-                }
-                if self.torques {
-                    tj[q] = t_j;
-                }
-            }
+        }
+        if !self.terms.is_empty() {
+            let w_rel = lanes::sub(&wi, &wj);
+            let cx = TermInput {
+                n: &nrm,
+                overlap: &overlap,
+                out: &out,
+                torque: &torque,
+                w_rel: &w_rel,
+                v_centre: &v_centre,
+            };
+            self.terms_on_lanes(pend, len, &cx, block, loads, tj);
         }
         m
     }
+
+    /// The effect library's terms on the lanes of one flush (`law::terms`), written back to
+    /// the lanes that hold. Kept out of line: inlined, it makes the block too large for the
+    /// compiler to inline into its AVX2 copy (`isa::dispatch!`), and the whole pass then runs
+    /// on the baseline instruction set.
+    #[inline(never)]
+    #[allow(clippy::needless_range_loop)] // a lane indexes several arrays at once
+    fn terms_on_lanes(
+        &self,
+        pend: &Pending,
+        len: usize,
+        cx: &TermInput,
+        block: &[Pair],
+        loads: &mut [Load],
+        tj: &mut [Vector],
+    ) {
+        let (mut c_i, mut c_j) = ([0u16; LANES], [0u16; LANES]);
+        if self.coordinated {
+            for l in 0..LANES {
+                c_i[l] = self.coordination[pend.i[l]];
+                c_j[l] = self.coordination[block[pend.q[l]].j as usize];
+            }
+        }
+        let lanes_in = PairLanes {
+            n: cx.n,
+            overlap: cx.overlap,
+            force: &cx.out.force,
+            w_rel: cx.w_rel,
+            v_centre: cx.v_centre,
+            coordination_i: &c_i,
+            coordination_j: &c_j,
+            inertia: self.inertia,
+            dt: self.dt,
+        };
+        let mut acc = LanesOut {
+            force: cx.out.force,
+            torque: *cx.torque,
+            torque_j: Lanes {
+                x: [-0.0; LANES],
+                y: [-0.0; LANES],
+                z: [-0.0; LANES],
+            },
+        };
+        acc.apply(self.terms, &lanes_in);
+        for l in (0..len).filter(|&l| !cx.out.parted[l]) {
+            let q = pend.q[l];
+            loads[q].force = acc.force.get(l);
+            loads[q].torque = acc.torque.get(l);
+            if self.torques {
+                tj[q] = acc.torque_j.get(l);
+            }
+        }
+    }
+}
+
+/// The law's results on the lanes of one flush, as the pair terms need them.
+struct TermInput<'a> {
+    n: &'a Lanes<LANES>,
+    overlap: &'a [Real; LANES],
+    out: &'a lanes::LaneOutcome<LANES>,
+    torque: &'a Lanes<LANES>,
+    w_rel: &'a Lanes<LANES>,
+    v_centre: &'a Lanes<LANES>,
 }
