@@ -62,6 +62,12 @@ pub struct GapArgs {
     /// runs of the expensive tests).
     #[arg(long, default_value = "grid")]
     pub which: String,
+    /// Grid method: how many f_s values of the lattice 100 Pa x 1.6^k the candidates are run
+    /// at around the calibrated f_s (odd, 3-9). Three costs 3/5 of the default's runs and
+    /// lets a candidate's fit move f_s by a factor 1.6 either way instead of 2.6
+    /// (docs/gap.md compares their verdicts on the benchmark).
+    #[arg(long = "f-s-levels", value_name = "N", default_value_t = scmflow::gap::which::F_S_LEVELS)]
+    pub f_s_levels: usize,
     /// `gap benchmark`: number of synthetic cases.
     #[arg(long, default_value_t = 20)]
     pub cases: usize,
@@ -94,6 +100,7 @@ pub fn run(a: GapArgs) -> anyhow::Result<ExitCode> {
         candidates: Candidates::from_names(&a.candidates)?,
         fidelity,
         method,
+        f_s_levels: a.f_s_levels,
     };
     let lab = LabData::load(&a.data)?;
     let mut runner = Runner::new(&a.runs, a.jobs, &Log);
@@ -125,7 +132,14 @@ fn benchmark(a: &GapArgs) -> anyhow::Result<ExitCode> {
     let mut runner = Runner::new(&dir, a.jobs, &Log);
     runner.offline = a.offline;
     runner.plan = a.plan.clone();
-    let b = scmflow::gap::benchmark::benchmark(a.cases, a.seed, a.quick, &runner, &cases_dir)?;
+    let b = scmflow::gap::benchmark::benchmark(
+        a.cases,
+        a.seed,
+        a.quick,
+        a.f_s_levels,
+        &runner,
+        &cases_dir,
+    )?;
     let text = serde_json::to_string_pretty(&b)?;
     if let Some(out) = &a.out {
         std::fs::create_dir_all(out)?;

@@ -93,6 +93,8 @@ pub struct Options {
     pub fidelity: Fidelity,
     /// The which stage's method.
     pub method: Method,
+    /// f_s values of the grid method's window (odd, 3–9; `crate::gap::which::f_s_window`).
+    pub f_s_levels: usize,
 }
 
 impl Default for Options {
@@ -104,6 +106,7 @@ impl Default for Options {
             candidates: Candidates::Default,
             fidelity: Fidelity::Full,
             method: Method::Grid,
+            f_s_levels: super::which::F_S_LEVELS,
         }
     }
 }
@@ -155,6 +158,10 @@ pub struct Diagnosis {
 
 /// Diagnose `lab`: every DEM run through `runner` (cached, resumable).
 pub fn diagnose(lab: &LabData, o: &Options, runner: &Runner) -> Result<Diagnosis, GapError> {
+    if o.method == Method::Grid {
+        // Before any run: a bad window would otherwise surface after the calibration.
+        super::which::check_f_s_levels(o.f_s_levels)?;
+    }
     let extra = o.overrides();
     let cal: Vec<&LabTest> = lab.tests.iter().filter(|t| t.calibration).collect();
     let all: Vec<&LabTest> = lab.tests.iter().collect();
@@ -211,7 +218,7 @@ pub fn diagnose(lab: &LabData, o: &Options, runner: &Runner) -> Result<Diagnosis
         None
     } else {
         Some(match o.method {
-            Method::Grid => which(&all, &cands, f_s, o.h, &extra, runner)?,
+            Method::Grid => which(&all, &cands, f_s, o.h, o.f_s_levels, &extra, runner)?,
             Method::Recalibrate => which_recalibrated(&all, &cands, f_s, o.h, &extra, runner)?,
         })
     };

@@ -3,8 +3,8 @@
 //!
 //! For every candidate a grid of DEM runs is made over its parameter (the candidate's `grid`,
 //! one value of which is "off") and f_s (five values of a fixed lattice around the calibrated
-//! f_s, ratio 1.6, [`f_s_window`], so the joint re-calibration can move f_s by a factor of 2.6
-//! or more either way), for every test. The
+//! f_s, ratio 1.6, [`f_s_window`]; five by default, so the joint re-calibration can move f_s by a
+//! factor of 2.6 or more either way), for every test. The
 //! base row is run with two fills (seeds), whose scatter is the model's own noise. Each test's
 //! responses are smoothed by least squares (`Grid::smoothed`); then the base model (f_s alone)
 //! and each candidate (its parameter and f_s together) are fitted by leave-one-test-out and
@@ -137,25 +137,48 @@ pub fn job(
     job
 }
 
+/// How many f_s values the grid method runs by default ([`f_s_window`]).
+pub const F_S_LEVELS: usize = 5;
+
 /// The f_s values of the grid method: the lattice point of 100 Pa × 1.6^k nearest `f_s`
-/// (within a factor 1.26) and two either side, so the joint fit can move f_s by a factor of
-/// 2.6 or more either way. A fixed lattice, not a grid centred on each calibration, so that
-/// diagnoses of labs with the same tests (another batch, a recalibration, the benchmark's
-/// cases) share their runs.
-pub fn f_s_window(f_s: f64) -> Vec<f64> {
+/// (within a factor 1.26) and `(levels − 1) / 2` either side (`levels` odd), so that with
+/// the default five the joint fit can move f_s by a factor of 2.6 or more either way, with
+/// three by 1.6. A fixed lattice, not a grid centred on each calibration, so that diagnoses
+/// of labs with the same tests (another batch, a recalibration, the benchmark's cases) share
+/// their runs, and a window of three is part of the window of five around the same f_s.
+pub fn f_s_window(f_s: f64, levels: usize) -> Vec<f64> {
     let k0 = ((f_s / 100.0).ln() / 1.6f64.ln()).round() as i32;
-    (k0 - 2..=k0 + 2).map(|k| 100.0 * 1.6f64.powi(k)).collect()
+    let half = (levels / 2) as i32;
+    (k0 - half..=k0 + half)
+        .map(|k| 100.0 * 1.6f64.powi(k))
+        .collect()
 }
 
-/// Run the candidate stage around the calibrated `f_s`.
+/// Check a number of f_s levels for the grid method: odd (a window centred on the lattice
+/// point of the calibration), at least 3 (the surfaces are quadratic in ln f_s at most) and
+/// at most 9.
+pub fn check_f_s_levels(levels: usize) -> Result<(), GapError> {
+    if levels % 2 == 1 && (3..=9).contains(&levels) {
+        Ok(())
+    } else {
+        Err(GapError::Data(format!(
+            "f_s_levels = {levels}: the grid method needs an odd number of f_s values from 3 to 9 (default {F_S_LEVELS})"
+        )))
+    }
+}
+
+/// Run the candidate stage around the calibrated `f_s`, on `levels` f_s values
+/// ([`f_s_window`]).
 pub fn which(
     tests: &[&LabTest],
     cands: &[&'static Candidate],
     f_s: f64,
     h: f64,
+    levels: usize,
     extra: &[Override],
     runner: &Runner,
 ) -> Result<Which, GapError> {
+    check_f_s_levels(levels)?;
     let obs = observations(tests)?;
     if tests.len() < 3 {
         return Err(GapError::Data(format!(
@@ -163,7 +186,7 @@ pub fn which(
             tests.len()
         )));
     }
-    let fs = f_s_window(f_s);
+    let fs = f_s_window(f_s, levels);
     let nt = tests.len();
     let nf = fs.len();
     let mut jobs = Vec::new();
@@ -326,5 +349,28 @@ fn verdict_text(base: &Score, reports: &[CandidateReport], v: Option<usize>, nt:
                 best
             )
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The window is the lattice around the calibration: three values are the middle three of
+    /// five (so a coarse diagnosis reuses a full one's runs, bit for bit the same keys), and
+    /// an even or out-of-range count is refused by name.
+    #[test]
+    fn a_window_of_three_is_the_middle_of_five() {
+        let five = f_s_window(176.7, 5);
+        let three = f_s_window(176.7, 3);
+        assert_eq!(five.len(), 5);
+        assert_eq!(three[..], five[1..4]);
+        assert!((five[2] - 160.0).abs() < 1e-9, "{five:?}");
+        assert!(three[0] < 176.7 && 176.7 < three[2]);
+        for bad in [0, 1, 4, 11] {
+            let e = check_f_s_levels(bad).unwrap_err().to_string();
+            assert!(e.contains(&format!("f_s_levels = {bad}")), "{e}");
+        }
+        assert!(check_f_s_levels(3).is_ok() && check_f_s_levels(9).is_ok());
     }
 }
