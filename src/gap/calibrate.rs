@@ -4,7 +4,8 @@
 //! procedure: match the calibration test's spread by f_s), solved against the model's own
 //! noise. A bisection chases that noise (near the solution the mortar cone's spread jumps by a
 //! σ for 0.05 Pa, and at the screening fidelity by 10σ), so instead: (a) a ladder of f_s values
-//! a factor 2 apart (10–640 Pa) finds where the mean residual changes sign; (b) five values
+//! a factor 2 apart (10–640 Pa), walked outward from its middle (80, 160, 320 Pa) only as far
+//! as needed, finds where the mean residual changes sign; (b) five values
 //! across that bracket, each with two fills, give a straight line of the mean residual against
 //! ln f_s by least squares, whose zero is the calibrated f_s. Every trial is recorded.
 
@@ -40,6 +41,47 @@ pub fn mean_z(tests: &[&LabTest], runs: &[Cached]) -> Result<f64, GapError> {
         ));
     }
     Ok(s / n)
+}
+
+/// The ladder walked from its middle: the three values around 160 Pa first (one batch of
+/// runs), then one value at a time outward while the mean residual has not changed sign
+/// across what was run. Returns the trials run, in ladder order, and the range of ladder
+/// indices they cover. Where the residual falls with f_s (it does, but for noise) the first
+/// sign change in them is the one a run of the whole ladder finds, without the ladder's
+/// ends: 10 and 20 Pa spread to the time limit and cost as much as the rest of it.
+fn walk(
+    ladder: &[f64],
+    mut eval: impl FnMut(&[f64]) -> Result<Vec<Trial>, GapError>,
+) -> Result<(Vec<Trial>, usize, usize), GapError> {
+    // The ladder value nearest 160 Pa (the paper's mortars and the benchmark's cases lie
+    // between 70 and 300 Pa), and its neighbours.
+    let mid = (0..ladder.len())
+        .min_by(|&i, &j| {
+            (ladder[i] / 160.0)
+                .ln()
+                .abs()
+                .total_cmp(&(ladder[j] / 160.0).ln().abs())
+        })
+        .expect("a ladder");
+    let (mut a, mut b) = (mid.saturating_sub(1), (mid + 1).min(ladder.len() - 1));
+    let mut run: Vec<Option<Trial>> = vec![None; ladder.len()];
+    for (k, t) in (a..=b).zip(eval(&ladder[a..=b])?) {
+        run[k] = Some(t);
+    }
+    let z = |run: &[Option<Trial>], k: usize| run[k].map_or(f64::NAN, |t| t.2);
+    loop {
+        let next = if z(&run, a) <= 0.0 && a > 0 {
+            a -= 1;
+            a
+        } else if z(&run, b) > 0.0 && b + 1 < ladder.len() {
+            b += 1;
+            b
+        } else {
+            break;
+        };
+        run[next] = eval(&ladder[next..=next])?.pop();
+    }
+    Ok((run[a..=b].iter().flatten().copied().collect(), a, b))
 }
 
 /// Calibrate f_s at damping `h` on `cal` (runs with the `extra` overrides); the trials are
@@ -80,11 +122,12 @@ pub fn calibrate(
         Ok(out)
     };
     let ladder: Vec<f64> = (0..7).map(|k| 10.0 * 2f64.powi(k)).collect();
-    let first = eval(&ladder, &[1])?;
+    let (first, a, b) = walk(&ladder, |fs| eval(fs, &[1]))?;
     let cross = first.windows(2).position(|w| w[0].2 > 0.0 && w[1].2 <= 0.0);
     let Some(k) = cross else {
         return Err(GapError::Calibration(format!(
-            "the mean residual of the calibration tests does not change sign over f_s = 10..640 Pa ({}); the model cannot match them by f_s alone",
+            "the mean residual of the calibration tests does not change sign over f_s = {:.0}..{:.0} Pa ({}); the model cannot match them by f_s alone",
+            ladder[a], ladder[b],
             first.iter().map(|t| format!("{:.0} Pa: {:+.1}", t.0, t.2)).collect::<Vec<_>>().join(", ")
         )));
     };
@@ -126,4 +169,48 @@ pub fn calibrate(
         pts.len()
     ));
     Ok(f)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The walk runs the middle three, goes out only as far as the sign change, and finds the
+    /// bracket a run of the whole ladder finds (a residual that falls with f_s, crossing zero
+    /// at `root`); without a sign change it ends at the ladder's end.
+    #[test]
+    fn the_ladder_walk_goes_only_as_far_as_the_sign_change() {
+        let ladder: Vec<f64> = (0..7).map(|k| 10.0 * 2f64.powi(k)).collect();
+        for (root, runs, bracket) in [
+            (150.0, 3, (80.0, 160.0)),
+            (200.0, 3, (160.0, 320.0)),
+            (30.0, 5, (20.0, 40.0)),
+            (5.0, 6, (f64::NAN, f64::NAN)),
+            (500.0, 4, (320.0, 640.0)),
+            (1e4, 4, (f64::NAN, f64::NAN)),
+        ] {
+            let mut ran = 0;
+            let (trials, a, b) = walk(&ladder, |fs| {
+                ran += fs.len();
+                Ok(fs.iter().map(|&f| (f, 1, (root / f).ln())).collect())
+            })
+            .unwrap();
+            assert_eq!(ran, runs, "root {root}: {trials:?}");
+            assert_eq!(trials.len(), b - a + 1);
+            assert!(
+                trials.windows(2).all(|w| w[0].0 < w[1].0),
+                "in ladder order"
+            );
+            let cross = trials
+                .windows(2)
+                .find(|w| w[0].2 > 0.0 && w[1].2 <= 0.0)
+                .map_or((f64::NAN, f64::NAN), |w| (w[0].0, w[1].0));
+            let whole = ladder
+                .windows(2)
+                .find(|w| (root / w[0]).ln() > 0.0 && (root / w[1]).ln() <= 0.0)
+                .map_or((f64::NAN, f64::NAN), |w| (w[0], w[1]));
+            assert_eq!(format!("{cross:?}"), format!("{bracket:?}"), "root {root}");
+            assert_eq!(format!("{cross:?}"), format!("{whole:?}"), "root {root}");
+        }
+    }
 }
