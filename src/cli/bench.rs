@@ -50,7 +50,8 @@ pub struct BenchArgs {
     /// --no-validation`: f_s calibrated on the cone, Table 2's four pipes with it and with the
     /// paper's values; without the viscous Fig. 11 validation), `gap` (`scmflow gap` on the gap benchmark's
     /// five-test lab file `studies/gap-bench-v4/cases/case-01.toml`, with the paper's model that
-    /// made it: `--set effects.plastic_viscosity=0`). Comma separated.
+    /// made it: `--set effects.plastic_viscosity=0`), `gap-3` (the same with `--f-s-levels 3`).
+    /// Comma separated.
     #[arg(long, value_delimiter = ',', value_name = "STUDIES")]
     pub study: Vec<String>,
     /// Instead of throughput: the cost of a co-simulation rollback (get/set state, serialise,
@@ -486,7 +487,7 @@ fn studies(a: &BenchArgs) -> anyhow::Result<ExitCode> {
                 "--out".into(),
                 out.clone().into(),
             ],
-            "gap" => vec![
+            "gap" | "gap-3" => vec![
                 "gap".into(),
                 concat!(
                     env!("CARGO_MANIFEST_DIR"),
@@ -498,12 +499,14 @@ fn studies(a: &BenchArgs) -> anyhow::Result<ExitCode> {
                 // 10..640 Pa reaches their spreads and the diagnosis stops at calibration.
                 "--set".into(),
                 "effects.plastic_viscosity=0".into(),
+                "--f-s-levels".into(),
+                (if name == "gap-3" { "3" } else { "5" }).into(),
                 "--runs".into(),
                 runs.clone().into(),
                 "--out".into(),
                 out.clone().into(),
             ],
-            other => anyhow::bail!("unknown --study `{other}` (use table2 or gap)"),
+            other => anyhow::bail!("unknown --study `{other}` (use table2, gap or gap-3)"),
         };
         let log = dir.join("study.log");
         let command = format!(
