@@ -9,6 +9,7 @@ use super::progress::Log;
 use clap::Args;
 use scmflow::gap::lab::LabData;
 use scmflow::gap::pipeline::{Candidates, Diagnosis, Fidelity, Method, Options};
+use scmflow::gap::which::GridDesign;
 use scmflow::study::{Override, Runner};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -68,6 +69,11 @@ pub struct GapArgs {
     /// (docs/gap.md compares their verdicts on the benchmark).
     #[arg(long = "f-s-levels", value_name = "N", default_value_t = scmflow::gap::which::F_S_LEVELS)]
     pub f_s_levels: usize,
+    /// Grid method: strengths of each candidate besides "off": 2 (the catalogue's grid) or 1
+    /// (its far end only; the response then linear in the parameter; half the candidates'
+    /// runs).
+    #[arg(long, value_name = "N", default_value_t = scmflow::gap::which::STRENGTHS)]
+    pub strengths: usize,
     /// `gap benchmark`: number of synthetic cases.
     #[arg(long, default_value_t = 20)]
     pub cases: usize,
@@ -100,7 +106,10 @@ pub fn run(a: GapArgs) -> anyhow::Result<ExitCode> {
         candidates: Candidates::from_names(&a.candidates)?,
         fidelity,
         method,
-        f_s_levels: a.f_s_levels,
+        design: GridDesign {
+            f_s_levels: a.f_s_levels,
+            strengths: a.strengths,
+        },
     };
     let lab = LabData::load(&a.data)?;
     let mut runner = Runner::new(&a.runs, a.jobs, &Log);
@@ -136,7 +145,10 @@ fn benchmark(a: &GapArgs) -> anyhow::Result<ExitCode> {
         a.cases,
         a.seed,
         a.quick,
-        a.f_s_levels,
+        GridDesign {
+            f_s_levels: a.f_s_levels,
+            strengths: a.strengths,
+        },
         &runner,
         &cases_dir,
     )?;

@@ -273,17 +273,17 @@ struct Drawn {
 
 /// Run the benchmark: `cases` synthetic cases drawn from `seed` (`quick`: the small
 /// version), every DEM run through `runner`, each case's lab file written into `cases_dir`
-/// and diagnosed by [`super::diagnose`] with the default options, except the which stage's
-/// `f_s_levels` ([`super::which::f_s_window`]).
+/// and diagnosed by [`super::diagnose`] with the default options, except the grid method's
+/// `design` ([`super::which::GridDesign`]).
 pub fn benchmark(
     cases: usize,
     seed: u64,
     quick: bool,
-    f_s_levels: usize,
+    design: super::which::GridDesign,
     runner: &Runner,
     cases_dir: &Path,
 ) -> Result<Benchmark, GapError> {
-    super::which::check_f_s_levels(f_s_levels)?;
+    design.check()?;
     std::fs::create_dir_all(cases_dir).map_err(GapError::io(cases_dir))?;
     let mut plan = if quick { Plan::quick() } else { Plan::full() };
     let nt = plan.tests.len();
@@ -379,7 +379,7 @@ pub fn benchmark(
         .collect::<Result<_, _>>()?;
     let options = Options {
         candidates: plan.option.clone(),
-        f_s_levels,
+        design,
         ..Options::default()
     };
     let mut confusion = vec![vec![0usize; labels.len()]; labels.len()];

@@ -4,7 +4,7 @@
 use super::calibrate::{calibrate, Trial};
 use super::lab::{LabData, LabTest};
 use super::residuals::{by_phase, correlations, residuals, Correlation, PhaseSummary, Residual};
-use super::which::{default_candidates, job, which, which_recalibrated, Which};
+use super::which::{default_candidates, job, which, which_recalibrated, GridDesign, Which};
 use super::GapError;
 use crate::gap::catalogue::Candidate;
 use crate::study::{Override, Runner};
@@ -93,8 +93,8 @@ pub struct Options {
     pub fidelity: Fidelity,
     /// The which stage's method.
     pub method: Method,
-    /// f_s values of the grid method's window (odd, 3–9; `crate::gap::which::f_s_window`).
-    pub f_s_levels: usize,
+    /// The grid method's runs (f_s values and strengths per candidate).
+    pub design: GridDesign,
 }
 
 impl Default for Options {
@@ -106,7 +106,7 @@ impl Default for Options {
             candidates: Candidates::Default,
             fidelity: Fidelity::Full,
             method: Method::Grid,
-            f_s_levels: super::which::F_S_LEVELS,
+            design: GridDesign::default(),
         }
     }
 }
@@ -160,7 +160,7 @@ pub struct Diagnosis {
 pub fn diagnose(lab: &LabData, o: &Options, runner: &Runner) -> Result<Diagnosis, GapError> {
     if o.method == Method::Grid {
         // Before any run: a bad window would otherwise surface after the calibration.
-        super::which::check_f_s_levels(o.f_s_levels)?;
+        o.design.check()?;
     }
     let extra = o.overrides();
     let cal: Vec<&LabTest> = lab.tests.iter().filter(|t| t.calibration).collect();
@@ -218,7 +218,7 @@ pub fn diagnose(lab: &LabData, o: &Options, runner: &Runner) -> Result<Diagnosis
         None
     } else {
         Some(match o.method {
-            Method::Grid => which(&all, &cands, f_s, o.h, o.f_s_levels, &extra, runner)?,
+            Method::Grid => which(&all, &cands, f_s, o.h, o.design, &extra, runner)?,
             Method::Recalibrate => which_recalibrated(&all, &cands, f_s, o.h, &extra, runner)?,
         })
     };

@@ -154,31 +154,78 @@ pub fn f_s_window(f_s: f64, levels: usize) -> Vec<f64> {
         .collect()
 }
 
-/// Check a number of f_s levels for the grid method: odd (a window centred on the lattice
-/// point of the calibration), at least 3 (the surfaces are quadratic in ln f_s at most) and
-/// at most 9.
-pub fn check_f_s_levels(levels: usize) -> Result<(), GapError> {
-    if levels % 2 == 1 && (3..=9).contains(&levels) {
-        Ok(())
-    } else {
-        Err(GapError::Data(format!(
-            "f_s_levels = {levels}: the grid method needs an odd number of f_s values from 3 to 9 (default {F_S_LEVELS})"
-        )))
+/// How many strengths of each candidate the grid method runs by default (the two of its
+/// grid that are not "off").
+pub const STRENGTHS: usize = 2;
+
+/// The grid method's runs: how many f_s values of the lattice ([`f_s_window`]) and how many
+/// strengths of each candidate (besides "off": both of the catalogue's, or only the far one,
+/// the surface then linear in the parameter).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct GridDesign {
+    /// f_s values: odd, 3–9 (default [`F_S_LEVELS`]).
+    pub f_s_levels: usize,
+    /// Strengths per candidate: 1 or 2 (default [`STRENGTHS`]).
+    pub strengths: usize,
+}
+
+impl Default for GridDesign {
+    fn default() -> Self {
+        GridDesign {
+            f_s_levels: F_S_LEVELS,
+            strengths: STRENGTHS,
+        }
     }
 }
 
-/// Run the candidate stage around the calibrated `f_s`, on `levels` f_s values
-/// ([`f_s_window`]).
+impl GridDesign {
+    /// Check it: the f_s levels odd (a window centred on the lattice point of the
+    /// calibration), at least 3 (the surfaces are quadratic in ln f_s at most) and at most 9;
+    /// one or two strengths.
+    pub fn check(&self) -> Result<(), GapError> {
+        let levels = self.f_s_levels;
+        if levels % 2 == 0 || !(3..=9).contains(&levels) {
+            return Err(GapError::Data(format!(
+                "f_s_levels = {levels}: the grid method needs an odd number of f_s values from 3 to 9 (default {F_S_LEVELS})"
+            )));
+        }
+        if !(1..=2).contains(&self.strengths) {
+            return Err(GapError::Data(format!(
+                "strengths = {}: the grid method runs 1 or 2 strengths of each candidate (default {STRENGTHS})",
+                self.strengths
+            )));
+        }
+        Ok(())
+    }
+
+    /// The parameter values a candidate is run at, ascending, "off" among them: its
+    /// catalogue grid, or with one strength "off" and the grid's far end.
+    pub fn grid(&self, c: &Candidate) -> Vec<f64> {
+        if self.strengths == 2 {
+            return c.grid.to_vec();
+        }
+        let far = if c.off == c.grid[0] {
+            c.grid[2]
+        } else {
+            c.grid[0]
+        };
+        let mut g = vec![c.off, far];
+        g.sort_by(f64::total_cmp);
+        g
+    }
+}
+
+/// Run the candidate stage around the calibrated `f_s`, with the runs of `design`.
 pub fn which(
     tests: &[&LabTest],
     cands: &[&'static Candidate],
     f_s: f64,
     h: f64,
-    levels: usize,
+    design: GridDesign,
     extra: &[Override],
     runner: &Runner,
 ) -> Result<Which, GapError> {
-    check_f_s_levels(levels)?;
+    design.check()?;
     let obs = observations(tests)?;
     if tests.len() < 3 {
         return Err(GapError::Data(format!(
@@ -186,7 +233,7 @@ pub fn which(
             tests.len()
         )));
     }
-    let fs = f_s_window(f_s, levels);
+    let fs = f_s_window(f_s, design.f_s_levels);
     let nt = tests.len();
     let nf = fs.len();
     let mut jobs = Vec::new();
@@ -198,9 +245,10 @@ pub fn which(
         }
     }
     let n_base = jobs.len();
-    for c in cands {
+    let grids: Vec<Vec<f64>> = cands.iter().map(|c| design.grid(c)).collect();
+    for (c, grid) in cands.iter().zip(&grids) {
         for t in tests {
-            for v in c.grid.iter().filter(|v| **v != c.off) {
+            for v in grid.iter().filter(|v| **v != c.off) {
                 for &f in &fs {
                     jobs.push(job(t, f, h, 1, extra, Some((c, *v))));
                 }
@@ -208,9 +256,10 @@ pub fn which(
         }
     }
     runner.progress.note(&format!(
-        "gap: candidate stage, {} DEM runs ({} candidates x 2 strengths x {nf} f_s x {nt} tests, base with 2 fills)",
+        "gap: candidate stage, {} DEM runs ({} candidates x {} strength(s) x {nf} f_s x {nt} tests, base with 2 fills)",
         jobs.len(),
-        cands.len()
+        cands.len(),
+        design.strengths
     ));
     let runs = runner.run(&jobs)?;
     // Grid rows are the observations (a test's end value and its series points); `value(j, r)`
@@ -244,8 +293,8 @@ pub fn which(
     let mut at = n_base;
     let mut reports = Vec::new();
     let mut surfaces = Vec::new();
-    for c in cands {
-        let nv = c.grid.len() - 1;
+    for (c, grid) in cands.iter().zip(&grids) {
+        let nv = grid.len() - 1;
         let mut flat = Vec::new();
         for (r, o) in obs.iter().enumerate() {
             for vi in 0..nv {
@@ -255,12 +304,12 @@ pub fn which(
             }
         }
         at += nt * nv * nf;
-        let (g, scatter) = candidate_grid(&c.grid, c.off, &raw_base, &flat).smoothed(9, 33);
+        let (g, scatter) = candidate_grid(grid, c.off, &raw_base, &flat).smoothed(9, 33);
         reports.push(CandidateReport {
             name: c.name.into(),
             path: c.path.into(),
             unit: c.unit.into(),
-            grid: c.grid.to_vec(),
+            grid: grid.clone(),
             score: score_noisy(
                 c.name,
                 &g,
@@ -360,17 +409,43 @@ mod tests {
     /// five (so a coarse diagnosis reuses a full one's runs, bit for bit the same keys), and
     /// an even or out-of-range count is refused by name.
     #[test]
-    fn a_window_of_three_is_the_middle_of_five() {
+    fn a_window_of_three_is_the_middle_of_five_and_bad_designs_are_refused() {
         let five = f_s_window(176.7, 5);
         let three = f_s_window(176.7, 3);
         assert_eq!(five.len(), 5);
         assert_eq!(three[..], five[1..4]);
         assert!((five[2] - 160.0).abs() < 1e-9, "{five:?}");
         assert!(three[0] < 176.7 && 176.7 < three[2]);
+        let design = |f_s_levels, strengths| GridDesign {
+            f_s_levels,
+            strengths,
+        };
         for bad in [0, 1, 4, 11] {
-            let e = check_f_s_levels(bad).unwrap_err().to_string();
+            let e = design(bad, 2).check().unwrap_err().to_string();
             assert!(e.contains(&format!("f_s_levels = {bad}")), "{e}");
         }
-        assert!(check_f_s_levels(3).is_ok() && check_f_s_levels(9).is_ok());
+        for bad in [0, 3] {
+            let e = design(5, bad).check().unwrap_err().to_string();
+            assert!(e.contains(&format!("strengths = {bad}")), "{e}");
+        }
+        assert!(design(3, 1).check().is_ok() && design(9, 2).check().is_ok());
+        assert_eq!(GridDesign::default(), design(5, 2));
+    }
+
+    /// One strength is "off" and the far end of the catalogue's grid, ascending, whichever
+    /// end "off" is at.
+    #[test]
+    fn one_strength_is_the_far_end_of_the_grid() {
+        let one = GridDesign {
+            strengths: 1,
+            ..GridDesign::default()
+        };
+        let c = |name| crate::gap::catalogue::candidate(name).unwrap();
+        assert_eq!(one.grid(c("rolling_resistance")), vec![0.0, 0.3]);
+        assert_eq!(one.grid(c("lift_speed")), vec![0.2, 1.0]);
+        assert_eq!(
+            GridDesign::default().grid(c("lift_speed")),
+            vec![0.2, 0.5, 1.0]
+        );
     }
 }
