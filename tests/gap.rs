@@ -78,8 +78,8 @@ fn the_candidate_stage_scores_every_candidate_and_reports_before_and_after() {
     assert_eq!(cli, v, "the binary's report differs from the library's");
     let c = &v["candidates"];
     assert_eq!(
-        c["dem_runs"], 60,
-        "3 tests x 5 f_s x (2 base fills + 2 strengths)"
+        c["dem_runs"], 27,
+        "3 tests x 3 f_s x (2 base fills + 1 strength), the default design"
     );
     assert_eq!(c["candidates"].as_array().unwrap().len(), 1);
     let slip = &c["candidates"][0];

@@ -50,7 +50,8 @@ pub struct BenchArgs {
     /// --no-validation`: f_s calibrated on the cone, Table 2's four pipes with it and with the
     /// paper's values; without the viscous Fig. 11 validation), `gap` (`scmflow gap` on the gap benchmark's
     /// five-test lab file `studies/gap-bench-v4/cases/case-01.toml`, with the paper's model that
-    /// made it: `--set effects.plastic_viscosity=0`), `gap-3` (the same with `--f-s-levels 3`).
+    /// made it: `--set effects.plastic_viscosity=0`), `gap-5x2` (the same with the grid design of before
+    /// 2026-12-18, `--f-s-levels 5 --strengths 2`).
     /// Comma separated.
     #[arg(long, value_delimiter = ',', value_name = "STUDIES")]
     pub study: Vec<String>,
@@ -487,26 +488,33 @@ fn studies(a: &BenchArgs) -> anyhow::Result<ExitCode> {
                 "--out".into(),
                 out.clone().into(),
             ],
-            "gap" | "gap-3" => vec![
-                "gap".into(),
-                concat!(
-                    env!("CARGO_MANIFEST_DIR"),
-                    "/studies/gap-bench-v4/cases/case-01.toml"
-                )
-                .into(),
-                // The benchmark's lab files were made by the paper's model, before the
-                // built-ins carried the calibrated plastic viscosity: with it, no f_s in
-                // 10..640 Pa reaches their spreads and the diagnosis stops at calibration.
-                "--set".into(),
-                "effects.plastic_viscosity=0".into(),
-                "--f-s-levels".into(),
-                (if name == "gap-3" { "3" } else { "5" }).into(),
-                "--runs".into(),
-                runs.clone().into(),
-                "--out".into(),
-                out.clone().into(),
-            ],
-            other => anyhow::bail!("unknown --study `{other}` (use table2, gap or gap-3)"),
+            "gap" | "gap-5x2" => {
+                let mut v: Vec<std::ffi::OsString> = vec![
+                    "gap".into(),
+                    concat!(
+                        env!("CARGO_MANIFEST_DIR"),
+                        "/studies/gap-bench-v4/cases/case-01.toml"
+                    )
+                    .into(),
+                    // The benchmark's lab files were made by the paper's model, before the
+                    // built-ins carried the calibrated plastic viscosity: with it, no f_s in
+                    // 10..640 Pa reaches their spreads and the diagnosis stops at calibration.
+                    "--set".into(),
+                    "effects.plastic_viscosity=0".into(),
+                ];
+                if name == "gap-5x2" {
+                    // The grid design that was the default until 2026-12-18.
+                    v.extend(["--f-s-levels", "5", "--strengths", "2"].map(Into::into));
+                }
+                v.extend([
+                    "--runs".into(),
+                    runs.clone().into(),
+                    "--out".into(),
+                    out.clone().into(),
+                ]);
+                v
+            }
+            other => anyhow::bail!("unknown --study `{other}` (use table2, gap or gap-5x2)"),
         };
         let log = dir.join("study.log");
         let command = format!(

@@ -64,13 +64,13 @@ pub struct GapArgs {
     #[arg(long, default_value = "grid")]
     pub which: String,
     /// Grid method: how many f_s values of the lattice 100 Pa x 1.6^k the candidates are run
-    /// at around the calibrated f_s (odd, 3-9). Three costs 3/5 of the default's runs and
-    /// lets a candidate's fit move f_s by a factor 1.6 either way instead of 2.6
-    /// (docs/gap.md compares their verdicts on the benchmark).
+    /// at around the calibrated f_s (odd, 3-9). Three lets a candidate's fit move f_s by a
+    /// factor 1.6 either way, five by 2.6 at 5/3 of the runs (docs/gap.md compares the
+    /// designs' verdicts on the benchmark).
     #[arg(long = "f-s-levels", value_name = "N", default_value_t = scmflow::gap::which::F_S_LEVELS)]
     pub f_s_levels: usize,
-    /// Grid method: strengths of each candidate besides "off": 2 (the catalogue's grid) or 1
-    /// (its far end only; the response then linear in the parameter; half the candidates'
+    /// Grid method: strengths of each candidate besides "off": 1 (the far end of its catalogue
+    /// grid; the response linear in the parameter) or 2 (the whole grid, twice the candidates'
     /// runs).
     #[arg(long, value_name = "N", default_value_t = scmflow::gap::which::STRENGTHS)]
     pub strengths: usize,

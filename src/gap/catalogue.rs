@@ -1,7 +1,8 @@
 //! The diagnosis's catalogue: every effect of the library (`crate::effects`) with the grid of
 //! DEM runs the candidate stage makes over its parameter. The grids live here, in one table,
 //! and not in the effect files, which hold physics only: what strengths are worth testing is
-//! the diagnosis's choice (the grid method fits a smooth surface through the three values; the
+//! the diagnosis's choice (the grid method runs off and the far value by default, and all three
+//! with `--strengths 2`, and fits a smooth surface through them; the
 //! recalibrating method runs the far one and falls back to half and a quarter of it).
 
 use crate::effects::{self, Effect};

@@ -1,10 +1,10 @@
 //! Stages 3 and 4 of `scmflow gap DATA`: which candidate effect explains the gap, and how far
 //! the gap shrinks with it on tests withheld from the fit.
 //!
-//! For every candidate a grid of DEM runs is made over its parameter (the candidate's `grid`,
-//! one value of which is "off") and f_s (five values of a fixed lattice around the calibrated
-//! f_s, ratio 1.6, [`f_s_window`]; five by default, so the joint re-calibration can move f_s by a
-//! factor of 2.6 or more either way), for every test. The
+//! For every candidate a grid of DEM runs is made over its parameter ("off" and, by default,
+//! the far end of the candidate's catalogue grid; [`GridDesign`]) and f_s (by default three
+//! values of a fixed lattice around the calibrated f_s, ratio 1.6, [`f_s_window`], so the
+//! joint re-calibration can move f_s by a factor 1.6 either way), for every test. The
 //! base row is run with two fills (seeds), whose scatter is the model's own noise. Each test's
 //! responses are smoothed by least squares (`Grid::smoothed`); then the base model (f_s alone)
 //! and each candidate (its parameter and f_s together) are fitted by leave-one-test-out and
@@ -137,13 +137,15 @@ pub fn job(
     job
 }
 
-/// How many f_s values the grid method runs by default ([`f_s_window`]).
-pub const F_S_LEVELS: usize = 5;
+/// How many f_s values the grid method runs by default ([`f_s_window`]). Three, since the
+/// benchmark's seeds 5 and 6 (docs/gap.md): with one strength per candidate it named 33 of
+/// their 50 counted cases rightly, five values with two strengths 30, for 190 runs of a
+/// five-test diagnosis instead of 450.
+pub const F_S_LEVELS: usize = 3;
 
 /// The f_s values of the grid method: the lattice point of 100 Pa × 1.6^k nearest `f_s`
 /// (within a factor 1.26) and `(levels − 1) / 2` either side (`levels` odd), so that with
-/// the default five the joint fit can move f_s by a factor of 2.6 or more either way, with
-/// three by 1.6. A fixed lattice, not a grid centred on each calibration, so that diagnoses
+/// the default three the joint fit can move f_s by a factor 1.6 either way, with five by 2.6. A fixed lattice, not a grid centred on each calibration, so that diagnoses
 /// of labs with the same tests (another batch, a recalibration, the benchmark's cases) share
 /// their runs, and a window of three is part of the window of five around the same f_s.
 pub fn f_s_window(f_s: f64, levels: usize) -> Vec<f64> {
@@ -154,9 +156,9 @@ pub fn f_s_window(f_s: f64, levels: usize) -> Vec<f64> {
         .collect()
 }
 
-/// How many strengths of each candidate the grid method runs by default (the two of its
-/// grid that are not "off").
-pub const STRENGTHS: usize = 2;
+/// How many strengths of each candidate the grid method runs by default besides "off": one,
+/// the far end of its catalogue grid (see [`F_S_LEVELS`]); two are the whole grid.
+pub const STRENGTHS: usize = 1;
 
 /// The grid method's runs: how many f_s values of the lattice ([`f_s_window`]) and how many
 /// strengths of each candidate (besides "off": both of the catalogue's, or only the far one,
@@ -429,7 +431,7 @@ mod tests {
             assert!(e.contains(&format!("strengths = {bad}")), "{e}");
         }
         assert!(design(3, 1).check().is_ok() && design(9, 2).check().is_ok());
-        assert_eq!(GridDesign::default(), design(5, 2));
+        assert_eq!(GridDesign::default(), design(3, 1));
     }
 
     /// One strength is "off" and the far end of the catalogue's grid, ascending, whichever
@@ -443,9 +445,11 @@ mod tests {
         let c = |name| crate::gap::catalogue::candidate(name).unwrap();
         assert_eq!(one.grid(c("rolling_resistance")), vec![0.0, 0.3]);
         assert_eq!(one.grid(c("lift_speed")), vec![0.2, 1.0]);
-        assert_eq!(
-            GridDesign::default().grid(c("lift_speed")),
-            vec![0.2, 0.5, 1.0]
-        );
+        let two = GridDesign {
+            strengths: 2,
+            ..GridDesign::default()
+        };
+        assert_eq!(two.grid(c("lift_speed")), vec![0.2, 0.5, 1.0]);
+        assert_eq!(GridDesign::default().grid(c("lift_speed")), vec![0.2, 1.0]);
     }
 }
