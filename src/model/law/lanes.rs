@@ -257,29 +257,41 @@ pub fn evaluate_lanes<const L: usize>(
     }
 }
 
+/// What the bit-for-bit tests of lanes against scalar forms share (here and in
+/// `super::terms`).
+#[cfg(test)]
+pub(crate) mod testing {
+    use crate::math::{Real, Vector};
+
+    /// A small deterministic generator (xorshift), so the tests need no seed file.
+    pub(crate) struct Rng(pub u64);
+    impl Rng {
+        /// Uniform in [−1, 1).
+        pub(crate) fn next(&mut self) -> Real {
+            self.0 ^= self.0 << 13;
+            self.0 ^= self.0 >> 7;
+            self.0 ^= self.0 << 17;
+            (self.0 >> 11) as Real / (1u64 << 53) as Real * 2.0 - 1.0
+        }
+        /// A vector of components uniform in [−scale, scale).
+        pub(crate) fn vector(&mut self, scale: Real) -> Vector {
+            Vector::new(self.next(), self.next(), self.next()) * scale
+        }
+    }
+
+    /// A vector's bits, to compare without tolerance (signed zeros included).
+    pub(crate) fn bits(v: &Vector) -> [u64; 3] {
+        [v.x.to_bits(), v.y.to_bits(), v.z.to_bits()]
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::super::{evaluate, ContactOutcome};
     use super::*;
     use crate::model::params::MaterialParams;
 
-    /// A small deterministic generator (xorshift), so the test needs no seed file.
-    struct Rng(u64);
-    impl Rng {
-        fn next(&mut self) -> Real {
-            self.0 ^= self.0 << 13;
-            self.0 ^= self.0 >> 7;
-            self.0 ^= self.0 << 17;
-            (self.0 >> 11) as Real / (1u64 << 53) as Real * 2.0 - 1.0
-        }
-        fn vector(&mut self, scale: Real) -> Vector {
-            Vector::new(self.next(), self.next(), self.next()) * scale
-        }
-    }
-
-    fn bits(v: &Vector) -> [u64; 3] {
-        [v.x.to_bits(), v.y.to_bits(), v.z.to_bits()]
-    }
+    use super::testing::{bits, Rng};
 
     /// Every variant of the law (all 64 combinations of its six switches), on contacts that
     /// stick, slide, part, have no history, or a history along the normal (whose projection

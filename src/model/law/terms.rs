@@ -244,23 +244,7 @@ mod tests {
         assert!((a[1].c - 0.05 * 2.0 * m.radius).abs() < 1e-18);
     }
 
-    /// A small deterministic generator (xorshift), so the test needs no seed file.
-    struct Rng(u64);
-    impl Rng {
-        fn next(&mut self) -> Real {
-            self.0 ^= self.0 << 13;
-            self.0 ^= self.0 >> 7;
-            self.0 ^= self.0 << 17;
-            (self.0 >> 11) as Real / (1u64 << 53) as Real * 2.0 - 1.0
-        }
-        fn vector(&mut self, scale: Real) -> Vector {
-            Vector::new(self.next(), self.next(), self.next()) * scale
-        }
-    }
-
-    fn bits(v: &Vector) -> [u64; 3] {
-        [v.x.to_bits(), v.y.to_bits(), v.z.to_bits()]
-    }
+    use crate::model::law::lanes::testing::{bits, Rng};
 
     /// Every pair term of the effect library, on its lanes form and on the lane-by-lane
     /// fallback (the form a term without one gets), against its scalar form on random
