@@ -141,6 +141,21 @@ pub struct LanesOut {
 }
 
 impl LanesOut {
+    /// The sums before any term: the law's force and torque on i, and nothing (−0, the
+    /// identity of `+`) for the extra torque on j.
+    #[inline(always)]
+    pub fn new(force: Lanes<LANES>, torque: Lanes<LANES>) -> Self {
+        LanesOut {
+            force,
+            torque,
+            torque_j: Lanes {
+                x: [-0.0; LANES],
+                y: [-0.0; LANES],
+                z: [-0.0; LANES],
+            },
+        }
+    }
+
     /// [`PairOut::add_force`] in every lane.
     #[inline(always)]
     pub fn add_force(&mut self, f: &Lanes<LANES>) {
@@ -300,21 +315,11 @@ mod tests {
                     inertia: 1e-9,
                     dt: 2e-5,
                 };
-                let start = LanesOut {
-                    force,
-                    torque: {
-                        let mut t = Lanes::default();
-                        for l in 0..LANES {
-                            t.set(l, &rng.vector(1e-4));
-                        }
-                        t
-                    },
-                    torque_j: Lanes {
-                        x: [-0.0; LANES],
-                        y: [-0.0; LANES],
-                        z: [-0.0; LANES],
-                    },
-                };
+                let mut torque = Lanes::default();
+                for l in 0..LANES {
+                    torque.set(l, &rng.vector(1e-4));
+                }
+                let start = LanesOut::new(force, torque);
                 let mut by_lanes = start;
                 by_lanes.apply(&[term], &cx);
                 let mut by_fallback = start;

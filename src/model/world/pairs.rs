@@ -359,15 +359,7 @@ impl PairBlocks<'_> {
             inertia: self.inertia,
             dt: self.dt,
         };
-        let mut acc = LanesOut {
-            force: cx.out.force,
-            torque: *cx.torque,
-            torque_j: Lanes {
-                x: [-0.0; LANES],
-                y: [-0.0; LANES],
-                z: [-0.0; LANES],
-            },
-        };
+        let mut acc = LanesOut::new(cx.out.force, *cx.torque);
         acc.apply(self.terms, &lanes_in);
         for l in (0..len).filter(|&l| !cx.out.parted[l]) {
             let q = pend.q[l];
