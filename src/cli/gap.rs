@@ -85,6 +85,16 @@ pub struct GapArgs {
     pub quick: bool,
 }
 
+impl GapArgs {
+    /// The grid method's design from `--f-s-levels` and `--strengths`.
+    fn design(&self) -> GridDesign {
+        GridDesign {
+            f_s_levels: self.f_s_levels,
+            strengths: self.strengths,
+        }
+    }
+}
+
 pub fn run(a: GapArgs) -> anyhow::Result<ExitCode> {
     if a.data.as_os_str() == "benchmark" {
         return benchmark(&a);
@@ -106,10 +116,7 @@ pub fn run(a: GapArgs) -> anyhow::Result<ExitCode> {
         candidates: Candidates::from_names(&a.candidates)?,
         fidelity,
         method,
-        design: GridDesign {
-            f_s_levels: a.f_s_levels,
-            strengths: a.strengths,
-        },
+        design: a.design(),
     };
     let lab = LabData::load(&a.data)?;
     let mut runner = Runner::new(&a.runs, a.jobs, &Log);
@@ -145,10 +152,7 @@ fn benchmark(a: &GapArgs) -> anyhow::Result<ExitCode> {
         a.cases,
         a.seed,
         a.quick,
-        GridDesign {
-            f_s_levels: a.f_s_levels,
-            strengths: a.strengths,
-        },
+        a.design(),
         &runner,
         &cases_dir,
     )?;

@@ -308,11 +308,7 @@ pub fn benchmark(
             let true_fs = 70.0 + 100.0 * rng.next();
             let strength = if (1..=nc).contains(&hidden) {
                 let c = plan.candidates[hidden - 1];
-                let far = if c.off == c.grid[0] {
-                    c.grid[2]
-                } else {
-                    c.grid[0]
-                };
+                let far = c.far();
                 // Between 50 % and 100 % of the way from "off" to the far end of the grid.
                 c.off + (far - c.off) * (0.5 + 0.5 * rng.next())
             } else {

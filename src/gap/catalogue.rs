@@ -16,6 +16,18 @@ pub struct Candidate {
     pub grid: [f64; 3],
 }
 
+impl Candidate {
+    /// The end of the grid away from "off" (the strongest value tried): the grid's last value
+    /// when "off" is its first, else its first (the lift speed, whose "off" is 1).
+    pub fn far(&self) -> f64 {
+        if self.off == self.grid[0] {
+            self.grid[2]
+        } else {
+            self.grid[0]
+        }
+    }
+}
+
 impl std::ops::Deref for Candidate {
     type Target = Effect;
     fn deref(&self) -> &Effect {

@@ -139,15 +139,16 @@ pub fn job(
 
 /// How many f_s values the grid method runs by default ([`f_s_window`]). Three, since the
 /// benchmark's seeds 5 and 6 (docs/gap.md): with one strength per candidate it named 33 of
-/// their 50 counted cases rightly, five values with two strengths 30, for 190 runs of a
+/// their 50 counted cases rightly, five values with two strengths 30, for 185 runs of a
 /// five-test diagnosis instead of 450.
 pub const F_S_LEVELS: usize = 3;
 
 /// The f_s values of the grid method: the lattice point of 100 Pa × 1.6^k nearest `f_s`
 /// (within a factor 1.26) and `(levels − 1) / 2` either side (`levels` odd), so that with
-/// the default three the joint fit can move f_s by a factor 1.6 either way, with five by 2.6. A fixed lattice, not a grid centred on each calibration, so that diagnoses
-/// of labs with the same tests (another batch, a recalibration, the benchmark's cases) share
-/// their runs, and a window of three is part of the window of five around the same f_s.
+/// the default three the joint fit can move f_s by a factor 1.6 either way, with five by
+/// 2.6. A fixed lattice, not a grid centred on each calibration, so that diagnoses of labs
+/// with the same tests (another batch, a recalibration, the benchmark's cases) share their
+/// runs, and a window of three is part of the window of five around the same f_s.
 pub fn f_s_window(f_s: f64, levels: usize) -> Vec<f64> {
     let k0 = ((f_s / 100.0).ln() / 1.6f64.ln()).round() as i32;
     let half = (levels / 2) as i32;
@@ -206,12 +207,8 @@ impl GridDesign {
         if self.strengths == 2 {
             return c.grid.to_vec();
         }
-        let far = if c.off == c.grid[0] {
-            c.grid[2]
-        } else {
-            c.grid[0]
-        };
-        let mut g = vec![c.off, far];
+
+        let mut g = vec![c.off, c.far()];
         g.sort_by(f64::total_cmp);
         g
     }

@@ -53,11 +53,7 @@ pub fn which_recalibrated(
     // quarter of the way from off to it, until the calibration tests can be met (a strong
     // plastic viscosity alone keeps a mortar cone narrower than measured at any f_s).
     let strengths = |c: &Candidate| -> [f64; 3] {
-        let far = if c.off == c.grid[0] {
-            c.grid[2]
-        } else {
-            c.grid[0]
-        };
+        let far = c.far();
         [
             far,
             c.off + 0.5 * (far - c.off),
