@@ -62,18 +62,8 @@ pub fn torque_lanes(
         let m = (mu_r_r * f_n[l]).min(inertia * w[l] / (24.0 * dt));
         s[l] = m / w[l];
     }
-    let t = lanes::scale(&neg(&w_r), &s);
+    let t = lanes::scale(&lanes::neg(&w_r), &s);
     lanes::select(&w.map(|w| w <= 0.0), &Lanes::default(), &t)
-}
-
-/// −a per component (nalgebra's `-a`).
-#[inline(always)]
-fn neg(a: &Lanes<LANES>) -> Lanes<LANES> {
-    Lanes {
-        x: a.x.map(|v| -v),
-        y: a.y.map(|v| -v),
-        z: a.z.map(|v| -v),
-    }
 }
 
 /// The effect's contact sub-model: a lever μ_r R* = μ_r r / 2 (two equal spheres), the torque
@@ -94,7 +84,7 @@ pub const TERM: crate::model::law::terms::PairTerm = crate::model::law::terms::P
     lanes: Some(|lever, cx, out| {
         let f_n = lanes::dot(cx.force, cx.n).map(Real::abs);
         let roll = torque_lanes(lever, &f_n, cx.w_rel, cx.n, cx.inertia, cx.dt);
-        out.add_torques(&roll, &neg(&roll));
+        out.add_torques(&roll, &lanes::neg(&roll));
     }),
     coordination: false,
     torques: true,

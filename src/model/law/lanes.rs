@@ -98,6 +98,15 @@ pub fn sub<const L: usize>(a: &Lanes<L>, b: &Lanes<L>) -> Lanes<L> {
     })
 }
 
+/// `−a` per component (nalgebra's negation: exact, signed zeros flipped).
+#[inline(always)]
+pub fn neg<const L: usize>(a: &Lanes<L>) -> Lanes<L> {
+    Lanes::map(|l| {
+        let a = a.at(l);
+        [-a[0], -a[1], -a[2]]
+    })
+}
+
 /// `a * s` per component, one scalar per lane.
 #[inline(always)]
 pub fn scale<const L: usize>(a: &Lanes<L>, s: &[Real; L]) -> Lanes<L> {

@@ -17,7 +17,7 @@
 //! (`crate::model::law::lanes`). A term may say the same on lanes ([`PairTerm::lanes`]:
 //! [`PairLanes`] in, [`LanesOut`] out): the pass then calls it once per set of lanes, and the
 //! term's square roots and divisions for four contacts run side by side instead of one
-//! contact's chain after another's (a rolling-resistance run took twice a plain one's time
+//! contact's chain after another's (a rolling-resistance run took 1.8× a plain one's time
 //! with the scalar form alone). The lanes form must give the scalar form's bits in every
 //! lane (the same IEEE operations in the same order); each term's tests check it on random
 //! contacts. A term without one is applied lane by lane through [`PairTerm::apply`].
