@@ -12,6 +12,7 @@
 //! (tensile joint, slider A_m f_s, tangential dashpot) at the same springs, what every mortar
 //! run pays.
 
+pub mod kernel;
 pub mod peers;
 
 use crate::apparatus;
@@ -24,7 +25,7 @@ use std::time::Instant;
 #[derive(Debug, thiserror::Error)]
 pub enum BenchError {
     /// An unknown problem name.
-    #[error("unknown bench case `{0}` (use A or B)")]
+    #[error("unknown bench case `{0}` (use A or B, or A-tall or B-short)")]
     UnknownCase(String),
     /// An unknown law name.
     #[error("unknown contact law `{0}` (use coulomb or paper)")]
@@ -67,12 +68,29 @@ pub const B: Problem = Problem {
     steps: 5_000,
 };
 
+/// A's footprint at B's height: 20 × 20 × 24 = 9,600 elements, 5,000 steps (0.1 s). With
+/// [`B_SHORT`] it separates what B's size costs from what its taller column does (more
+/// contacts per element at the same time).
+pub const A_TALL: Problem = Problem {
+    name: "A-tall",
+    counts: [20, 20, 24],
+    steps: 5_000,
+};
+/// B's footprint at A's height: 46 × 46 × 12 = 25,392 elements, 5,000 steps (0.1 s).
+pub const B_SHORT: Problem = Problem {
+    name: "B-short",
+    counts: [46, 46, 12],
+    steps: 5_000,
+};
+
 impl Problem {
-    /// A or B, in either case.
+    /// A or B (in either case), or A-tall or B-short.
     pub fn named(name: &str) -> Result<Problem, BenchError> {
         match name {
             "A" | "a" => Ok(A),
             "B" | "b" => Ok(B),
+            "A-tall" | "a-tall" => Ok(A_TALL),
+            "B-short" | "b-short" => Ok(B_SHORT),
             other => Err(BenchError::UnknownCase(other.to_string())),
         }
     }
@@ -145,6 +163,9 @@ pub struct Throughput {
     pub bytes_per_element: f64,
     /// Candidate pairs per element at the end.
     pub pairs_per_element: f64,
+    /// Holding (joined) contacts per element, the mean over the run (counted every 100
+    /// steps, outside the timing): the pairs the law is evaluated on.
+    pub contacts_per_element: f64,
     /// Neighbour-list rebuilds.
     pub rebuilds: u64,
     /// Share of the loop's time per stage: integrate, rebuild, pairs, elements, checks.
@@ -215,11 +236,21 @@ pub fn run(
         }
         w.step()?; // set-up: first neighbour list and forces
         w.stage_times = Default::default();
-        let start = Instant::now();
-        for _ in 1..steps {
-            w.step()?;
+        // Timed in chunks of 100 steps; between them (untimed) the holding contacts are
+        // counted, for their mean over the run.
+        let (mut wall, mut done) = (0.0, 1);
+        let (mut held, mut samples) = (0usize, 0usize);
+        while done < steps {
+            let chunk = (steps - done).min(100);
+            let start = Instant::now();
+            for _ in 0..chunk {
+                w.step()?;
+            }
+            wall += start.elapsed().as_secs_f64();
+            done += chunk;
+            held += w.contact_count();
+            samples += 1;
         }
-        let wall = start.elapsed().as_secs_f64();
         let n = w.len();
         let (m, inertia) = (w.element_mass(), w.params().material.inertia());
         let mut ke = (0.0, 0.0);
@@ -244,6 +275,7 @@ pub fn run(
             ns_per_particle_step: 1e9 / ps,
             bytes_per_element: w.memory_bytes() as f64 / n as f64,
             pairs_per_element: w.pair_count() as f64 / n as f64,
+            contacts_per_element: held as f64 / (samples.max(1) * n) as f64,
             rebuilds: w.rebuilds,
             stage_fraction: t.named().map(|(_, s)| s / t.total()),
             stage_ns: t

@@ -18,7 +18,9 @@ pub struct BenchArgs {
     /// Thread counts to measure, comma separated (with --peers: also the peers' MPI ranks).
     #[arg(long, default_value = "1,2", value_delimiter = ',')]
     pub threads: Vec<usize>,
-    /// Cases: A (4,800 elements) and/or B (50,784).
+    /// Cases: A (4,800 elements) and/or B (50,784); A-tall (A's footprint at B's height,
+    /// 9,600) and B-short (B's footprint at A's height, 25,392) separate B's size from its
+    /// taller column.
     #[arg(long, default_value = "A,B", value_delimiter = ',')]
     pub cases: Vec<String>,
     /// Contact law: `coulomb` (LAMMPS' gran/hooke/history, the peers' physics) or `paper`
@@ -63,6 +65,12 @@ pub struct BenchArgs {
     /// 50,000 elements (frame publishing, control round trip, MCAP recording).
     #[arg(long)]
     pub live: bool,
+    /// Instead of throughput: the contact law alone (`--law`, one thread), evaluated again
+    /// and again on the holding contacts of each case after its first 0.1 s (divided by
+    /// --divide), held in cache, against the pair stage of the same world per holding contact:
+    /// how much of the pair pass is the law's own arithmetic.
+    #[arg(long)]
+    pub kernel: bool,
 }
 
 pub(super) use scmflow::bench::median;
@@ -168,6 +176,56 @@ fn rollback(a: &BenchArgs) -> anyhow::Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
+fn kernel(a: &BenchArgs) -> anyhow::Result<ExitCode> {
+    let mut rows = Vec::new();
+    for c in &a.cases {
+        let problem = Problem::named(c)?;
+        for l in &a.law {
+            // 0.1 s of collapse at the bench's dt of 2e-5 s.
+            let k = bench::kernel::law_kernel(
+                &problem,
+                Law::named(l)?,
+                5000 / a.divide,
+                a.repeat.max(3),
+            )?;
+            if !a.json {
+                eprintln!("  {} {} done", k.name, k.law.name());
+            }
+            rows.push(k);
+        }
+    }
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&rows)?);
+    } else {
+        println!("case    law      isa    elements  candidates/el  contacts/el  law alone [ns/contact]  pair stage [ns/contact]  share  pair stage [ns/candidate]  step [ns/p-step]");
+        let opt = |v: Option<f64>, w: usize| match v {
+            Some(v) => format!("{v:>w$.2}"),
+            None => format!("{:>w$}", "-"),
+        };
+        for k in &rows {
+            let share = match (k.kernel_ns_per_contact, k.pair_stage_ns_per_contact) {
+                (Some(a), Some(b)) => format!("{:>5.0}%", 100.0 * a / b),
+                _ => format!("{:>6}", "-"),
+            };
+            println!(
+                "{:<7} {:<8} {:<6} {:>8} {:>14.2} {:>12.2} {} {} {} {:>26.2} {:>16.1}",
+                k.name,
+                k.law.name(),
+                k.isa.name(),
+                k.elements,
+                k.candidates_per_element,
+                k.contacts_per_element,
+                opt(k.kernel_ns_per_contact, 23),
+                opt(k.pair_stage_ns_per_contact, 24),
+                share,
+                k.pair_stage_ns_per_candidate,
+                k.step_ns_per_particle
+            );
+        }
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
 pub fn bench(a: BenchArgs) -> anyhow::Result<ExitCode> {
     anyhow::ensure!(a.divide >= 1, "--divide must be >= 1");
     anyhow::ensure!(a.repeat >= 1, "--repeat must be >= 1");
@@ -176,6 +234,9 @@ pub fn bench(a: BenchArgs) -> anyhow::Result<ExitCode> {
     }
     if !a.study.is_empty() {
         return studies(&a);
+    }
+    if a.kernel {
+        return kernel(&a);
     }
     if a.live {
         let r = super::bench_live::live(60.max(a.repeat))?;
@@ -257,7 +318,7 @@ pub fn bench(a: BenchArgs) -> anyhow::Result<ExitCode> {
 fn progress(r: &Throughput) {
     let ns = r.stage_ns;
     eprintln!(
-        "  {} {} {} threads={} elements={} steps={}: {:.2} M particle-steps/s ({:.0} ns each), {:.0} B/element; \
+        "  {} {} {} threads={} elements={} steps={}: {:.2} M particle-steps/s ({:.0} ns each), {:.0} B/element, {:.2} contacts/element; \
          ns per particle-step integrate/rebuild/pairs/elements/checks {:.1}/{:.1}/{:.1}/{:.1}/{:.1}; digest {}",
         r.name,
         r.law.name(),
@@ -268,6 +329,7 @@ fn progress(r: &Throughput) {
         r.particle_steps_per_s / 1e6,
         r.ns_per_particle_step,
         r.bytes_per_element,
+        r.contacts_per_element,
         ns[0],
         ns[1],
         ns[2],
@@ -278,10 +340,10 @@ fn progress(r: &Throughput) {
 }
 
 fn print_table(cases: &[Throughput]) {
-    println!("case law      isa     threads elements   steps  M p-steps/s  ns/p-step  B/element  pairs/el  rebuilds  KE trans [J]  max x [m]  digest");
+    println!("case    law      isa     threads elements   steps  M p-steps/s  ns/p-step  B/element  pairs/el  contacts/el  rebuilds  KE trans [J]  max x [m]  digest");
     for c in cases {
         println!(
-            "{:4} {:8} {:7} {:7} {:8} {:7} {:12.2} {:10.0} {:10.0} {:9.2} {:9}  {:12.4e}  {:9.4}  {}",
+            "{:7} {:8} {:7} {:7} {:8} {:7} {:12.2} {:10.0} {:10.0} {:9.2} {:12.2} {:9}  {:12.4e}  {:9.4}  {}",
             c.name,
             c.law.name(),
             c.isa.name(),
@@ -292,6 +354,7 @@ fn print_table(cases: &[Throughput]) {
             c.ns_per_particle_step,
             c.bytes_per_element,
             c.pairs_per_element,
+            c.contacts_per_element,
             c.rebuilds,
             c.kinetic_translational_j,
             c.max_x_m,
