@@ -460,8 +460,12 @@ impl World {
         reuse(&mut wall_contacts, total_walls);
         row_start.push(0u32);
         wall_start.push(0u32);
+        let mut pair_row = std::mem::take(&mut self.pair_row);
+        reuse(&mut pair_row, total_pairs);
         for l in lists {
             for c in l.pair_counts {
+                let i = row_start.len() as u32 - 1;
+                pair_row.extend(std::iter::repeat_n(i, c as usize));
                 row_start.push(row_start.last().unwrap() + c);
             }
             for c in l.wall_counts {
@@ -505,6 +509,7 @@ impl World {
         self.spare.old_to_new = old_to_new;
         self.spare.fill = fill;
         self.row_start = row_start;
+        self.pair_row = pair_row;
         reuse(&mut self.pair_loads, pairs.len());
         self.pair_loads
             .par_extend(rayon::iter::repeat_n(Load::default(), pairs.len()));
@@ -563,5 +568,41 @@ mod tests {
             "the lists stay in place"
         );
         assert_eq!((a1.1, a1.2, a1.3), (a3.1, a3.2, a3.3));
+    }
+
+    /// Every pair knows its row after a rebuild, and a world read back (the index is not
+    /// serialised) refills it before its pair pass, with the same steps after.
+    #[test]
+    fn each_pair_knows_its_row_after_a_rebuild_and_a_read_back() {
+        let problem = crate::bench::Problem {
+            name: "small",
+            counts: [8, 8, 6],
+            steps: 0,
+        };
+        let mut w = crate::apparatus::build(problem.scenario().unwrap().config())
+            .unwrap()
+            .world;
+        for _ in 0..300 {
+            w.step().unwrap();
+        }
+        w.rebuild_now();
+        let rows = |w: &World| {
+            (0..w.len())
+                .flat_map(|i| {
+                    std::iter::repeat_n(i as u32, (w.row_start[i + 1] - w.row_start[i]) as usize)
+                })
+                .collect::<Vec<u32>>()
+        };
+        assert!(w.pair_count() > 300);
+        assert_eq!(w.pair_row, rows(&w));
+        let json = serde_json::to_string(&w).unwrap();
+        let mut back: World = serde_json::from_str(&json).unwrap();
+        assert!(back.pair_row.is_empty(), "not serialised");
+        for _ in 0..50 {
+            w.step().unwrap();
+            back.step().unwrap();
+        }
+        assert_eq!(back.pair_row, rows(&back));
+        assert_eq!(back.state_digest(), w.state_digest());
     }
 }

@@ -63,6 +63,12 @@ pub struct World {
     /// `effects::surface_tension::WALL_COORDINATION`). Recomputed every step.
     #[serde(skip)]
     pub(crate) pair_touch: Vec<bool>,
+    /// The row (element i) of each pair, aligned with `pairs`: the pair pass's sweep runs over
+    /// a block's pairs in one loop instead of a loop per row (whose varying length cost a
+    /// mispredicted exit per row). Written by every rebuild; derived from `row_start`, so it
+    /// is not serialised, and a world read back refills it (`pair_rows`).
+    #[serde(skip)]
+    pub(crate) pair_row: Vec<u32>,
     #[serde(skip)]
     pub(crate) coordination: Vec<u16>,
     pub(crate) rev_start: Vec<u32>,
@@ -178,6 +184,7 @@ impl World {
             pair_loads: Vec::new(),
             pair_torque_j: Vec::new(),
             pair_touch: Vec::new(),
+            pair_row: Vec::new(),
             coordination: Vec::new(),
             rev_start: vec![0],
             rev_pair: Vec::new(),
@@ -237,6 +244,7 @@ impl World {
         // Contact history refers to old indices: start it afresh.
         self.row_start = vec![0; k + 1];
         self.pairs.clear();
+        self.pair_row.clear();
         self.pair_loads.clear();
         self.rev_start = vec![0; k + 1];
         self.rev_pair.clear();

@@ -87,6 +87,14 @@ impl World {
         let n = self.bodies.len();
         let nblocks = n.div_ceil(BLOCK);
         self.pair_block_overlap.resize(nblocks, 0.0);
+        if self.pair_row.len() != self.pairs.len() {
+            // A world read back (the index is not serialised): refill it from the rows.
+            self.pair_row.clear();
+            for i in 0..n {
+                let c = (self.row_start[i + 1] - self.row_start[i]) as usize;
+                self.pair_row.extend(std::iter::repeat_n(i as u32, c));
+            }
+        }
         if torques {
             self.pair_torque_j.resize(self.pairs.len(), NO_TORQUE);
         } else {
@@ -95,6 +103,7 @@ impl World {
         let cx = PairBlocks {
             bodies: &self.bodies,
             rows: &self.row_start,
+            pair_row: &self.pair_row,
             coordination: &self.coordination,
             terms: &terms,
             coordinated,
@@ -139,6 +148,8 @@ impl World {
 struct PairBlocks<'a> {
     bodies: &'a [Body],
     rows: &'a [u32],
+    /// The row of each pair (`World::pair_row`).
+    pair_row: &'a [u32],
     coordination: &'a [u16],
     terms: &'a [super::super::law::terms::ActiveTerm],
     coordinated: bool,
@@ -190,31 +201,33 @@ impl PairBlocks<'_> {
             dist2: [0.0; LANES],
             len: 0,
         };
-        for i in i0..i1 {
-            let bi = &self.bodies[i];
-            for q in rows[i] as usize - p0..rows[i + 1] as usize - p0 {
-                let pr = &block[q];
-                let mut d = self.bodies[pr.j as usize].pos - bi.pos;
-                if periodic {
-                    d = nearest_image(d, &self.period);
+        // One loop over the block's pairs, in row order, each knowing its row: a loop per
+        // row, 0 to 6 pairs long at random, mispredicted its exit once a row (pair stage
+        // 1.57 → 1.46 of the element stage on A, four pinned pairs).
+        let prow = &self.pair_row[p0..rows[i1] as usize];
+        for (q, &i) in prow.iter().enumerate() {
+            let i = i as usize;
+            let pr = &block[q];
+            let mut d = self.bodies[pr.j as usize].pos - self.bodies[i].pos;
+            if periodic {
+                d = nearest_image(d, &self.period);
+            }
+            let dist2 = d.norm_squared();
+            if !pr.bonded && dist2 >= two_r * two_r {
+                loads[q] = Load::default();
+                if self.torques {
+                    tj[q] = NO_TORQUE;
                 }
-                let dist2 = d.norm_squared();
-                if !pr.bonded && dist2 >= two_r * two_r {
-                    loads[q] = Load::default();
-                    if self.torques {
-                        tj[q] = NO_TORQUE;
-                    }
-                    continue;
-                }
-                let l = pend.len;
-                pend.q[l] = q;
-                pend.i[l] = i;
-                pend.d.set(l, &d);
-                pend.dist2[l] = dist2;
-                pend.len += 1;
-                if pend.len == LANES {
-                    m = m.max(self.flush(&mut pend, block, loads, tj));
-                }
+                continue;
+            }
+            let l = pend.len;
+            pend.q[l] = q;
+            pend.i[l] = i;
+            pend.d.set(l, &d);
+            pend.dist2[l] = dist2;
+            pend.len += 1;
+            if pend.len == LANES {
+                m = m.max(self.flush(&mut pend, block, loads, tj));
             }
         }
         if pend.len > 0 {
