@@ -528,21 +528,25 @@ impl World {
 mod tests {
     use crate::model::World;
 
+    /// The bench's block of `counts` elements on its plate, not yet stepped.
+    fn block(counts: [u32; 3]) -> World {
+        let problem = crate::bench::Problem {
+            name: "small",
+            counts,
+            steps: 0,
+        };
+        crate::apparatus::build(problem.scenario().unwrap().config())
+            .unwrap()
+            .world
+    }
+
     /// A rebuild writes into the buffers of the rebuild before: the element arrays alternate
     /// between two buffers, and the lists stay in theirs while they do not outgrow them. (A
     /// rebuild that allocated its arrays afresh would give new addresses: the old arrays are
     /// still alive when the new ones are made.)
     #[test]
     fn a_rebuild_reuses_the_buffers_of_the_one_before() {
-        // The bench's block, 10 x 10 x 6 elements on its plate.
-        let problem = crate::bench::Problem {
-            name: "small",
-            counts: [10, 10, 6],
-            steps: 0,
-        };
-        let mut w = crate::apparatus::build(problem.scenario().unwrap().config())
-            .unwrap()
-            .world;
+        let mut w = block([10, 10, 6]);
         w.rebuild_now();
         let pairs = w.pair_count();
         assert!(pairs > 1000, "{pairs}");
@@ -574,14 +578,7 @@ mod tests {
     /// serialised) refills it before its pair pass, with the same steps after.
     #[test]
     fn each_pair_knows_its_row_after_a_rebuild_and_a_read_back() {
-        let problem = crate::bench::Problem {
-            name: "small",
-            counts: [8, 8, 6],
-            steps: 0,
-        };
-        let mut w = crate::apparatus::build(problem.scenario().unwrap().config())
-            .unwrap()
-            .world;
+        let mut w = block([8, 8, 6]);
         for _ in 0..300 {
             w.step().unwrap();
         }
