@@ -21,6 +21,15 @@ fn reuse<T>(v: &mut Vec<T>, n: usize) {
     }
 }
 
+/// `out` := the row of each pair of the CSR rows `row_start` (its buffer kept): what
+/// `World::pair_row` holds, written by every rebuild and refilled for a world read back.
+pub(crate) fn fill_pair_rows(row_start: &[u32], out: &mut Vec<u32>) {
+    reuse(out, *row_start.last().unwrap_or(&0) as usize);
+    for (i, w) in row_start.windows(2).enumerate() {
+        out.extend(std::iter::repeat_n(i as u32, (w[1] - w[0]) as usize));
+    }
+}
+
 struct BlockLists {
     pair_counts: Vec<u32>,
     pairs: Vec<Pair>,
@@ -460,12 +469,8 @@ impl World {
         reuse(&mut wall_contacts, total_walls);
         row_start.push(0u32);
         wall_start.push(0u32);
-        let mut pair_row = std::mem::take(&mut self.pair_row);
-        reuse(&mut pair_row, total_pairs);
         for l in lists {
             for c in l.pair_counts {
-                let i = row_start.len() as u32 - 1;
-                pair_row.extend(std::iter::repeat_n(i, c as usize));
                 row_start.push(row_start.last().unwrap() + c);
             }
             for c in l.wall_counts {
@@ -508,8 +513,8 @@ impl World {
         self.spare.keys = keys;
         self.spare.old_to_new = old_to_new;
         self.spare.fill = fill;
+        fill_pair_rows(&row_start, &mut self.pair_row);
         self.row_start = row_start;
-        self.pair_row = pair_row;
         reuse(&mut self.pair_loads, pairs.len());
         self.pair_loads
             .par_extend(rayon::iter::repeat_n(Load::default(), pairs.len()));

@@ -89,11 +89,7 @@ impl World {
         self.pair_block_overlap.resize(nblocks, 0.0);
         if self.pair_row.len() != self.pairs.len() {
             // A world read back (the index is not serialised): refill it from the rows.
-            self.pair_row.clear();
-            for i in 0..n {
-                let c = (self.row_start[i + 1] - self.row_start[i]) as usize;
-                self.pair_row.extend(std::iter::repeat_n(i as u32, c));
-            }
+            crate::model::neighbor::fill_pair_rows(&self.row_start, &mut self.pair_row);
         }
         if torques {
             self.pair_torque_j.resize(self.pairs.len(), NO_TORQUE);
