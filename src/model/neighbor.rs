@@ -518,6 +518,9 @@ impl World {
         reuse(&mut self.pair_loads, pairs.len());
         self.pair_loads
             .par_extend(rayon::iter::repeat_n(Load::default(), pairs.len()));
+        // New pairs: the pair pass writes j's extra torque afresh (it writes none for the
+        // pairs apart, whose entries must hold the zero torque).
+        self.pair_torque_j.clear();
         self.pairs = pairs;
         self.rev_start = rev_start;
         self.rev_pair = rev_pair;
@@ -531,7 +534,8 @@ impl World {
 
 #[cfg(test)]
 mod tests {
-    use crate::model::World;
+    use crate::math::Real;
+    use crate::model::{Load, World};
 
     /// The bench's block of `counts` elements on its plate, not yet stepped.
     fn block(counts: [u32; 3]) -> World {
@@ -577,6 +581,61 @@ mod tests {
             "the lists stay in place"
         );
         assert_eq!((a1.1, a1.2, a1.3), (a3.1, a3.2, a3.3));
+    }
+
+    /// The pair pass writes nothing for a pair apart: its load stays the zero that the
+    /// rebuild, or the pass at which its joint parted, wrote. So after every step, every pair
+    /// not joined carries the zero load, and with a torque term on (rolling resistance) the
+    /// zero extra torque on j, through rebuilds and joints that form and part; and a world
+    /// read back with a stale load on such a pair starts from the zero.
+    #[test]
+    fn a_pair_not_joined_carries_the_zero_load() {
+        let problem = crate::bench::Problem {
+            name: "small",
+            counts: [8, 8, 6],
+            steps: 0,
+        };
+        let mut sc = problem.scenario().unwrap();
+        sc.apply_set("effects.rolling_resistance=0.3").unwrap();
+        let mut w = crate::apparatus::build(sc.config()).unwrap().world;
+        let zero = |w: &World| {
+            let torques = !w.pair_torque_j.is_empty();
+            w.pairs.iter().enumerate().all(|(q, pr)| {
+                pr.bonded
+                    || (w.pair_loads[q] == Load::default()
+                        && (!torques
+                            || w.pair_torque_j[q]
+                                .iter()
+                                .all(|c| c.to_bits() == (-0.0 as Real).to_bits())))
+            })
+        };
+        let (mut joined, mut parted, rebuilds) = (0, 0, w.rebuilds);
+        let mut before: Vec<bool> = Vec::new();
+        for _ in 0..1500 {
+            let r = w.rebuilds;
+            w.step().unwrap();
+            if w.rebuilds == r && before.len() == w.pairs.len() {
+                for (b, pr) in before.iter().zip(&w.pairs) {
+                    joined += usize::from(!b && pr.bonded);
+                    parted += usize::from(*b && !pr.bonded);
+                }
+            }
+            before = w.pairs.iter().map(|pr| pr.bonded).collect();
+            assert!(!w.pair_torque_j.is_empty(), "the torque term is on");
+            assert!(zero(&w), "step {}", w.steps);
+        }
+        assert!(w.rebuilds > rebuilds + 5, "{} rebuilds", w.rebuilds - rebuilds);
+        assert!(joined > 100 && parted > 0, "joined {joined}, parted {parted}");
+        // A state from elsewhere: a stale load on a pair not joined is dropped before the
+        // first pass, so the step goes on as from the state that was written.
+        let json = serde_json::to_string(&w).unwrap();
+        let mut back: World = serde_json::from_str(&json).unwrap();
+        let q = back.pairs.iter().position(|pr| !pr.bonded).unwrap();
+        back.pair_loads[q].force.x = 1.0;
+        w.step().unwrap();
+        back.step().unwrap();
+        assert!(zero(&back));
+        assert_eq!(back.state_digest(), w.state_digest());
     }
 
     /// Every pair knows its row after a rebuild, and a world read back (the index is not

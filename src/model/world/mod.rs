@@ -52,10 +52,14 @@ pub struct World {
     pub(crate) row_start: Vec<u32>,
     pub(crate) pairs: Vec<Pair>,
     /// Load of each pair on its i (j gets −force and the same torque), aligned with `pairs`.
+    /// A pair not joined carries the zero load: the rebuild writes it, and so does the pass
+    /// at which a joint parts; the pass writes nothing for a pair apart (a world read back
+    /// has it restored before its first pass).
     pub(crate) pair_loads: Vec<Load>,
     /// The torque of each pair on its j beyond its torque on i (a rolling-resistance moment
     /// acts oppositely on the two), aligned with `pairs`; empty when no pair term adds torques
-    /// (`law::terms`). Recomputed every step.
+    /// (`law::terms`). Like `pair_loads`, the zero torque (−0.0, `pairs::NO_TORQUE`) on a pair not joined: a
+    /// rebuild empties it, and the pass refills it with that before it writes the others.
     #[serde(skip)]
     pub(crate) pair_torque_j: Vec<Vector>,
     /// Scratch of the surface-tension effect (empty when it is off): whether each pair

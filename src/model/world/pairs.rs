@@ -90,6 +90,13 @@ impl World {
         if self.pair_row.len() != self.pairs.len() {
             // A world read back (the index is not serialised): refill it from the rows.
             crate::model::neighbor::fill_pair_rows(&self.row_start, &mut self.pair_row);
+            // The sweep leaves the loads of pairs apart as they are: a state from elsewhere
+            // must start with the zero load on every pair not joined, as a pass leaves it.
+            for (pr, pl) in self.pairs.iter().zip(self.pair_loads.iter_mut()) {
+                if !pr.bonded {
+                    *pl = Load::default();
+                }
+            }
         }
         if torques {
             self.pair_torque_j.resize(self.pairs.len(), NO_TORQUE);
@@ -210,10 +217,8 @@ impl PairBlocks<'_> {
             }
             let dist2 = d.norm_squared();
             if !pr.bonded && dist2 >= two_r * two_r {
-                loads[q] = Load::default();
-                if self.torques {
-                    tj[q] = NO_TORQUE;
-                }
+                // Apart, and apart at the last pass too (not joined): its load is still the
+                // zero written then or by the rebuild (nothing else writes a pair's load).
                 continue;
             }
             let l = pend.len;
