@@ -624,8 +624,15 @@ mod tests {
             assert!(!w.pair_torque_j.is_empty(), "the torque term is on");
             assert!(zero(&w), "step {}", w.steps);
         }
-        assert!(w.rebuilds > rebuilds + 5, "{} rebuilds", w.rebuilds - rebuilds);
-        assert!(joined > 100 && parted > 0, "joined {joined}, parted {parted}");
+        assert!(
+            w.rebuilds > rebuilds + 5,
+            "{} rebuilds",
+            w.rebuilds - rebuilds
+        );
+        assert!(
+            joined > 100 && parted > 0,
+            "joined {joined}, parted {parted}"
+        );
         // A state from elsewhere: a stale load on a pair not joined is dropped before the
         // first pass, so the step goes on as from the state that was written.
         let json = serde_json::to_string(&w).unwrap();

@@ -1,5 +1,5 @@
 //! The contact law of [`super::evaluate`] on [`LANES`] contacts at once, without data-dependent
-//! branches, bit for bit the scalar law.
+//! branches inside a group of lanes, bit for bit the scalar law.
 //!
 //! Why: the scalar law is a chain of long-latency operations (a square root and a division for
 //! the normal, a division and a root to rotate the history, a root and a division for the
@@ -13,7 +13,10 @@
 //! same order (nalgebra's `dot` is `(a₀b₀ + a₁b₁) + a₂b₂`, its `norm_squared` is `0 + dot`,
 //! its `cross` the textbook one; Rust never contracts `a·b + c` into a fused multiply-add).
 //! Computing the side a lane does not take is harmless: its value (possibly NaN, from a
-//! division by zero) is discarded by the select. `lanes_equal_the_scalar_law_bit_for_bit`
+//! division by zero) is discarded by the select. One branch is taken for the whole group:
+//! when no lane slides, the slider's divisions are skipped, since every select would discard
+//! them (law alone on bench A's holding contacts, `bench --kernel`: 14.4 → 11.6 ns a contact).
+//! `lanes_equal_the_scalar_law_bit_for_bit`
 //! checks every variant of [`ContactParams`] on random contacts against
 //! [`super::evaluate`].
 
@@ -223,6 +226,12 @@ pub fn evaluate_lanes<const L: usize>(
             let trial = sub(&scale_all(&s, -p.k_s), &damp);
             let mag: [Real; L] = norm_squared(&trial).map(Real::sqrt);
             let sliding: [bool; L] = std::array::from_fn(|l| mag[l] > cap[l]);
+            if !sliding.contains(&true) {
+                // All lanes stick (the common case in a mortar at rest): the slider's four
+                // divisions would all be discarded by the selects below.
+                *shear = s;
+                return outcome(p, n, v_centre, parted, &f_n, trial);
+            }
             let f = scale(&trial, &std::array::from_fn(|l| cap[l] / mag[l]));
             let back = Lanes::map(|l| {
                 let (f, d) = (f.at(l), damp.at(l));
@@ -238,16 +247,34 @@ pub fn evaluate_lanes<const L: usize>(
             let s2 = norm_squared(&s);
             let sliding: [bool; L] =
                 std::array::from_fn(|l| p.k_s * p.k_s * s2[l] > cap[l] * cap[l]);
-            let shrunk = scale(
-                &s,
-                &std::array::from_fn(|l| cap[l] / (p.k_s * s2[l].sqrt())),
-            );
-            *shear = select(&sliding, &shrunk, &s);
+            *shear = if sliding.contains(&true) {
+                let shrunk = scale(
+                    &s,
+                    &std::array::from_fn(|l| cap[l] / (p.k_s * s2[l].sqrt())),
+                );
+                select(&sliding, &shrunk, &s)
+            } else {
+                s
+            };
             sub(&scale_all(shear, -p.k_s), &damp)
         }
     };
-    // Viscous (`viscosity::viscous_force`): zeros when off, added all the same (as the scalar
-    // law adds its zero vector, which turns a −0 sum into +0).
+    outcome(p, n, v_centre, parted, &f_n, tangential)
+}
+
+/// The viscous term (`viscosity::viscous_force`) and the total force, from the normal and
+/// tangential parts.
+#[inline(always)]
+fn outcome<const L: usize>(
+    p: &ContactParams,
+    n: &Lanes<L>,
+    v_centre: &Lanes<L>,
+    parted: [bool; L],
+    f_n: &[Real; L],
+    tangential: Lanes<L>,
+) -> LaneOutcome<L> {
+    // Zeros when off, added all the same (as the scalar law adds its zero vector, which
+    // turns a −0 sum into +0).
     let viscous = if p.c_v == 0.0 {
         Lanes::default()
     } else {
