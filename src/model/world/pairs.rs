@@ -69,8 +69,9 @@ impl World {
     /// each element's sum over its own row (plus gravity) in its load, which the element pass
     /// completes (the same additions in the same order as a gather of the whole row there).
     ///
-    /// A block first sorts its pairs: the ones apart (not joined, not touching) get a zero
-    /// load at once; the others are evaluated [`LANES`] at a time by the branch-free law of
+    /// A block first sorts its pairs: the ones apart (not joined, not touching) are passed
+    /// over, since their records hold the zero load already (`World::pair_loads`); the
+    /// others are evaluated [`LANES`] at a time by the branch-free law of
     /// [`crate::model::law::lanes`] (bit for bit the scalar law). The row sums follow, in row
     /// order.
     pub(crate) fn pair_pass(&mut self) {
