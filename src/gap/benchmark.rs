@@ -50,7 +50,7 @@ const TESTS: [TestDef; 5] = [
 ];
 
 /// What the synthetic lab reads off every test besides the final spread: the spread (mean
-/// diameter) at these times after the lift starts [s], as a video gives it. An effect that
+/// diameter) at these times after the lift starts \[s\], as a video gives it. An effect that
 /// moves every final spread alike is confounded with f_s; how fast the mortar gets there
 /// tells many of them apart. Chosen on the candidate grids of benchmark v3, before any case
 /// of it ran (docs/gap.md).

@@ -1,6 +1,6 @@
 //! Plans: a batch of runs written for a cluster instead of run here.
 //!
-//! When a [`Runner`](super::Runner) with `plan` set meets jobs that are not in its cache, it
+//! When a [`Runner`] with `plan` set meets jobs that are not in its cache, it
 //! writes, in the plan folder:
 //!
 //! - `jobs/KEY.toml`: each job's full scenario as it would run (every field explicit);

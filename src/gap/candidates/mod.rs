@@ -160,7 +160,7 @@ impl Grid {
     }
 
     /// The grid with each test's response replaced by its least-squares surface (see
-    /// [`Grid::basis`]), tabulated densely (`n_theta` × `n_fs` nodes over the same ranges) so
+    /// `Grid::basis`), tabulated densely (`n_theta` × `n_fs` nodes over the same ranges) so
     /// that [`Grid::predict`] follows the surface. Single DEM runs scatter about a smooth
     /// response (a small change of f_s reorders which joints part); the surface averages that
     /// scatter over the whole grid instead of passing through every noisy run.

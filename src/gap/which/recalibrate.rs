@@ -326,7 +326,7 @@ fn calibrate_on_ladder(
 /// The mean residual of the calibration tests for each (model, rung k) asked for.
 pub type RungResiduals<'a> = dyn FnMut(&[(usize, i32)]) -> Result<Vec<f64>, GapError> + 'a;
 
-/// The ladder search of [`calibrate_on_ladder`] on any mean-residual function: `eval` gives
+/// The ladder search of `calibrate_on_ladder` on any mean-residual function: `eval` gives
 /// the mean residual of each (model, rung k) asked for, at f_s = f0 × 1.6^k; `name` names
 /// model m in the notes given to `note`.
 pub fn ladder_roots(
