@@ -539,14 +539,21 @@ mod tests {
 
     /// The bench's block of `counts` elements on its plate, not yet stepped.
     fn block(counts: [u32; 3]) -> World {
+        block_with(counts, &[])
+    }
+
+    /// [`block`] with these `KEY=VALUE` settings of its scenario.
+    fn block_with(counts: [u32; 3], sets: &[&str]) -> World {
         let problem = crate::bench::Problem {
             name: "small",
             counts,
             steps: 0,
         };
-        crate::apparatus::build(problem.scenario().unwrap().config())
-            .unwrap()
-            .world
+        let mut sc = problem.scenario().unwrap();
+        for set in sets {
+            sc.apply_set(set).unwrap();
+        }
+        crate::apparatus::build(sc.config()).unwrap().world
     }
 
     /// A rebuild writes into the buffers of the rebuild before: the element arrays alternate
@@ -590,14 +597,7 @@ mod tests {
     /// read back with a stale load on such a pair starts from the zero.
     #[test]
     fn a_pair_not_joined_carries_the_zero_load() {
-        let problem = crate::bench::Problem {
-            name: "small",
-            counts: [8, 8, 6],
-            steps: 0,
-        };
-        let mut sc = problem.scenario().unwrap();
-        sc.apply_set("effects.rolling_resistance=0.3").unwrap();
-        let mut w = crate::apparatus::build(sc.config()).unwrap().world;
+        let mut w = block_with([8, 8, 6], &["effects.rolling_resistance=0.3"]);
         let zero = |w: &World| {
             let torques = !w.pair_torque_j.is_empty();
             w.pairs.iter().enumerate().all(|(q, pr)| {

@@ -58,8 +58,9 @@ pub struct World {
     pub(crate) pair_loads: Vec<Load>,
     /// The torque of each pair on its j beyond its torque on i (a rolling-resistance moment
     /// acts oppositely on the two), aligned with `pairs`; empty when no pair term adds torques
-    /// (`law::terms`). Like `pair_loads`, the zero torque (−0.0, `pairs::NO_TORQUE`) on a pair not joined: a
-    /// rebuild empties it, and the pass refills it with that before it writes the others.
+    /// (`law::terms`). Like `pair_loads`, it holds the zero torque (−0.0, `pairs::NO_TORQUE`)
+    /// on a pair not joined: a rebuild empties it, and the pass refills it with that before
+    /// it writes the others.
     #[serde(skip)]
     pub(crate) pair_torque_j: Vec<Vector>,
     /// Scratch of the surface-tension effect (empty when it is off): whether each pair
