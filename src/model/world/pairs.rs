@@ -71,7 +71,7 @@ impl World {
     ///
     /// A block first sorts its pairs: the ones apart (not joined, not touching) are passed
     /// over, since their records hold the zero load already (`World::pair_loads`); the
-    /// others are evaluated [`LANES`] at a time by the branch-free law of
+    /// others are evaluated [`LANES`] at a time by the lane law of
     /// [`crate::model::law::lanes`] (bit for bit the scalar law). The row sums follow, in row
     /// order.
     pub(crate) fn pair_pass(&mut self) {
