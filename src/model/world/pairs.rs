@@ -104,6 +104,7 @@ impl World {
         } else {
             self.pair_torque_j.clear();
         }
+        let g = self.params.gravity * self.mass;
         let cx = PairBlocks {
             bodies: &self.bodies,
             rows: &self.row_start,
@@ -118,7 +119,10 @@ impl World {
             dt: self.params.dt,
             inertia: self.inertia,
             period: self.period,
-            g: self.params.gravity * self.mass,
+            g,
+            g_negative_zero: [g.x, g.y, g.z]
+                .iter()
+                .any(|c| *c == 0.0 && c.is_sign_negative()),
             n,
         };
         let pairs = SharedMut(self.pairs.as_mut_ptr());
@@ -166,17 +170,23 @@ struct PairBlocks<'a> {
     inertia: Real,
     period: [Real; 2],
     g: Vector,
+    /// A component of `g` is -0.0 (no gravity along it, written as `-0.0`): the own-row
+    /// sums then add every pair of the row, since -0.0 + 0.0 is +0.0.
+    g_negative_zero: bool,
     n: usize,
 }
 
 /// Pairs of a block waiting for a full set of lanes: their block-local index, their row's
-/// element and the centre-to-centre vector already computed.
+/// element and the centre-to-centre vector already computed; and every pair of the block
+/// flushed so far.
 struct Pending {
     q: [usize; LANES],
     i: [usize; LANES],
     d: Lanes<LANES>,
     dist2: [Real; LANES],
     len: usize,
+    /// The block-local indices of the pairs evaluated, in row order.
+    evaluated: Vec<u32>,
 }
 
 impl PairBlocks<'_> {
@@ -198,17 +208,18 @@ impl PairBlocks<'_> {
         let two_r = self.two_r;
         let periodic = self.period != [0.0; 2];
         let mut m: Real = 0.0;
+        // One loop over the block's pairs, in row order, each knowing its row: a loop per
+        // row, 0 to 6 pairs long at random, mispredicted its exit once a row (pair stage
+        // 1.57 → 1.46 of the element stage on A, four pinned pairs).
+        let prow = &self.pair_row[p0..rows[i1] as usize];
         let mut pend = Pending {
             q: [0; LANES],
             i: [0; LANES],
             d: Lanes::default(),
             dist2: [0.0; LANES],
             len: 0,
+            evaluated: Vec::with_capacity(prow.len() / 2 + LANES),
         };
-        // One loop over the block's pairs, in row order, each knowing its row: a loop per
-        // row, 0 to 6 pairs long at random, mispredicted its exit once a row (pair stage
-        // 1.57 → 1.46 of the element stage on A, four pinned pairs).
-        let prow = &self.pair_row[p0..rows[i1] as usize];
         for (q, &i) in prow.iter().enumerate() {
             let i = i as usize;
             let pr = &block[q];
@@ -217,17 +228,21 @@ impl PairBlocks<'_> {
                 d = nearest_image(d, &self.period);
             }
             let dist2 = d.norm_squared();
-            if !pr.bonded && dist2 >= two_r * two_r {
-                // Apart, and apart at the last pass too (not joined): its load is still the
-                // zero written then or by the rebuild (nothing else writes a pair's load).
-                continue;
-            }
+            // A pair apart, and apart at the last pass too (not joined), is passed over: its
+            // load is still the zero written then or by the rebuild (nothing else writes a
+            // pair's load). Every pair is written into the next free lane and only the ones
+            // to evaluate claim it: a branch here, taken at random for one pair in five, was
+            // mispredicted about once per element (cachegrind's branch model on A).
+            // (Written as the negation of "apart" so that a NaN distance is evaluated, as
+            // before, and its NaN reaches the checks.)
+            #[allow(clippy::nonminimal_bool)]
+            let evaluate = !(!pr.bonded && dist2 >= two_r * two_r);
             let l = pend.len;
             pend.q[l] = q;
             pend.i[l] = i;
             pend.d.set(l, &d);
             pend.dist2[l] = dist2;
-            pend.len += 1;
+            pend.len += usize::from(evaluate);
             if pend.len == LANES {
                 m = m.max(self.flush(&mut pend, block, loads, tj));
             }
@@ -236,16 +251,33 @@ impl PairBlocks<'_> {
             m = m.max(self.flush(&mut pend, block, loads, tj));
         }
         // The element's own row, summed in row order (gravity first): the element pass goes
-        // on from this partial sum with the reverse pairs. Pairs apart add their zero load
-        // too: the same additions as a gather of the whole row (a sum of -0.0 keeps its bits).
-        for (i, own) in (i0..i1).zip(own.iter_mut()) {
-            let (mut f, mut t) = (self.g, Vector::zeros());
-            for pl in &loads[rows[i] as usize - p0..rows[i + 1] as usize - p0] {
-                f += pl.force;
-                t += pl.torque;
+        // on from this partial sum with the reverse pairs.
+        if self.g_negative_zero {
+            // Every pair of the row, apart or not: -0.0 + 0.0 is +0.0, so a sum that starts
+            // at -0.0 must add the zero loads too to be the sum of the whole row.
+            for (i, own) in (i0..i1).zip(own.iter_mut()) {
+                let (mut f, mut t) = (self.g, Vector::zeros());
+                for pl in &loads[rows[i] as usize - p0..rows[i + 1] as usize - p0] {
+                    f += pl.force;
+                    t += pl.torque;
+                }
+                own.force = f;
+                own.torque = t;
             }
-            own.force = f;
-            own.torque = t;
+        } else {
+            // Only the pairs evaluated: the others' +0.0 changes no bit of a sum that starts
+            // at a value other than -0.0 (x + 0.0 = x, and such a sum never becomes -0.0).
+            // One loop over them instead of one per row, whose exit, 0 to 6 pairs on, was
+            // mispredicted about once per element as well.
+            for own in own.iter_mut() {
+                own.force = self.g;
+                own.torque = Vector::zeros();
+            }
+            for &q in &pend.evaluated {
+                let (pl, own) = (&loads[q as usize], &mut own[prow[q as usize] as usize - i0]);
+                own.force += pl.force;
+                own.torque += pl.torque;
+            }
         }
         m
     }
@@ -263,6 +295,8 @@ impl PairBlocks<'_> {
     ) -> Real {
         let len = pend.len;
         pend.len = 0;
+        pend.evaluated
+            .extend(pend.q[..len].iter().map(|&q| q as u32));
         for l in len..LANES {
             pend.q[l] = pend.q[0];
             pend.i[l] = pend.i[0];
