@@ -175,7 +175,10 @@ impl Runs {
         r
     }
 
-    /// The index ranges (start, end) of the runs around `p` that lie inside the grid.
+    /// The index ranges (start, end) of the runs around `p` that lie inside the grid and may
+    /// hold elements after it: a run whose last cell comes before `p`'s own holds only
+    /// elements of lower index (the elements are sorted by cell), which a search for partners
+    /// j > i skips anyway. Its cursors then stay behind, to catch up if it is ever needed.
     #[inline]
     fn advance<'a>(
         &'a mut self,
@@ -184,24 +187,38 @@ impl Runs {
         p: &Vector,
     ) -> impl Iterator<Item = (usize, usize)> + 'a {
         let c = grid.cell_of(p);
-        let n = keys.len();
+        let own = grid.key_of(c);
         RUNS.iter()
             .enumerate()
             .filter_map(move |(slot, &(dy, dz))| {
                 let (k0, k1) = grid.run(c, dy, dz)?;
-                let s = &mut self.start[slot];
-                while *s < n && keys[*s] < k0 {
-                    *s += 1;
+                if k1 < own {
+                    return None;
                 }
+                let s = &mut self.start[slot];
+                forward(keys, s, |k| k < k0);
                 let e = &mut self.end[slot];
                 if *e < *s {
                     *e = *s;
                 }
-                while *e < n && keys[*e] <= k1 {
-                    *e += 1;
-                }
+                forward(keys, e, |k| k <= k1);
                 Some((*s, *e))
             })
+    }
+}
+
+/// Move the cursor `at` past the keys that are `before` the bound. Most moves are of zero to
+/// two places, at random: two steps are taken without a branch on the key, and a loop takes
+/// the rest (a loop alone mispredicted its exit once per element for every two runs).
+#[inline(always)]
+fn forward(keys: &[u64], at: &mut usize, before: impl Fn(u64) -> bool) {
+    for _ in 0..2 {
+        if let Some(&k) = keys.get(*at) {
+            *at += usize::from(before(k));
+        }
+    }
+    while keys.get(*at).is_some_and(|&k| before(k)) {
+        *at += 1;
     }
 }
 
@@ -209,6 +226,8 @@ impl Runs {
 struct OldLists<'a> {
     rows: &'a [u32],
     pairs: &'a [Pair],
+    /// The row that owns each pair.
+    pair_row: &'a [u32],
     rev_start: &'a [u32],
     rev_pair: &'a [u32],
     wall_start: &'a [u32],
@@ -236,9 +255,7 @@ impl OldLists<'_> {
                 if !pr.bonded {
                     continue;
                 }
-                // The row that owns pair q: the last row starting at or before it.
-                let k = self.rows.partition_point(|&s| s <= q) - 1;
-                let b = self.old_to_new[k];
+                let b = self.old_to_new[self.pair_row[q as usize] as usize];
                 if b != u32::MAX && b > i {
                     out.push((b, -pr.shear));
                 }
@@ -365,9 +382,14 @@ impl World {
 
         // 4. What the old lists know of each element, read per new element inside the
         // parallel pass below: its joined pairs (both directions) and its wall contacts.
+        if self.pair_row.len() != self.pairs.len() {
+            // A world read back and not stepped since (the index is not serialised).
+            fill_pair_rows(&self.row_start, &mut self.pair_row);
+        }
         let old = OldLists {
             rows: &self.row_start,
             pairs: &self.pairs,
+            pair_row: &self.pair_row,
             rev_start: &self.rev_start,
             rev_pair: &self.rev_pair,
             wall_start: &self.wall_start,
@@ -397,24 +419,35 @@ impl World {
                 let mut runs = Runs::new(&grid, &keys, &bodies[i0].pos);
                 for i in i0..i1 {
                     let pi = bodies[i].pos;
-                    cand.clear();
-                    if periodic {
+                    // The candidates of i: `cand[..found]` (the buffer only grows).
+                    let found = if periodic {
+                        cand.clear();
                         grid.periodic_candidates(&keys, &bodies, i, cut2, &mut cand);
+                        cand.len()
                     } else {
+                        let mut found = 0;
                         for (s, e) in runs.advance(&grid, &keys, &pi) {
                             let from = s.max(i + 1);
-                            for (k, bj) in bodies[from..e.max(from)].iter().enumerate() {
-                                if (bj.pos - pi).norm_squared() < cut2 {
-                                    cand.push((from + k) as u32);
-                                }
+                            let to = e.max(from);
+                            if cand.len() < found + (to - from) {
+                                cand.resize(2 * (found + to - from), 0);
+                            }
+                            // Every element of the run is written into the next free place,
+                            // and only the ones within the cut-off claim it (no branch to
+                            // mispredict on which do).
+                            for (k, bj) in bodies[from..to].iter().enumerate() {
+                                cand[found] = (from + k) as u32;
+                                found += usize::from((bj.pos - pi).norm_squared() < cut2);
                             }
                         }
-                    }
+                        found
+                    };
+                    let cand = &mut cand[..found];
                     cand.sort_unstable();
                     let o = order[i].2 as usize;
                     old.joined_of(o, i as u32, &mut hist);
                     let mut hk = 0;
-                    for &j in &cand {
+                    for &j in cand.iter() {
                         while hk < hist.len() && hist[hk].0 < j {
                             out.lost += 1;
                             hk += 1;
@@ -643,6 +676,48 @@ mod tests {
         back.step().unwrap();
         assert!(zero(&back));
         assert_eq!(back.state_digest(), w.state_digest());
+    }
+
+    /// The pair pass leaves in each element's load its gravity plus its whole row, summed in
+    /// row order, bit for bit: though it adds only the pairs it evaluated, and for a gravity
+    /// with a -0.0 component too (-0.0 + 0.0 is +0.0, so there every zero load counts).
+    #[test]
+    fn the_own_row_sums_are_the_whole_rows_bit_for_bit() {
+        use crate::math::Vector;
+        let bits = |v: &Vector| v.map(|c| c.to_bits());
+        for g in [
+            Vector::new(0.0, 0.0, -9.81),
+            Vector::new(-0.0, 0.0, -9.81),
+            Vector::new(-0.0, -0.0, -0.0),
+        ] {
+            let mut w = block([8, 8, 6]);
+            for _ in 0..400 {
+                w.step().unwrap();
+            }
+            w.set_gravity(g);
+            w.pair_pass();
+            let (mut apart_only, mut checked) = (0, 0);
+            for i in 0..w.len() {
+                let (r0, r1) = (w.row_start[i] as usize, w.row_start[i + 1] as usize);
+                let (mut f, mut t) = (g * w.mass, Vector::zeros());
+                for pl in &w.pair_loads[r0..r1] {
+                    f += pl.force;
+                    t += pl.torque;
+                }
+                assert_eq!(bits(&w.loads[i].force), bits(&f), "element {i}, g {g:?}");
+                assert_eq!(bits(&w.loads[i].torque), bits(&t), "element {i}, g {g:?}");
+                checked += 1;
+                apart_only += usize::from(
+                    r1 > r0 && w.pair_loads[r0..r1].iter().all(|pl| *pl == Load::default()),
+                );
+            }
+            // Rows of pairs apart only are where a sum of the evaluated pairs alone would
+            // keep a -0.0 that the whole row turns into +0.0.
+            assert!(
+                checked > 300 && apart_only > 20,
+                "{apart_only} of {checked}"
+            );
+        }
     }
 
     /// Every pair knows its row after a rebuild, and a world read back (the index is not
