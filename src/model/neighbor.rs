@@ -679,8 +679,9 @@ mod tests {
     }
 
     /// The pair pass leaves in each element's load its gravity plus its whole row, summed in
-    /// row order, bit for bit: though it adds only the pairs it evaluated, and for a gravity
-    /// with a -0.0 component too (-0.0 + 0.0 is +0.0, so there every zero load counts).
+    /// row order, bit for bit: whether it sums the whole rows (most pairs touch) or only the
+    /// pairs it evaluated (most are apart), and for a gravity with a -0.0 component too
+    /// (-0.0 + 0.0 is +0.0, so there every zero load counts).
     #[test]
     fn the_own_row_sums_are_the_whole_rows_bit_for_bit() {
         use crate::math::Vector;
@@ -690,33 +691,50 @@ mod tests {
             Vector::new(-0.0, 0.0, -9.81),
             Vector::new(-0.0, -0.0, -0.0),
         ] {
-            let mut w = block([8, 8, 6]);
-            for _ in 0..400 {
-                w.step().unwrap();
-            }
-            w.set_gravity(g);
-            w.pair_pass();
-            let (mut apart_only, mut checked) = (0, 0);
-            for i in 0..w.len() {
-                let (r0, r1) = (w.row_start[i] as usize, w.row_start[i + 1] as usize);
-                let (mut f, mut t) = (g * w.mass, Vector::zeros());
-                for pl in &w.pair_loads[r0..r1] {
-                    f += pl.force;
-                    t += pl.torque;
+            // The block collapsing (its lattice is looser than a diameter: most pairs apart),
+            // then squeezed by 5 % about its centre (most pairs touch).
+            for squeeze in [1.0, 0.95] {
+                let mut w = block([8, 8, 6]);
+                for _ in 0..1500 {
+                    w.step().unwrap();
                 }
-                assert_eq!(bits(&w.loads[i].force), bits(&f), "element {i}, g {g:?}");
-                assert_eq!(bits(&w.loads[i].torque), bits(&t), "element {i}, g {g:?}");
-                checked += 1;
-                apart_only += usize::from(
-                    r1 > r0 && w.pair_loads[r0..r1].iter().all(|pl| *pl == Load::default()),
+                let centre = w.bodies().iter().map(|b| b.pos).sum::<Vector>() / w.len() as Real;
+                for b in w.bodies_mut() {
+                    b.pos = centre + (b.pos - centre) * squeeze;
+                }
+                w.set_gravity(g);
+                w.pair_pass();
+                let loaded = w
+                    .pair_loads
+                    .iter()
+                    .filter(|pl| **pl != Load::default())
+                    .count();
+                assert!(
+                    loaded > 100 && (2 * loaded > w.pairs.len()) == (squeeze < 1.0),
+                    "{loaded} of {} pairs loaded",
+                    w.pairs.len()
                 );
+                let mut apart_only = 0;
+                for i in 0..w.len() {
+                    let (r0, r1) = (w.row_start[i] as usize, w.row_start[i + 1] as usize);
+                    let (mut f, mut t) = (g * w.mass, Vector::zeros());
+                    for pl in &w.pair_loads[r0..r1] {
+                        f += pl.force;
+                        t += pl.torque;
+                    }
+                    let at = format!("element {i}, g {g:?}, squeeze {squeeze}");
+                    assert_eq!(bits(&w.loads[i].force), bits(&f), "{at}");
+                    assert_eq!(bits(&w.loads[i].torque), bits(&t), "{at}");
+                    apart_only += usize::from(
+                        r1 > r0 && w.pair_loads[r0..r1].iter().all(|pl| *pl == Load::default()),
+                    );
+                }
+                // Rows of pairs apart only are where a sum of the evaluated pairs alone
+                // would keep a -0.0 that the whole row turns into +0.0.
+                if squeeze == 1.0 {
+                    assert!(apart_only > 20, "{apart_only} rows of pairs apart only");
+                }
             }
-            // Rows of pairs apart only are where a sum of the evaluated pairs alone would
-            // keep a -0.0 that the whole row turns into +0.0.
-            assert!(
-                checked > 300 && apart_only > 20,
-                "{apart_only} of {checked}"
-            );
         }
     }
 

@@ -73,7 +73,8 @@ impl World {
     /// over, since their records hold the zero load already (`World::pair_loads`); the
     /// others are evaluated [`LANES`] at a time by the lane law of
     /// [`crate::model::law::lanes`] (bit for bit the scalar law). The row sums follow, in row
-    /// order.
+    /// order: over the whole rows where most of the block's pairs were evaluated, over the
+    /// evaluated pairs alone where most were apart (the same bits, `PairBlocks::block`).
     pub(crate) fn pair_pass(&mut self) {
         // The effect library's pair terms that are on (`law::terms`), in registration order.
         let terms = super::super::law::terms::active(&self.params.material);
@@ -218,7 +219,9 @@ impl PairBlocks<'_> {
             d: Lanes::default(),
             dist2: [0.0; LANES],
             len: 0,
-            evaluated: Vec::with_capacity(prow.len() / 2 + LANES),
+            // Room for every pair: a mortar evaluates nearly all, and growing the list
+            // as it fills cost ≈ 1 % of a gap cone run.
+            evaluated: Vec::with_capacity(prow.len()),
         };
         for (q, &i) in prow.iter().enumerate() {
             let i = i as usize;
@@ -228,21 +231,21 @@ impl PairBlocks<'_> {
                 d = nearest_image(d, &self.period);
             }
             let dist2 = d.norm_squared();
-            // A pair apart, and apart at the last pass too (not joined), is passed over: its
-            // load is still the zero written then or by the rebuild (nothing else writes a
-            // pair's load). Every pair is written into the next free lane and only the ones
-            // to evaluate claim it: a branch here, taken at random for one pair in five, was
-            // mispredicted about once per element (cachegrind's branch model on A).
-            // (Written as the negation of "apart" so that a NaN distance is evaluated, as
-            // before, and its NaN reaches the checks.)
-            #[allow(clippy::nonminimal_bool)]
-            let evaluate = !(!pr.bonded && dist2 >= two_r * two_r);
+            if !pr.bonded && dist2 >= two_r * two_r {
+                // Apart, and apart at the last pass too (not joined): its load is still the
+                // zero written then or by the rebuild (nothing else writes a pair's load).
+                // (Written without a branch, each pair claiming the next lane only if it is
+                // to be evaluated, the sweep ran the gap cone 1.08× slower and bench A no
+                // faster, though cachegrind's model of the predictor counted a mispredicted
+                // branch here per element of A.)
+                continue;
+            }
             let l = pend.len;
             pend.q[l] = q;
             pend.i[l] = i;
             pend.d.set(l, &d);
             pend.dist2[l] = dist2;
-            pend.len += usize::from(evaluate);
+            pend.len += 1;
             if pend.len == LANES {
                 m = m.max(self.flush(&mut pend, block, loads, tj));
             }
@@ -252,9 +255,12 @@ impl PairBlocks<'_> {
         }
         // The element's own row, summed in row order (gravity first): the element pass goes
         // on from this partial sum with the reverse pairs.
-        if self.g_negative_zero {
-            // Every pair of the row, apart or not: -0.0 + 0.0 is +0.0, so a sum that starts
-            // at -0.0 must add the zero loads too to be the sum of the whole row.
+        if self.g_negative_zero || 2 * pend.evaluated.len() > prow.len() {
+            // Every pair of the row, apart or not, summed in registers. Where most pairs of
+            // the block hold (a mortar at rest) this is the cheaper sum: added into memory
+            // pair by pair, each element's sum waits on its own last store (≈ 2 % of a gap
+            // cone run). And with gravity -0.0 along an axis it is the only exact one:
+            // -0.0 + 0.0 is +0.0, so a sum that starts at -0.0 must add the zero loads too.
             for (i, own) in (i0..i1).zip(own.iter_mut()) {
                 let (mut f, mut t) = (self.g, Vector::zeros());
                 for pl in &loads[rows[i] as usize - p0..rows[i + 1] as usize - p0] {
@@ -265,10 +271,11 @@ impl PairBlocks<'_> {
                 own.torque = t;
             }
         } else {
-            // Only the pairs evaluated: the others' +0.0 changes no bit of a sum that starts
-            // at a value other than -0.0 (x + 0.0 = x, and such a sum never becomes -0.0).
-            // One loop over them instead of one per row, whose exit, 0 to 6 pairs on, was
-            // mispredicted about once per element as well.
+            // Where most pairs are apart (a collapsing block), only the pairs evaluated: the
+            // others' +0.0 changes no bit of a sum that starts at a value other than -0.0
+            // (x + 0.0 = x, and such a sum never becomes -0.0). One loop over a fifth of the
+            // pairs instead of one per row over all of them (bench A's pair stage ≈ 3 %
+            // shorter).
             for own in own.iter_mut() {
                 own.force = self.g;
                 own.torque = Vector::zeros();
