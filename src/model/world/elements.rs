@@ -42,22 +42,38 @@ impl World {
                     // SAFETY: wall contacts of different blocks are disjoint CSR ranges.
                     let block_wc = unsafe { wcs.slice(w0, w1) };
                     let mut s = BlockStats::default();
-                    for (k, (body, load)) in chunk.iter_mut().zip(loads.iter_mut()).enumerate() {
+                    // The block's own windows of the CSR starts, walked in step with its
+                    // elements (no index to check per element).
+                    let rev_of = rev_start[i0..=i0 + chunk.len()].windows(2);
+                    let walls_of = wall_start[i0..=i0 + chunk.len()].windows(2);
+                    let elements = chunk
+                        .iter_mut()
+                        .zip(loads.iter_mut())
+                        .zip(rev_of.zip(walls_of));
+                    for (k, ((body, load), (rev, wall_range))) in elements.enumerate() {
                         let i = i0 + k;
                         // Gravity and the element's own row, summed by the pair pass.
                         let mut f = load.force;
                         let mut t = load.torque;
-                        for &q in &rev_pair[rev_start[i] as usize..rev_start[i + 1] as usize] {
-                            let pr = &pairs[q as usize];
-                            f -= pr.force;
-                            t += pr.torque;
-                            if !torque_j.is_empty() {
-                                // What the pair terms (rolling resistance) give j beyond i's torque.
+                        let revs = &rev_pair[rev[0] as usize..rev[1] as usize];
+                        if torque_j.is_empty() {
+                            for &q in revs {
+                                let pr = &pairs[q as usize];
+                                f -= pr.force;
+                                t += pr.torque;
+                            }
+                        } else {
+                            for &q in revs {
+                                let pr = &pairs[q as usize];
+                                f -= pr.force;
+                                t += pr.torque;
+                                // What the pair terms (rolling resistance) give j beyond i's
+                                // torque.
                                 t += torque_j[q as usize];
                             }
                         }
-                        let lo = wall_start[i] as usize - w0;
-                        let hi = wall_start[i + 1] as usize - w0;
+                        let lo = wall_range[0] as usize - w0;
+                        let hi = wall_range[1] as usize - w0;
                         for wc in &mut block_wc[lo..hi] {
                             let wall = &walls[wc.wall as usize];
                             if !wall.active {

@@ -143,19 +143,20 @@ impl World {
         let since = &self.pos_at_rebuild;
         let kinematic = self.kinematic;
         let ids = &self.ids;
+        // The element arrays walked in step, block by block (no index to check per element).
         self.bodies
             .par_chunks_mut(BLOCK)
             .zip(self.loads.par_chunks(BLOCK))
-            .enumerate()
-            .map(|(b, (chunk, loads))| {
+            .zip(since.par_chunks(BLOCK).zip(ids.par_chunks(BLOCK)))
+            .map(|((chunk, loads), (since, ids))| {
                 let mut m: Real = 0.0;
-                for (k, (body, load)) in chunk.iter_mut().zip(loads).enumerate() {
-                    if kinematic == 0 || ids[b * BLOCK + k] >= kinematic {
+                for (((body, load), at), &id) in chunk.iter_mut().zip(loads).zip(since).zip(ids) {
+                    if kinematic == 0 || id >= kinematic {
                         body.vel += load.force * half_inv_m;
                         body.omega += load.torque * half_inv_i;
                     }
                     body.pos += body.vel * dt;
-                    m = m.max((body.pos - since[b * BLOCK + k]).norm_squared());
+                    m = m.max((body.pos - at).norm_squared());
                 }
                 m
             })
