@@ -30,6 +30,18 @@ pub(crate) fn fill_pair_rows(row_start: &[u32], out: &mut Vec<u32>) {
     }
 }
 
+impl World {
+    /// Refill `pair_row` when it does not match the pairs: a world read back (the index is
+    /// not serialised) and not rebuilt since. True when it had to.
+    pub(crate) fn refill_pair_rows(&mut self) -> bool {
+        let stale = self.pair_row.len() != self.pairs.len();
+        if stale {
+            fill_pair_rows(&self.row_start, &mut self.pair_row);
+        }
+        stale
+    }
+}
+
 struct BlockLists {
     pair_counts: Vec<u32>,
     pairs: Vec<Pair>,
@@ -382,10 +394,8 @@ impl World {
 
         // 4. What the old lists know of each element, read per new element inside the
         // parallel pass below: its joined pairs (both directions) and its wall contacts.
-        if self.pair_row.len() != self.pairs.len() {
-            // A world read back and not stepped since (the index is not serialised).
-            fill_pair_rows(&self.row_start, &mut self.pair_row);
-        }
+        // The old pairs' rows (a world read back has none yet).
+        self.refill_pair_rows();
         let old = OldLists {
             rows: &self.row_start,
             pairs: &self.pairs,

@@ -71,7 +71,7 @@ pub struct World {
     /// The row (element i) of each pair, aligned with `pairs`: the pair pass's sweep runs over
     /// a block's pairs in one loop instead of a loop per row (whose varying length cost a
     /// mispredicted exit per row). Written by every rebuild; derived from `row_start`, so it
-    /// is not serialised, and a world read back refills it (`neighbor::fill_pair_rows`).
+    /// is not serialised, and a world read back refills it (`World::refill_pair_rows`).
     #[serde(skip)]
     pub(crate) pair_row: Vec<u32>,
     #[serde(skip)]

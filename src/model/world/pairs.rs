@@ -89,10 +89,8 @@ impl World {
         let n = self.bodies.len();
         let nblocks = n.div_ceil(BLOCK);
         self.pair_block_overlap.resize(nblocks, 0.0);
-        if self.pair_row.len() != self.pairs.len() {
-            // A world read back (the index is not serialised): refill it from the rows.
-            crate::model::neighbor::fill_pair_rows(&self.row_start, &mut self.pair_row);
-            // The sweep leaves the loads of pairs apart as they are: a state from elsewhere
+        if self.refill_pair_rows() {
+            // A world read back. The sweep leaves the loads of pairs apart as they are: a state from elsewhere
             // must start with the zero load on every pair not joined, as a pass leaves it.
             for (pr, pl) in self.pairs.iter().zip(self.pair_loads.iter_mut()) {
                 if !pr.bonded {
