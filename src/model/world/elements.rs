@@ -32,6 +32,7 @@ impl World {
             .zip(self.loads.par_chunks_mut(BLOCK))
             .zip(self.block_stats.par_iter_mut())
             .enumerate()
+            .with_max_len(super::split_blocks())
             .for_each(|(b, ((chunk, loads), stats))| {
                 crate::model::isa::dispatch!({
                     let i0 = b * BLOCK;

@@ -132,6 +132,7 @@ impl World {
             .par_iter_mut()
             .zip(self.loads.par_chunks_mut(BLOCK))
             .enumerate()
+            .with_max_len(super::split_blocks())
             .for_each(|(b, (max_ov, own))| {
                 let i0 = b * BLOCK;
                 let i1 = (i0 + BLOCK).min(n);
