@@ -35,7 +35,7 @@ pub(crate) const BLOCK: usize = 256;
 /// The most blocks one task of the pair and element passes takes: one on a pool of several
 /// threads, so that an idle thread can take the next block wherever the work lies (rayon's
 /// own split gave each of two threads a fixed half of bench A's 19 blocks, and the work is
-/// not spread evenly over them: pair stage ≈ 4 % shorter at 2 threads, eight sequential
+/// not spread evenly over them: pair stage ≈ 6 % shorter at 2 threads, eight sequential
 /// pairs); no limit on one thread, where the split only costs (≈ 2 %).
 /// Which thread runs a block changes no bit: every block writes its own memory.
 pub(crate) fn split_blocks() -> usize {
