@@ -45,6 +45,7 @@ pub(crate) fn split_blocks() -> usize {
         usize::MAX
     }
 }
+
 /// Walls a world can hold.
 pub const MAX_WALLS: usize = 16;
 
