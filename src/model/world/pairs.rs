@@ -90,8 +90,9 @@ impl World {
         let nblocks = n.div_ceil(BLOCK);
         self.pair_block_overlap.resize(nblocks, 0.0);
         if self.refill_pair_rows() {
-            // A world read back. The sweep leaves the loads of pairs apart as they are: a state from elsewhere
-            // must start with the zero load on every pair not joined, as a pass leaves it.
+            // A world read back. The sweep leaves the loads of pairs apart as they are: a
+            // state from elsewhere must start with the zero load on every pair not joined, as
+            // a pass leaves it.
             for (pr, pl) in self.pairs.iter().zip(self.pair_loads.iter_mut()) {
                 if !pr.bonded {
                     *pl = Load::default();
