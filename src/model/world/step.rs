@@ -149,16 +149,31 @@ impl World {
             .zip(self.loads.par_chunks(BLOCK))
             .zip(since.par_chunks(BLOCK).zip(ids.par_chunks(BLOCK)))
             .map(|((chunk, loads), (since, ids))| {
-                let mut m: Real = 0.0;
-                for (((body, load), at), &id) in chunk.iter_mut().zip(loads).zip(since).zip(ids) {
-                    if kinematic == 0 || id >= kinematic {
-                        body.vel += load.force * half_inv_m;
-                        body.omega += load.torque * half_inv_i;
+                crate::model::isa::dispatch!({
+                    let mut m: Real = 0.0;
+                    let moving = kinematic == 0;
+                    for (((body, load), at), &id) in chunk.iter_mut().zip(loads).zip(since).zip(ids)
+                    {
+                        // In registers from the load to the last use (no read-back of a
+                        // store just made, see the element pass).
+                        let mut v = body.vel;
+                        if moving || id >= kinematic {
+                            v += load.force * half_inv_m;
+                            body.vel = v;
+                            body.omega += load.torque * half_inv_i;
+                        }
+                        let p = body.pos + v * dt;
+                        body.pos = p;
+                        // `Real::max` without its NaN test, which lay on the chain from one
+                        // element to the next: a NaN displacement is passed over by both
+                        // (the element pass reports it), and a sum of squares is never -0.0.
+                        let d2 = (p - at).norm_squared();
+                        if d2 > m {
+                            m = d2;
+                        }
                     }
-                    body.pos += body.vel * dt;
-                    m = m.max((body.pos - at).norm_squared());
-                }
-                m
+                    m
+                })
             })
             .reduce(|| 0.0, Real::max)
     }
