@@ -10,6 +10,7 @@
 //! as before. Apart, each loop keeps its few values in registers: in one loop the
 //! statistics, the constants and the walls' CSR lived on the stack.
 
+use super::super::law::lanes::{evaluate_lanes, Lanes, LANES};
 use super::*;
 
 impl World {
@@ -75,28 +76,28 @@ impl World {
                         }
                     }
                     let mut s = BlockStats::default();
-                    // 2. The wall contacts, element by element in order.
+                    // 2. The wall contacts: their law LANES at a time, wall by wall, then
+                    // their sums element by element in order.
                     let (w0, w1) = (wall_start[i0] as usize, wall_start[i1] as usize);
                     if w1 > w0 {
                         // SAFETY: wall contacts of different blocks are disjoint CSR ranges.
                         let block_wc = unsafe { wcs.slice(w0, w1) };
-                        let walls_of = wall_start[i0..=i1].windows(2);
-                        for ((body, load), wall_range) in
-                            chunk.iter().zip(loads.iter_mut()).zip(walls_of)
-                        {
-                            let (lo, hi) =
-                                (wall_range[0] as usize - w0, wall_range[1] as usize - w0);
-                            if lo == hi {
-                                continue;
+                        let cx = WallPass {
+                            walls,
+                            ee: &ee,
+                            r,
+                            dt,
+                        };
+                        WALL_LANES.with_borrow_mut(|scratch| {
+                            // Grown, never shrunk (rewriting the defaults of the entries a
+                            // smaller block left cost more than the lanes gained): every entry
+                            // in use is written before it is read (`WallPass::block`).
+                            if scratch.len() < w1 - w0 {
+                                scratch.resize(w1 - w0, WallLane::default());
                             }
-                            let cx = WallPass {
-                                walls,
-                                ee: &ee,
-                                r,
-                                dt,
-                            };
-                            cx.element(body, load, &mut block_wc[lo..hi], &mut s);
-                        }
+                            let lanes = &mut scratch[..w1 - w0];
+                            cx.block(chunk, loads, &wall_start[i0..=i1], block_wc, lanes, &mut s);
+                        });
                     }
                     // 3. The second half kick and the block's statistics, in element order.
                     let (mut kinetic, mut max_speed2, mut nonfinite) =
@@ -131,7 +132,7 @@ impl World {
     }
 }
 
-/// What the wall loop of a block reads.
+/// What the wall stage of a block reads.
 struct WallPass<'a> {
     walls: &'a [Wall],
     ee: &'a ContactParams,
@@ -139,76 +140,364 @@ struct WallPass<'a> {
     dt: Real,
 }
 
+thread_local! {
+    /// The wall contacts of the block in hand, between their geometry and their sums: one
+    /// buffer per thread, reused block after block (a few kB, in cache; as an array beside
+    /// the contacts it cost the pair pass ≈ 4 % on bench A with the mortar law).
+    static WALL_LANES: std::cell::RefCell<Vec<WallLane>> = const { std::cell::RefCell::new(Vec::new()) };
+}
+
+/// A wall contact of the block, between its geometry and its sum (`WALL_LANES`).
+#[derive(Clone, Copy, Debug, Default)]
+struct WallLane {
+    state: WallState,
+    overlap: Real,
+    normal: Vector,
+    /// The law's relative velocity, then (once evaluated) the force on the element.
+    v_rel_then_force: Vector,
+    /// The centre's relative velocity, then the torque on the element.
+    v_centre_then_torque: Vector,
+}
+
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+enum WallState {
+    /// Inactive wall, out of its reach, or apart and not joined: nothing to add.
+    #[default]
+    Passed,
+    /// Waiting for the law.
+    Pending,
+    /// The contact holds: its force and torque are to be added.
+    Holds,
+}
+
 impl WallPass<'_> {
-    /// One element's wall contacts, in their order: their forces and torques added to its
-    /// load, their reactions and overlaps to the block's statistics.
+    /// A block's wall contacts (`starts` is its window of `World::wall_start`). The law is
+    /// evaluated [`LANES`] contacts of one wall at a time (the lane law is the scalar law bit
+    /// for bit, `law::lanes`), and then each element adds its contacts' forces and torques
+    /// in their order, as one element at a time did, and so do the wall reactions and the
+    /// largest overlap. A mortar in its mould has most elements on a wall, and their one-
+    /// at-a-time law was a chain of roots and divisions.
     #[inline(always)]
-    fn element(
+    fn block(
         &self,
-        body: &Body,
-        load: &mut Load,
-        contacts: &mut [WallContact],
+        bodies: &[Body],
+        loads: &mut [Load],
+        starts: &[u32],
+        wcs: &mut [WallContact],
+        lanes: &mut [WallLane],
         s: &mut BlockStats,
     ) {
-        let (r, dt) = (self.r, self.dt);
-        let (mut f, mut t) = (load.force, load.torque);
-        for wc in contacts {
-            let wall = &self.walls[wc.wall as usize];
-            if !wall.active {
-                continue;
-            }
-            let Some(geom) = wall.query(&body.pos) else {
-                continue;
-            };
-            // A symmetry plane is a mirror: the element meets its own mirror image
-            // (centre 2d away, velocity reflected) with the element–element law.
-            // The image's contact point moves with the element's tangentially, so
-            // only the normal part acts: no friction, but the joint (cohesion)
-            // across the plane is kept, as in the full model.
-            let mirror = wall.symmetry;
-            let overlap = if mirror {
-                2.0 * (r - geom.distance)
-            } else {
-                r - geom.distance
-            };
-            if !wc.bonded {
-                if overlap <= 0.0 {
+        let (r, w0) = (self.r, starts[0] as usize);
+        // 1. Geometry, and which contacts the law must see.
+        let mut pending_walls: u32 = 0;
+        for (body, range) in bodies.iter().zip(starts.windows(2)) {
+            let (lo, hi) = (range[0] as usize - w0, range[1] as usize - w0);
+            for (wc, wl) in wcs[lo..hi].iter_mut().zip(&mut lanes[lo..hi]) {
+                wl.state = WallState::Passed;
+                let wall = &self.walls[wc.wall as usize];
+                if !wall.active {
                     continue;
                 }
-                wc.bonded = true;
-                wc.shear = Vector::zeros();
-            }
-            let nrm = geom.normal;
-            let (law, v_rel) = if mirror {
-                (self.ee, nrm * (2.0 * (body.vel - wall.velocity).dot(&nrm)))
-            } else {
-                (
-                    &wall.contact,
-                    body.vel + body.omega.cross(&nrm) * r - wall.velocity,
-                )
-            };
-            // A mirror image moves with the element tangentially: no viscous shear.
-            let v_centre = if mirror {
-                Vector::zeros()
-            } else {
-                body.vel - wall.velocity
-            };
-            match evaluate(law, &nrm, overlap, &v_rel, &v_centre, &mut wc.shear, dt) {
-                ContactOutcome::Holds { force, tangential } => {
-                    f += force;
-                    t += (nrm * r).cross(&tangential);
-                    s.wall_force[wc.wall as usize] -= force;
-                    s.max_overlap = s
-                        .max_overlap
-                        .max(if mirror { 0.5 * overlap } else { overlap });
-                }
-                ContactOutcome::Parted => {
-                    wc.bonded = false;
+                let Some(geom) = wall.query(&body.pos) else {
+                    continue;
+                };
+                // A symmetry plane is a mirror: the element meets its own mirror image
+                // (centre 2d away, velocity reflected) with the element–element law.
+                // The image's contact point moves with the element's tangentially, so
+                // only the normal part acts: no friction, but the joint (cohesion)
+                // across the plane is kept, as in the full model.
+                let mirror = wall.symmetry;
+                let overlap = if mirror {
+                    2.0 * (r - geom.distance)
+                } else {
+                    r - geom.distance
+                };
+                if !wc.bonded {
+                    if overlap <= 0.0 {
+                        continue;
+                    }
+                    wc.bonded = true;
                     wc.shear = Vector::zeros();
                 }
+                let nrm = geom.normal;
+                let v_rel = if mirror {
+                    nrm * (2.0 * (body.vel - wall.velocity).dot(&nrm))
+                } else {
+                    body.vel + body.omega.cross(&nrm) * r - wall.velocity
+                };
+                // A mirror image moves with the element tangentially: no viscous shear.
+                let v_centre = if mirror {
+                    Vector::zeros()
+                } else {
+                    body.vel - wall.velocity
+                };
+                *wl = WallLane {
+                    state: WallState::Pending,
+                    overlap,
+                    normal: nrm,
+                    v_rel_then_force: v_rel,
+                    v_centre_then_torque: v_centre,
+                };
+                pending_walls |= 1 << wc.wall;
             }
         }
-        load.force = f;
-        load.torque = t;
+        // 2. The law, wall by wall (each has its own), LANES contacts at a time.
+        while pending_walls != 0 {
+            let w = pending_walls.trailing_zeros() as usize;
+            pending_walls &= pending_walls - 1;
+            let wall = &self.walls[w];
+            let law = if wall.symmetry {
+                self.ee
+            } else {
+                &wall.contact
+            };
+            let mut queued = [0usize; LANES];
+            let mut len = 0;
+            // (By index: a flush writes the contacts queued before `c`.)
+            for c in 0..wcs.len() {
+                if wcs[c].wall as usize == w && lanes[c].state == WallState::Pending {
+                    queued[len] = c;
+                    len += 1;
+                    if len == LANES {
+                        self.flush(law, &queued, len, wcs, lanes);
+                        len = 0;
+                    }
+                }
+            }
+            if len > 0 {
+                self.flush(law, &queued, len, wcs, lanes);
+            }
+        }
+        // 3. Each element's sums, its contacts in their order.
+        for (load, range) in loads.iter_mut().zip(starts.windows(2)) {
+            let (lo, hi) = (range[0] as usize - w0, range[1] as usize - w0);
+            if lo == hi {
+                continue;
+            }
+            let (mut f, mut t) = (load.force, load.torque);
+            for (wc, wl) in wcs[lo..hi].iter().zip(&lanes[lo..hi]) {
+                if wl.state != WallState::Holds {
+                    continue;
+                }
+                let force = wl.v_rel_then_force;
+                f += force;
+                t += wl.v_centre_then_torque;
+                s.wall_force[wc.wall as usize] -= force;
+                let mirror = self.walls[wc.wall as usize].symmetry;
+                s.max_overlap =
+                    s.max_overlap
+                        .max(if mirror { 0.5 * wl.overlap } else { wl.overlap });
+            }
+            load.force = f;
+            load.torque = t;
+        }
+    }
+
+    /// The law on the queued contacts of one wall (lanes beyond `len` repeat lane 0 and are
+    /// not written back).
+    #[inline(always)]
+    #[allow(clippy::needless_range_loop)] // a lane indexes several arrays at once
+    fn flush(
+        &self,
+        law: &ContactParams,
+        queued: &[usize; LANES],
+        len: usize,
+        wcs: &mut [WallContact],
+        lanes: &mut [WallLane],
+    ) {
+        let (mut n, mut v_rel, mut v_centre, mut shear) = (
+            Lanes::<LANES>::default(),
+            Lanes::default(),
+            Lanes::default(),
+            Lanes::default(),
+        );
+        let mut overlap = [0.0; LANES];
+        for l in 0..LANES {
+            let c = queued[if l < len { l } else { 0 }];
+            let wl = &lanes[c];
+            n.set(l, &wl.normal);
+            v_rel.set(l, &wl.v_rel_then_force);
+            v_centre.set(l, &wl.v_centre_then_torque);
+            shear.set(l, &wcs[c].shear);
+            overlap[l] = wl.overlap;
+        }
+        let out = evaluate_lanes(law, &n, &overlap, &v_rel, &v_centre, &mut shear, self.dt);
+        for l in 0..len {
+            let (wc, wl) = (&mut wcs[queued[l]], &mut lanes[queued[l]]);
+            if out.parted[l] {
+                wc.bonded = false;
+                wc.shear = Vector::zeros();
+                wl.state = WallState::Passed;
+                continue;
+            }
+            wc.shear = shear.get(l);
+            wl.state = WallState::Holds;
+            wl.v_rel_then_force = out.force.get(l);
+            wl.v_centre_then_torque = (wl.normal * self.r).cross(&out.tangential.get(l));
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The wall stage as it was, one contact at a time with the scalar law: the reference.
+    fn one_at_a_time(
+        cx: &WallPass,
+        bodies: &[Body],
+        loads: &mut [Load],
+        starts: &[u32],
+        wcs: &mut [WallContact],
+        s: &mut BlockStats,
+    ) {
+        let (r, w0) = (cx.r, starts[0] as usize);
+        for ((body, load), range) in bodies.iter().zip(loads.iter_mut()).zip(starts.windows(2)) {
+            let (mut f, mut t) = (load.force, load.torque);
+            for wc in &mut wcs[range[0] as usize - w0..range[1] as usize - w0] {
+                let wall = &cx.walls[wc.wall as usize];
+                if !wall.active {
+                    continue;
+                }
+                let Some(geom) = wall.query(&body.pos) else {
+                    continue;
+                };
+                let mirror = wall.symmetry;
+                let overlap = if mirror {
+                    2.0 * (r - geom.distance)
+                } else {
+                    r - geom.distance
+                };
+                if !wc.bonded {
+                    if overlap <= 0.0 {
+                        continue;
+                    }
+                    wc.bonded = true;
+                    wc.shear = Vector::zeros();
+                }
+                let nrm = geom.normal;
+                let (law, v_rel) = if mirror {
+                    (cx.ee, nrm * (2.0 * (body.vel - wall.velocity).dot(&nrm)))
+                } else {
+                    (
+                        &wall.contact,
+                        body.vel + body.omega.cross(&nrm) * r - wall.velocity,
+                    )
+                };
+                let v_centre = if mirror {
+                    Vector::zeros()
+                } else {
+                    body.vel - wall.velocity
+                };
+                let outcome = crate::model::law::evaluate(
+                    law,
+                    &nrm,
+                    overlap,
+                    &v_rel,
+                    &v_centre,
+                    &mut wc.shear,
+                    cx.dt,
+                );
+                match outcome {
+                    crate::model::law::ContactOutcome::Holds { force, tangential } => {
+                        f += force;
+                        t += (nrm * r).cross(&tangential);
+                        s.wall_force[wc.wall as usize] -= force;
+                        s.max_overlap =
+                            s.max_overlap
+                                .max(if mirror { 0.5 * overlap } else { overlap });
+                    }
+                    crate::model::law::ContactOutcome::Parted => {
+                        wc.bonded = false;
+                        wc.shear = Vector::zeros();
+                    }
+                }
+            }
+            load.force = f;
+            load.torque = t;
+        }
+    }
+
+    /// The wall stage on lanes gives every element's load, every contact's history and
+    /// joint, and the block's wall reactions and largest overlap bit for bit as the law one
+    /// contact at a time. The mortar cone in quarter symmetry has all three kinds of wall (its
+    /// mould, a frustum; the plate; two mirror planes); it is checked as it settles, with
+    /// its walls moved 0.2 mm away (so that joints part), with the mould taken away, and with
+    /// the mirrors alone.
+    #[test]
+    fn the_wall_lanes_are_the_one_at_a_time_law_bit_for_bit() {
+        let sc = crate::scenario::Scenario::builtin("mortar-cone").unwrap();
+        let mut w = crate::apparatus::build(sc.config()).unwrap().world;
+        let bits = |v: &Vector| v.map(|c| c.to_bits());
+        let (mut held, mut parted, mut mirrors) = (0usize, 0usize, 0usize);
+        for round in 0..6 {
+            for _ in 0..1500 {
+                w.step().unwrap();
+            }
+            let mut v = w.clone();
+            if round >= 2 {
+                for wall in &mut v.walls {
+                    let away = if wall.symmetry { 0.0 } else { 2e-4 };
+                    wall.offset.z -= away;
+                }
+            }
+            if round >= 4 {
+                v.walls[0].active = false;
+            }
+            if round == 5 {
+                // The mirrors alone: their overlaps (counted halved) make the largest.
+                for wall in &mut v.walls {
+                    wall.active &= wall.symmetry;
+                }
+            }
+            let cx = WallPass {
+                walls: &v.walls,
+                ee: &v.ee,
+                r: v.radius,
+                dt: v.params.dt,
+            };
+            let n = v.bodies.len();
+            for i0 in (0..n).step_by(BLOCK) {
+                let i1 = (i0 + BLOCK).min(n);
+                let starts = &v.wall_start[i0..=i1];
+                let (w0, w1) = (starts[0] as usize, starts[i1 - i0] as usize);
+                let bodies = &v.bodies[i0..i1];
+                let (mut loads_a, mut loads_b) =
+                    (v.loads[i0..i1].to_vec(), v.loads[i0..i1].to_vec());
+                let mut wc_a = v.wall_contacts[w0..w1].to_vec();
+                let mut wc_b = wc_a.clone();
+                let (mut s_a, mut s_b) = (BlockStats::default(), BlockStats::default());
+                let mut lanes = vec![WallLane::default(); w1 - w0];
+                cx.block(
+                    bodies,
+                    &mut loads_a,
+                    starts,
+                    &mut wc_a,
+                    &mut lanes,
+                    &mut s_a,
+                );
+                one_at_a_time(&cx, bodies, &mut loads_b, starts, &mut wc_b, &mut s_b);
+                for (a, b) in loads_a.iter().zip(&loads_b) {
+                    assert_eq!(bits(&a.force), bits(&b.force), "round {round}");
+                    assert_eq!(bits(&a.torque), bits(&b.torque), "round {round}");
+                }
+                for ((a, b), before) in wc_a.iter().zip(&wc_b).zip(&v.wall_contacts[w0..w1]) {
+                    assert_eq!(a.bonded, b.bonded, "round {round}");
+                    assert_eq!(bits(&a.shear), bits(&b.shear), "round {round}");
+                    held += usize::from(a.bonded);
+                    parted += usize::from(before.bonded && !a.bonded);
+                    mirrors += usize::from(a.bonded && v.walls[a.wall as usize].symmetry);
+                }
+                for (a, b) in s_a.wall_force.iter().zip(&s_b.wall_force) {
+                    assert_eq!(bits(a), bits(b), "round {round}");
+                }
+                assert_eq!(s_a.max_overlap.to_bits(), s_b.max_overlap.to_bits());
+            }
+        }
+        // Contacts that hold, on the mirrors too, and joints that part, in numbers.
+        assert!(
+            held > 1000 && mirrors > 100 && parted > 50,
+            "{held} {mirrors} {parted}"
+        );
     }
 }

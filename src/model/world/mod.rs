@@ -15,7 +15,6 @@
 //! Blocks have a fixed size independent of the number of threads, and every sum runs in a fixed
 //! order: the same input gives bit-identical state with any thread count.
 
-use super::law::{evaluate, ContactOutcome};
 use super::params::{ContactParams, MaterialParams, ParamError};
 use super::walls::Wall;
 use crate::math::{Real, Vector};
