@@ -187,58 +187,19 @@ impl WallPass<'_> {
         lanes: &mut [WallLane],
         s: &mut BlockStats,
     ) {
-        let (r, w0) = (self.r, starts[0] as usize);
+        let w0 = starts[0] as usize;
         // 1. Geometry, and which contacts the law must see.
         let mut pending_walls: u32 = 0;
         for (body, range) in bodies.iter().zip(starts.windows(2)) {
             let (lo, hi) = (range[0] as usize - w0, range[1] as usize - w0);
             for (wc, wl) in wcs[lo..hi].iter_mut().zip(&mut lanes[lo..hi]) {
-                wl.state = WallState::Passed;
-                let wall = &self.walls[wc.wall as usize];
-                if !wall.active {
-                    continue;
-                }
-                let Some(geom) = wall.query(&body.pos) else {
-                    continue;
-                };
-                // A symmetry plane is a mirror: the element meets its own mirror image
-                // (centre 2d away, velocity reflected) with the element–element law.
-                // The image's contact point moves with the element's tangentially, so
-                // only the normal part acts: no friction, but the joint (cohesion)
-                // across the plane is kept, as in the full model.
-                let mirror = wall.symmetry;
-                let overlap = if mirror {
-                    2.0 * (r - geom.distance)
-                } else {
-                    r - geom.distance
-                };
-                if !wc.bonded {
-                    if overlap <= 0.0 {
-                        continue;
+                match self.inputs(body, wc) {
+                    Some(lane) => {
+                        *wl = lane;
+                        pending_walls |= 1 << wc.wall;
                     }
-                    wc.bonded = true;
-                    wc.shear = Vector::zeros();
+                    None => wl.state = WallState::Passed,
                 }
-                let nrm = geom.normal;
-                let v_rel = if mirror {
-                    nrm * (2.0 * (body.vel - wall.velocity).dot(&nrm))
-                } else {
-                    body.vel + body.omega.cross(&nrm) * r - wall.velocity
-                };
-                // A mirror image moves with the element tangentially: no viscous shear.
-                let v_centre = if mirror {
-                    Vector::zeros()
-                } else {
-                    body.vel - wall.velocity
-                };
-                *wl = WallLane {
-                    state: WallState::Pending,
-                    overlap,
-                    normal: nrm,
-                    v_rel_then_force: v_rel,
-                    v_centre_then_torque: v_centre,
-                };
-                pending_walls |= 1 << wc.wall;
             }
         }
         // 2. The law, wall by wall (each has its own), LANES contacts at a time.
@@ -291,6 +252,54 @@ impl WallPass<'_> {
             load.force = f;
             load.torque = t;
         }
+    }
+
+    /// The law's inputs for one wall contact of `body`, which it joins if they touch now; None
+    /// when the contact adds nothing (inactive wall, out of its reach, apart and not joined).
+    #[inline(always)]
+    fn inputs(&self, body: &Body, wc: &mut WallContact) -> Option<WallLane> {
+        let r = self.r;
+        let wall = &self.walls[wc.wall as usize];
+        if !wall.active {
+            return None;
+        }
+        let geom = wall.query(&body.pos)?;
+        // A symmetry plane is a mirror: the element meets its own mirror image (centre 2d
+        // away, velocity reflected) with the element–element law. The image's contact point
+        // moves with the element's tangentially, so only the normal part acts: no friction,
+        // but the joint (cohesion) across the plane is kept, as in the full model.
+        let mirror = wall.symmetry;
+        let overlap = if mirror {
+            2.0 * (r - geom.distance)
+        } else {
+            r - geom.distance
+        };
+        if !wc.bonded {
+            if overlap <= 0.0 {
+                return None;
+            }
+            wc.bonded = true;
+            wc.shear = Vector::zeros();
+        }
+        let nrm = geom.normal;
+        let v_rel = if mirror {
+            nrm * (2.0 * (body.vel - wall.velocity).dot(&nrm))
+        } else {
+            body.vel + body.omega.cross(&nrm) * r - wall.velocity
+        };
+        // A mirror image moves with the element tangentially: no viscous shear.
+        let v_centre = if mirror {
+            Vector::zeros()
+        } else {
+            body.vel - wall.velocity
+        };
+        Some(WallLane {
+            state: WallState::Pending,
+            overlap,
+            normal: nrm,
+            v_rel_then_force: v_rel,
+            v_centre_then_torque: v_centre,
+        })
     }
 
     /// The law on the queued contacts of one wall (lanes beyond `len` repeat lane 0 and are
@@ -355,40 +364,16 @@ mod tests {
         for ((body, load), range) in bodies.iter().zip(loads.iter_mut()).zip(starts.windows(2)) {
             let (mut f, mut t) = (load.force, load.torque);
             for wc in &mut wcs[range[0] as usize - w0..range[1] as usize - w0] {
+                // The geometry is the stage's own (`WallPass::inputs`); the law and the sums
+                // are the one-at-a-time forms.
+                let Some(x) = cx.inputs(body, wc) else {
+                    continue;
+                };
                 let wall = &cx.walls[wc.wall as usize];
-                if !wall.active {
-                    continue;
-                }
-                let Some(geom) = wall.query(&body.pos) else {
-                    continue;
-                };
                 let mirror = wall.symmetry;
-                let overlap = if mirror {
-                    2.0 * (r - geom.distance)
-                } else {
-                    r - geom.distance
-                };
-                if !wc.bonded {
-                    if overlap <= 0.0 {
-                        continue;
-                    }
-                    wc.bonded = true;
-                    wc.shear = Vector::zeros();
-                }
-                let nrm = geom.normal;
-                let (law, v_rel) = if mirror {
-                    (cx.ee, nrm * (2.0 * (body.vel - wall.velocity).dot(&nrm)))
-                } else {
-                    (
-                        &wall.contact,
-                        body.vel + body.omega.cross(&nrm) * r - wall.velocity,
-                    )
-                };
-                let v_centre = if mirror {
-                    Vector::zeros()
-                } else {
-                    body.vel - wall.velocity
-                };
+                let law = if mirror { cx.ee } else { &wall.contact };
+                let (nrm, overlap) = (x.normal, x.overlap);
+                let (v_rel, v_centre) = (x.v_rel_then_force, x.v_centre_then_torque);
                 let outcome = crate::model::law::evaluate(
                     law,
                     &nrm,
