@@ -49,6 +49,9 @@ impl World {
                     // by the pair pass). The block's window of the CSR starts is walked in
                     // step with its elements (no index to check per element).
                     let rev_of = rev_start[i0..=i1].windows(2);
+                    // Two copies, with and without the pair terms' torque on j: as one
+                    // function with a const parameter the gap cone ran 0.95–0.97× as fast
+                    // (six pinned pairs).
                     if torque_j.is_empty() {
                         for (load, rev) in loads.iter_mut().zip(rev_of) {
                             let (mut f, mut t) = (load.force, load.torque);
