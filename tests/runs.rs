@@ -47,11 +47,12 @@ fn run_with_threads(s: &Scenario, threads: usize, until: f64) -> Vec<u64> {
 }
 
 /// The same scenario gives bit-identical state (positions, velocities, spins, forces, torques
-/// and the element order) with 1 and 2 threads — through filling, levelling, lifting and flow,
-/// across many neighbour-list rebuilds and reorders. The block size is fixed and every sum runs
-/// in a fixed order, so this must hold exactly.
+/// and the element order) with 1, 2 and 3 threads — through filling, levelling, lifting and
+/// flow, across many neighbour-list rebuilds and reorders, whichever thread runs which blocks
+/// (on 3 threads the runs of blocks are handed out by nested joins). The block size is fixed
+/// and every sum runs in a fixed order, so this must hold exactly.
 #[test]
-fn one_and_two_threads_are_bit_identical() {
+fn one_two_and_three_threads_are_bit_identical() {
     let mut s = small_pipe();
     // A full model with more than one block of elements exercises the parallel split.
     s.apply_set("symmetry=full").unwrap();
@@ -63,6 +64,8 @@ fn one_and_two_threads_are_bit_identical() {
         a.len() / 16
     );
     assert!(a == b, "1-thread and 2-thread states differ");
+    let c = run_with_threads(&s, 3, 0.2);
+    assert!(a == c, "1-thread and 3-thread states differ");
 }
 
 /// Lifting the cylinder releases the column, which slumps and spreads beyond the pipe's

@@ -19,119 +19,175 @@ impl World {
         let n = self.bodies.len();
         let nblocks = n.div_ceil(BLOCK);
         self.block_stats.resize(nblocks, BlockStats::default());
-        let dt = self.params.dt;
-        let mass = self.mass;
-        let half_inv_m = 0.5 * dt / self.mass;
-        let half_inv_i = 0.5 * dt / self.inertia;
-        let inertia = self.inertia;
-        let r = self.radius;
-        let pairs = &self.pair_loads;
-        let torque_j = &self.pair_torque_j;
-        let rev_start = &self.rev_start;
-        let rev_pair = &self.rev_pair;
-        let walls = &self.walls;
-        let ee = self.ee;
-        let wall_start = &self.wall_start;
-        let kinematic = self.kinematic;
-        let ids = &self.ids;
-        let wcs = SharedMut(self.wall_contacts.as_mut_ptr());
-        self.bodies
-            .par_chunks_mut(BLOCK)
-            .zip(self.loads.par_chunks_mut(BLOCK))
-            .zip(self.block_stats.par_iter_mut())
-            .enumerate()
-            .with_max_len(super::split_blocks())
-            .for_each(|(b, ((chunk, loads), stats))| {
-                crate::model::isa::dispatch!({
-                    let i0 = b * BLOCK;
-                    let i1 = i0 + chunk.len();
-                    // 1. The reverse rows, added to gravity and the element's own row (summed
-                    // by the pair pass). The block's window of the CSR starts is walked in
-                    // step with its elements (no index to check per element).
-                    let rev_of = rev_start[i0..=i1].windows(2);
-                    // Two copies, with and without the pair terms' torque on j: as one
-                    // function with a const parameter the gap cone ran 0.95–0.97× as fast
-                    // (six pinned pairs).
-                    if torque_j.is_empty() {
-                        for (load, rev) in loads.iter_mut().zip(rev_of) {
-                            let (mut f, mut t) = (load.force, load.torque);
-                            for &q in &rev_pair[rev[0] as usize..rev[1] as usize] {
-                                let pr = &pairs[q as usize];
-                                f -= pr.force;
-                                t += pr.torque;
-                            }
-                            load.force = f;
-                            load.torque = t;
-                        }
-                    } else {
-                        for (load, rev) in loads.iter_mut().zip(rev_of) {
-                            let (mut f, mut t) = (load.force, load.torque);
-                            for &q in &rev_pair[rev[0] as usize..rev[1] as usize] {
-                                let pr = &pairs[q as usize];
-                                f -= pr.force;
-                                t += pr.torque;
-                                // What the pair terms (rolling resistance) give j beyond i's
-                                // torque.
-                                t += torque_j[q as usize];
-                            }
-                            load.force = f;
-                            load.torque = t;
-                        }
-                    }
-                    let mut s = BlockStats::default();
-                    // 2. The wall contacts: their law LANES at a time, wall by wall, then
-                    // their sums element by element in order.
-                    let (w0, w1) = (wall_start[i0] as usize, wall_start[i1] as usize);
-                    if w1 > w0 {
-                        // SAFETY: wall contacts of different blocks are disjoint CSR ranges.
-                        let block_wc = unsafe { wcs.slice(w0, w1) };
-                        let cx = WallPass {
-                            walls,
-                            ee: &ee,
-                            r,
-                            dt,
-                        };
-                        WALL_LANES.with_borrow_mut(|scratch| {
-                            // Grown, never shrunk (rewriting the defaults of the entries a
-                            // smaller block left cost more than the lanes gained): every entry
-                            // in use is written before it is read (`WallPass::block`).
-                            if scratch.len() < w1 - w0 {
-                                scratch.resize(w1 - w0, WallLane::default());
-                            }
-                            let lanes = &mut scratch[..w1 - w0];
-                            cx.block(chunk, loads, &wall_start[i0..=i1], block_wc, lanes, &mut s);
-                        });
-                    }
-                    // 3. The second half kick and the block's statistics, in element order.
-                    let (mut kinetic, mut max_speed2, mut nonfinite) =
-                        (s.kinetic, s.max_speed2, s.nonfinite);
-                    let moving = kinematic == 0;
-                    for ((body, load), &id) in chunk.iter_mut().zip(loads.iter()).zip(&ids[i0..i1])
-                    {
-                        // The kicked velocities stay in registers for the statistics: read
-                        // back from the body just stored, one wide load over the narrower
-                        // stores stalled on the store forwarding (element stage 1.3× longer).
-                        let (mut v, mut w) = (body.vel, body.omega);
-                        if kick && (moving || id >= kinematic) {
-                            v += load.force * half_inv_m;
-                            w += load.torque * half_inv_i;
-                            body.vel = v;
-                            body.omega = w;
-                        }
-                        let v2 = v.norm_squared();
-                        kinetic += 0.5 * mass * v2 + 0.5 * inertia * w.norm_squared();
-                        max_speed2 = max_speed2.max(v2);
-                        nonfinite |= !(body.pos.x.is_finite()
-                            & body.pos.y.is_finite()
-                            & body.pos.z.is_finite()
-                            & v2.is_finite());
-                    }
-                    s.kinetic = kinetic;
-                    s.max_speed2 = max_speed2;
-                    s.nonfinite = nonfinite;
-                    *stats = s;
-                })
-            });
+        let cx = ElementBlocks {
+            pairs: &self.pair_loads,
+            torque_j: &self.pair_torque_j,
+            rev_start: &self.rev_start,
+            rev_pair: &self.rev_pair,
+            walls: &self.walls,
+            ee: &self.ee,
+            wall_start: &self.wall_start,
+            wcs: SharedMut(self.wall_contacts.as_mut_ptr()),
+            kinematic: self.kinematic,
+            ids: &self.ids,
+            kick,
+            dt: self.params.dt,
+            r: self.radius,
+            mass: self.mass,
+            inertia: self.inertia,
+            half_inv_m: 0.5 * self.params.dt / self.mass,
+            half_inv_i: 0.5 * self.params.dt / self.inertia,
+        };
+        let mut team = std::mem::take(&mut self.teams[2]);
+        let bodies = SharedMut(self.bodies.as_mut_ptr());
+        let loads = SharedMut(self.loads.as_mut_ptr());
+        let stats = SharedMut(self.block_stats.as_mut_ptr());
+        team.run(nblocks, &|b| {
+            let i0 = b * BLOCK;
+            let i1 = (i0 + BLOCK).min(n);
+            // SAFETY: blocks own disjoint element ranges, and one stats slot each.
+            let (chunk, loads, stats) =
+                unsafe { (bodies.slice(i0, i1), loads.slice(i0, i1), stats.at(b)) };
+            crate::model::isa::dispatch!(cx.block(b, chunk, loads, stats));
+        });
+        self.teams[2] = team;
+    }
+}
+
+/// What every block of the element pass reads.
+#[derive(Clone, Copy)]
+struct ElementBlocks<'a> {
+    pairs: &'a [Load],
+    torque_j: &'a [Vector],
+    rev_start: &'a [u32],
+    rev_pair: &'a [u32],
+    walls: &'a [Wall],
+    ee: &'a ContactParams,
+    wall_start: &'a [u32],
+    /// The wall contacts (each block writes its own CSR range).
+    wcs: SharedMut<WallContact>,
+    kinematic: u32,
+    ids: &'a [u32],
+    kick: bool,
+    dt: Real,
+    r: Real,
+    mass: Real,
+    inertia: Real,
+    half_inv_m: Real,
+    half_inv_i: Real,
+}
+
+impl ElementBlocks<'_> {
+    /// Block `b` (its elements `chunk`, their loads, its statistics): the three loops of the
+    /// module's docs.
+    #[inline(always)]
+    fn block(&self, b: usize, chunk: &mut [Body], loads: &mut [Load], stats: &mut BlockStats) {
+        let i0 = b * BLOCK;
+        let i1 = i0 + chunk.len();
+        // Every field in a local: read through `self` inside the loops, they were reloaded
+        // after each store to an element (the compiler cannot tell the stores miss them):
+        // ≈ 5 % more instructions in the pass (cachegrind, bench A/40 with the mortar law).
+        let Self {
+            pairs,
+            torque_j,
+            rev_start,
+            rev_pair,
+            walls,
+            ee,
+            wall_start,
+            wcs,
+            kinematic,
+            ids,
+            kick,
+            dt,
+            r,
+            mass,
+            inertia,
+            half_inv_m,
+            half_inv_i,
+        } = *self;
+        // 1. The reverse rows, added to gravity and the element's own row (summed
+        // by the pair pass). The block's window of the CSR starts is walked in
+        // step with its elements (no index to check per element).
+        let rev_of = rev_start[i0..=i1].windows(2);
+        // Two copies, with and without the pair terms' torque on j: as one
+        // function with a const parameter the gap cone ran 0.95–0.97× as fast
+        // (six pinned pairs).
+        if torque_j.is_empty() {
+            for (load, rev) in loads.iter_mut().zip(rev_of) {
+                let (mut f, mut t) = (load.force, load.torque);
+                for &q in &rev_pair[rev[0] as usize..rev[1] as usize] {
+                    let pr = &pairs[q as usize];
+                    f -= pr.force;
+                    t += pr.torque;
+                }
+                load.force = f;
+                load.torque = t;
+            }
+        } else {
+            for (load, rev) in loads.iter_mut().zip(rev_of) {
+                let (mut f, mut t) = (load.force, load.torque);
+                for &q in &rev_pair[rev[0] as usize..rev[1] as usize] {
+                    let pr = &pairs[q as usize];
+                    f -= pr.force;
+                    t += pr.torque;
+                    // What the pair terms (rolling resistance) give j beyond i's
+                    // torque.
+                    t += torque_j[q as usize];
+                }
+                load.force = f;
+                load.torque = t;
+            }
+        }
+        let mut s = BlockStats::default();
+        // 2. The wall contacts: their law LANES at a time, wall by wall, then
+        // their sums element by element in order.
+        let (w0, w1) = (wall_start[i0] as usize, wall_start[i1] as usize);
+        if w1 > w0 {
+            // SAFETY: wall contacts of different blocks are disjoint CSR ranges.
+            let block_wc = unsafe { wcs.slice(w0, w1) };
+            let cx = WallPass { walls, ee, r, dt };
+            // Taken out of the thread's slot and put back, not borrowed in a closure: the
+            // closure fell out of line of the pass's AVX2 copy (`isa::dispatch!`), and the
+            // wall law with it (+1.7 % instructions on bench A, the gap cone 1.01-1.03x
+            // slower).
+            let mut scratch = WALL_LANES.take();
+            // Grown, never shrunk (rewriting the defaults of the entries a smaller block
+            // left cost more than the lanes gained): every entry in use is written before
+            // it is read (`WallPass::block`).
+            if scratch.len() < w1 - w0 {
+                scratch.resize(w1 - w0, WallLane::default());
+            }
+            let lanes = &mut scratch[..w1 - w0];
+            cx.block(chunk, loads, &wall_start[i0..=i1], block_wc, lanes, &mut s);
+            WALL_LANES.set(scratch);
+        }
+        // 3. The second half kick and the block's statistics, in element order.
+        let (mut kinetic, mut max_speed2, mut nonfinite) = (s.kinetic, s.max_speed2, s.nonfinite);
+        let moving = kinematic == 0;
+        for ((body, load), &id) in chunk.iter_mut().zip(loads.iter()).zip(&ids[i0..i1]) {
+            // The kicked velocities stay in registers for the statistics: read
+            // back from the body just stored, one wide load over the narrower
+            // stores stalled on the store forwarding (element stage 1.3× longer).
+            let (mut v, mut w) = (body.vel, body.omega);
+            if kick && (moving || id >= kinematic) {
+                v += load.force * half_inv_m;
+                w += load.torque * half_inv_i;
+                body.vel = v;
+                body.omega = w;
+            }
+            let v2 = v.norm_squared();
+            kinetic += 0.5 * mass * v2 + 0.5 * inertia * w.norm_squared();
+            max_speed2 = max_speed2.max(v2);
+            nonfinite |= !(body.pos.x.is_finite()
+                & body.pos.y.is_finite()
+                & body.pos.z.is_finite()
+                & v2.is_finite());
+        }
+        s.kinetic = kinetic;
+        s.max_speed2 = max_speed2;
+        s.nonfinite = nonfinite;
+        *stats = s;
     }
 }
 

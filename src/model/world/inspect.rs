@@ -3,6 +3,27 @@
 use super::*;
 
 impl World {
+    /// Zero the stage timers ([`World::stage_times`]) and the threads' busy times
+    /// ([`World::thread_busy`]): what a timed loop does after its set-up steps.
+    pub fn reset_timers(&mut self) {
+        self.stage_times = StageTimes::default();
+        for t in &mut self.teams {
+            t.busy_s.clear();
+            t.wall_s = 0.0;
+        }
+    }
+
+    /// How busy the pool's threads were in the kick-drift, the pair pass and the element pass
+    /// since the world was made or its timers reset: the seconds spent in their blocks over
+    /// threads × the passes' wall seconds (1 = no thread ever waited; NaN for a pass that has
+    /// not run on more than one thread).
+    pub fn thread_busy(&self) -> [f64; 3] {
+        self.teams.each_ref().map(|t| {
+            let busy: f64 = t.busy_s.iter().sum();
+            busy / (t.busy_s.len() as f64 * t.wall_s)
+        })
+    }
+
     /// Bytes held by the world's per-element and per-contact arrays (capacities, not lengths).
     pub fn memory_bytes(&self) -> usize {
         use std::mem::size_of;

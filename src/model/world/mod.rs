@@ -24,26 +24,13 @@ mod elements;
 mod inspect;
 mod pairs;
 mod step;
+mod team;
 mod types;
 
 pub use types::*;
 
 /// Elements per parallel block (fixed: results never depend on the thread count).
 pub(crate) const BLOCK: usize = 256;
-
-/// The most blocks one task of the pair and element passes takes: one on a pool of several
-/// threads, so that an idle thread can take the next block wherever the work lies (rayon's
-/// own split gave each of two threads a fixed half of bench A's 19 blocks, and the work is
-/// not spread evenly over them: pair stage ≈ 6 % shorter at 2 threads, eight sequential
-/// pairs); no limit on one thread, where the split only costs (≈ 2 %).
-/// Which thread runs a block changes no bit: every block writes its own memory.
-pub(crate) fn split_blocks() -> usize {
-    if rayon::current_num_threads() > 1 {
-        1
-    } else {
-        usize::MAX
-    }
-}
 
 /// Walls a world can hold.
 pub const MAX_WALLS: usize = 16;
@@ -98,6 +85,13 @@ pub struct World {
     pub(crate) wall_offset_at_rebuild: Vec<Vector>,
     pub(crate) block_stats: Vec<BlockStats>,
     pub(crate) pair_block_overlap: Vec<Real>,
+    /// Each block's largest squared displacement since the rebuild (the kick-drift's scratch).
+    #[serde(skip)]
+    pub(crate) block_disp: Vec<Real>,
+    /// Which thread runs which blocks in the kick-drift, the pair pass and the element pass
+    /// (`team`; not state: which thread runs a block changes no bit).
+    #[serde(skip)]
+    pub(crate) teams: [team::Team; 3],
     pub(crate) needs_rebuild: bool,
     pub(crate) next_id: u32,
     /// Periodic lengths in x and y \[m\] (0 = not periodic), from the domain.
@@ -212,6 +206,8 @@ impl World {
             pos_at_rebuild: Vec::new(),
             block_stats: Vec::new(),
             pair_block_overlap: Vec::new(),
+            block_disp: Vec::new(),
+            teams: Default::default(),
             needs_rebuild: true,
             next_id: 0,
             period,

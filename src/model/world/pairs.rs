@@ -128,28 +128,31 @@ impl World {
         let pairs = SharedMut(self.pairs.as_mut_ptr());
         let pair_loads = SharedMut(self.pair_loads.as_mut_ptr());
         let pair_torque_j = SharedMut(self.pair_torque_j.as_mut_ptr());
+        let max_ov = SharedMut(self.pair_block_overlap.as_mut_ptr());
+        let own = SharedMut(self.loads.as_mut_ptr());
+        let mut team = std::mem::take(&mut self.teams[1]);
         let rows = &self.row_start;
-        self.pair_block_overlap
-            .par_iter_mut()
-            .zip(self.loads.par_chunks_mut(BLOCK))
-            .enumerate()
-            .with_max_len(super::split_blocks())
-            .for_each(|(b, (max_ov, own))| {
-                let i0 = b * BLOCK;
-                let i1 = (i0 + BLOCK).min(n);
-                let (p0, p1) = (rows[i0] as usize, rows[i1] as usize);
-                // SAFETY: rows of different blocks own disjoint pair ranges (CSR is monotone).
-                let block = unsafe { pairs.slice(p0, p1) };
-                // SAFETY: as above, `pair_loads` is aligned with `pairs`.
-                let loads = unsafe { pair_loads.slice(p0, p1) };
-                // SAFETY: as above; empty (and untouched) when no pair term adds torques.
-                let tj = if torques {
-                    unsafe { pair_torque_j.slice(p0, p1) }
-                } else {
-                    &mut []
-                };
-                *max_ov = crate::model::isa::dispatch!(cx.block(b, block, loads, tj, own));
-            });
+        team.run(nblocks, &|b| {
+            let i0 = b * BLOCK;
+            let i1 = (i0 + BLOCK).min(n);
+            let (p0, p1) = (rows[i0] as usize, rows[i1] as usize);
+            // SAFETY: rows of different blocks own disjoint pair ranges (CSR is monotone).
+            let block = unsafe { pairs.slice(p0, p1) };
+            // SAFETY: as above, `pair_loads` is aligned with `pairs`.
+            let loads = unsafe { pair_loads.slice(p0, p1) };
+            // SAFETY: as above; empty (and untouched) when no pair term adds torques.
+            let tj = if torques {
+                unsafe { pair_torque_j.slice(p0, p1) }
+            } else {
+                &mut []
+            };
+            // SAFETY: blocks own disjoint element ranges, and one overlap slot each.
+            let own = unsafe { own.slice(i0, i1) };
+            let m = crate::model::isa::dispatch!(cx.block(b, block, loads, tj, own));
+            // SAFETY: as above.
+            unsafe { *max_ov.at(b) = m };
+        });
+        self.teams[1] = team;
     }
 }
 

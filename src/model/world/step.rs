@@ -143,38 +143,53 @@ impl World {
         let since = &self.pos_at_rebuild;
         let kinematic = self.kinematic;
         let ids = &self.ids;
-        // The element arrays walked in step, block by block (no index to check per element).
-        self.bodies
-            .par_chunks_mut(BLOCK)
-            .zip(self.loads.par_chunks(BLOCK))
-            .zip(since.par_chunks(BLOCK).zip(ids.par_chunks(BLOCK)))
-            .map(|((chunk, loads), (since, ids))| {
-                crate::model::isa::dispatch!({
-                    let mut m: Real = 0.0;
-                    let moving = kinematic == 0;
-                    for (((body, load), at), &id) in chunk.iter_mut().zip(loads).zip(since).zip(ids)
-                    {
-                        // In registers from the load to the last use (no read-back of a
-                        // store just made, see the element pass).
-                        let mut v = body.vel;
-                        if moving || id >= kinematic {
-                            v += load.force * half_inv_m;
-                            body.vel = v;
-                            body.omega += load.torque * half_inv_i;
-                        }
-                        let p = body.pos + v * dt;
-                        body.pos = p;
-                        // `Real::max` without its NaN test, which lay on the chain from one
-                        // element to the next: a NaN displacement is passed over by both
-                        // (the element pass reports it), and a sum of squares is never -0.0.
-                        let d2 = (p - at).norm_squared();
-                        if d2 > m {
-                            m = d2;
-                        }
+        let n = self.bodies.len();
+        let nb = n.div_ceil(BLOCK);
+        let mut block_max = std::mem::take(&mut self.block_disp);
+        block_max.resize(nb, 0.0);
+        let mut team = std::mem::take(&mut self.teams[0]);
+        let bodies_all = SharedMut(self.bodies.as_mut_ptr());
+        let out = SharedMut(block_max.as_mut_ptr());
+        let loads_all = &self.loads;
+        team.run(nb, &|b| {
+            let i0 = b * BLOCK;
+            let i1 = (i0 + BLOCK).min(n);
+            // SAFETY: blocks own disjoint element ranges and one slot each.
+            let chunk = unsafe { bodies_all.slice(i0, i1) };
+            let (loads, since, ids) = (&loads_all[i0..i1], &since[i0..i1], &ids[i0..i1]);
+            let m = crate::model::isa::dispatch!({
+                let mut m: Real = 0.0;
+                let moving = kinematic == 0;
+                for (((body, load), at), &id) in chunk.iter_mut().zip(loads).zip(since).zip(ids) {
+                    // In registers from the load to the last use (no read-back of a store
+                    // just made, see the element pass).
+                    let mut v = body.vel;
+                    if moving || id >= kinematic {
+                        v += load.force * half_inv_m;
+                        body.vel = v;
+                        body.omega += load.torque * half_inv_i;
                     }
-                    m
-                })
-            })
-            .reduce(|| 0.0, Real::max)
+                    let p = body.pos + v * dt;
+                    body.pos = p;
+                    // `Real::max` without its NaN test, which lay on the chain from one
+                    // element to the next: a NaN displacement is passed over by both (the
+                    // element pass reports it), and a sum of squares is never -0.0.
+                    let d2 = (p - at).norm_squared();
+                    if d2 > m {
+                        m = d2;
+                    }
+                }
+                m
+            });
+            // SAFETY: as above.
+            unsafe { *out.at(b) = m };
+        });
+        self.teams[0] = team;
+        // (As in the blocks: a NaN is passed over.)
+        let m = block_max
+            .iter()
+            .fold(0.0, |a: Real, &b| if b > a { b } else { a });
+        self.block_disp = block_max;
+        m
     }
 }

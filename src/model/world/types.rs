@@ -255,6 +255,13 @@ impl<T> SharedMut<T> {
     pub unsafe fn slice<'a>(self, start: usize, end: usize) -> &'a mut [T] {
         std::slice::from_raw_parts_mut(self.0.add(start), end - start)
     }
+    /// # Safety
+    /// `k` must be in bounds and no other live reference may point at it.
+    #[inline]
+    #[allow(clippy::mut_from_ref)]
+    pub unsafe fn at<'a>(self, k: usize) -> &'a mut T {
+        &mut *self.0.add(k)
+    }
 }
 
 /// The buffers a neighbour-list rebuild permutes the element arrays into, and its own
