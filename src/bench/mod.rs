@@ -14,6 +14,9 @@
 
 pub mod kernel;
 pub mod peers;
+pub mod placement;
+
+pub use placement::core_round_trip_ns;
 
 use crate::apparatus;
 use crate::math::{Real, Vector};
@@ -184,6 +187,14 @@ pub struct Throughput {
     pub runout_m: f64,
     /// Fingerprint of the final state (`World::state_digest`): equal for every thread count.
     pub state_digest: String,
+    /// On more than one thread, the core-to-core round trip \[ns\] measured just before and
+    /// just after the run ([`placement`]): the host's placement of the cores, which sets what
+    /// a two-thread figure can be compared with.
+    pub core_round_trip_ns: Option<[f64; 2]>,
+    /// On more than one thread, how busy the threads were in the kick-drift, the pair pass and
+    /// the element pass: the time spent in their blocks over threads × the passes' wall time
+    /// (1 = no thread ever waited for another).
+    pub thread_busy: Option<[f64; 3]>,
 }
 
 /// Peak resident memory of this process \[B\] (0 where /proc is missing).
@@ -224,6 +235,8 @@ pub fn run(
 ) -> Result<Throughput, BenchError> {
     let steps = steps.max(2);
     let sc = problem.scenario()?;
+    let probe = || (threads > 1).then(core_round_trip_ns).flatten();
+    let before = probe();
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
@@ -235,7 +248,7 @@ pub fn run(
             w.map_contact_laws(|c| c.coulomb(PEER_MU));
         }
         w.step()?; // set-up: first neighbour list and forces
-        w.stage_times = Default::default();
+        w.reset_timers();
         // Timed in chunks of 100 steps; between them (untimed) the holding contacts are
         // counted, for their mean over the run.
         let (mut wall, mut done) = (0.0, 1);
@@ -263,6 +276,7 @@ pub fn run(
         }
         let ps = n as f64 * (steps - 1) as f64 / wall;
         let t = w.stage_times;
+        let busy = w.thread_busy();
         Ok(Throughput {
             name: problem.name.to_string(),
             law,
@@ -287,7 +301,13 @@ pub fn run(
             max_x_m: max_x,
             runout_m: runout,
             state_digest: format!("{:016x}", w.state_digest()),
+            core_round_trip_ns: None,
+            thread_busy: (threads > 1).then_some(busy),
         })
+    })
+    .map(|mut r: Throughput| {
+        r.core_round_trip_ns = before.zip(probe()).map(|(a, b)| [a, b]);
+        r
     })
 }
 

@@ -148,6 +148,9 @@ pub struct PeerRun {
     pub kinetic_rotational_j: f64,
     /// Largest x of a centre at the end \[m\].
     pub max_x_m: f64,
+    /// On more than one rank, the core-to-core round trip \[ns\] just before and just after
+    /// the run (`super::placement`).
+    pub core_round_trip_ns: Option<[f64; 2]>,
 }
 
 /// What a finished log says.
@@ -262,6 +265,8 @@ pub fn run(
         .map(String::from),
     );
     let command = format!("{program} {}", args.join(" "));
+    let probe = || (processes > 1).then(super::core_round_trip_ns).flatten();
+    let before = probe();
     let out = Command::new(program)
         .args(&args)
         .current_dir(dir)
@@ -271,6 +276,7 @@ pub fn run(
             program: program.to_string(),
             source,
         })?;
+    let round_trip = before.zip(probe()).map(|(a, b)| [a, b]);
     let log_path = dir.join(&log);
     let text = std::fs::read_to_string(&log_path).unwrap_or_default();
     if !out.status.success() {
@@ -307,6 +313,7 @@ pub fn run(
         kinetic_translational_j: col("KinEng")?,
         kinetic_rotational_j: col("c_erot")?,
         max_x_m: col("c_xmax")?,
+        core_round_trip_ns: round_trip,
     })
 }
 

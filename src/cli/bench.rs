@@ -16,6 +16,9 @@ pub struct BenchArgs {
     #[arg(long)]
     pub json: bool,
     /// Thread counts to measure, comma separated (with --peers: also the peers' MPI ranks).
+    /// Around every run of more than one thread the core-to-core round trip is measured and
+    /// printed: on a virtual machine the host may place the two cores near (sharing a cache)
+    /// or far apart, and a two-thread figure is only comparable with one of the same placement.
     #[arg(long, default_value = "1,2", value_delimiter = ',')]
     pub threads: Vec<usize>,
     /// Cases: A (4,800 elements) and/or B (50,784); A-tall (A's footprint at B's height,
@@ -337,6 +340,35 @@ fn progress(r: &Throughput) {
         ns[4],
         r.state_digest
     );
+    if let Some(line) = placement_line(r.core_round_trip_ns, r.thread_busy) {
+        eprintln!("    {line}");
+    }
+}
+
+/// What a run of several threads ran under: the core-to-core round trip before and after it,
+/// and how busy the threads were per pass.
+fn placement_line(round_trip: Option<[f64; 2]>, busy: Option<[f64; 3]>) -> Option<String> {
+    let mut parts = Vec::new();
+    if let Some([a, b]) = round_trip {
+        let far = |x: f64| x >= bench::placement::FAR_ROUND_TRIP_NS;
+        let kind = match (far(a), far(b)) {
+            (false, false) => "cores near (sharing a cache)",
+            (true, true) => "cores far apart",
+            _ => "the host moved the cores during the run",
+        };
+        parts.push(format!(
+            "core round trip {a:.0} / {b:.0} ns before / after: {kind}"
+        ));
+    }
+    if let Some(b) = busy {
+        parts.push(format!(
+            "threads busy in kick-drift / pairs / elements {:.0} / {:.0} / {:.0} %",
+            100.0 * b[0],
+            100.0 * b[1],
+            100.0 * b[2]
+        ));
+    }
+    (!parts.is_empty()).then(|| parts.join("; "))
 }
 
 fn print_table(cases: &[Throughput]) {
@@ -395,6 +427,49 @@ struct Comparison {
     peers: Vec<peers::PeerRun>,
     /// scmflow's median over the faster peer's median (particle-steps per second).
     ratio_to_faster: Option<f64>,
+    /// On several threads / ranks, the same ratio over the repetitions of each core placement
+    /// (a repetition's placement: that of all its runs, ours and the peers').
+    by_placement: Vec<PlacementRatio>,
+}
+
+/// The ratio to the faster peer over the repetitions that ran under one core placement.
+#[derive(Serialize, Debug)]
+struct PlacementRatio {
+    placement: bench::placement::Placement,
+    repetitions: usize,
+    ratio_to_faster: Option<f64>,
+}
+
+/// scmflow's median over the faster peer's median, over the runs kept by `keep` (given a
+/// run's repetition).
+fn ratio_over(
+    ours: &[Throughput],
+    theirs: &[(usize, peers::PeerRun)],
+    available: &[peers::Peer],
+    keep: impl Fn(usize) -> bool,
+) -> Option<f64> {
+    let v: Vec<f64> = ours
+        .iter()
+        .enumerate()
+        .filter(|(rep, _)| keep(*rep))
+        .map(|(_, r)| r.particle_steps_per_s)
+        .collect();
+    if v.is_empty() {
+        return None;
+    }
+    let ours_median = bench::median(v);
+    available
+        .iter()
+        .filter_map(|&peer| {
+            let v: Vec<f64> = theirs
+                .iter()
+                .filter(|(rep, r)| r.peer == peer && keep(*rep))
+                .map(|(_, r)| r.particle_steps_per_s)
+                .collect();
+            (!v.is_empty()).then(|| bench::median(v))
+        })
+        .reduce(f64::max)
+        .map(|f| ours_median / f)
 }
 
 fn with_peers(a: &BenchArgs, problems: &[Problem], laws: &[Law]) -> anyhow::Result<ExitCode> {
@@ -431,7 +506,8 @@ fn with_peers(a: &BenchArgs, problems: &[Problem], laws: &[Law]) -> anyhow::Resu
         }
         for &t in &a.threads {
             let mut ours = Vec::new();
-            let mut theirs: Vec<peers::PeerRun> = Vec::new();
+            // Each peer run with its repetition.
+            let mut theirs: Vec<(usize, peers::PeerRun)> = Vec::new();
             for rep in 0..a.repeat {
                 let r = bench::run(p, steps, t, law)?;
                 progress(&r);
@@ -452,27 +528,49 @@ fn with_peers(a: &BenchArgs, problems: &[Problem], laws: &[Law]) -> anyhow::Resu
                         run.kinetic_translational_j,
                         run.max_x_m
                     );
-                    theirs.push(run);
+                    if let Some(line) = placement_line(run.core_round_trip_ns, None) {
+                        eprintln!("    {line}");
+                    }
+                    theirs.push((rep, run));
                 }
             }
-            let ours_median = bench::median(ours.iter().map(|r| r.particle_steps_per_s).collect());
-            let faster = available
-                .iter()
-                .filter_map(|&peer| {
-                    let v: Vec<f64> = theirs
-                        .iter()
-                        .filter(|r| r.peer == peer)
-                        .map(|r| r.particle_steps_per_s)
-                        .collect();
-                    (!v.is_empty()).then(|| bench::median(v))
+            // Each repetition's placement: that of every run in it.
+            let placement: Vec<Option<bench::placement::Placement>> = (0..ours.len())
+                .map(|rep| {
+                    bench::placement::placement_of(
+                        ours[rep].core_round_trip_ns.into_iter().chain(
+                            theirs
+                                .iter()
+                                .filter(|(k, _)| *k == rep)
+                                .filter_map(|(_, r)| r.core_round_trip_ns),
+                        ),
+                    )
                 })
-                .fold(None, |m: Option<f64>, v| Some(m.map_or(v, |m| m.max(v))));
+                .collect();
+            let by_placement = [
+                bench::placement::Placement::Near,
+                bench::placement::Placement::Far,
+                bench::placement::Placement::Moved,
+            ]
+            .into_iter()
+            .filter_map(|kind| {
+                let repetitions = placement.iter().filter(|p| **p == Some(kind)).count();
+                (repetitions > 0).then(|| PlacementRatio {
+                    placement: kind,
+                    repetitions,
+                    ratio_to_faster: ratio_over(&ours, &theirs, &available, |rep| {
+                        placement[rep] == Some(kind)
+                    }),
+                })
+            })
+            .collect();
             rows.push(Comparison {
                 case: p.name.to_string(),
                 threads: t,
+                ratio_to_faster: ratio_over(&ours, &theirs, &available, |_| true),
                 scmflow: ours,
-                peers: theirs,
-                ratio_to_faster: faster.map(|f| ours_median / f),
+                peers: theirs.into_iter().map(|(_, r)| r).collect(),
+                by_placement,
             });
         }
     }
@@ -513,6 +611,54 @@ fn with_peers(a: &BenchArgs, problems: &[Problem], laws: &[Law]) -> anyhow::Resu
             ours(|x| x.max_x_m),
             show(med(&lmp, |x| x.max_x_m), 1.0, 4),
             show(med(&lig, |x| x.max_x_m), 1.0, 4),
+        );
+    }
+    let trips: Vec<f64> = rows
+        .iter()
+        .flat_map(|r| {
+            r.scmflow
+                .iter()
+                .filter_map(|x| x.core_round_trip_ns)
+                .chain(r.peers.iter().filter_map(|x| x.core_round_trip_ns))
+        })
+        .flatten()
+        .collect();
+    if let (Some(lo), Some(hi)) = (
+        trips.iter().copied().reduce(f64::min),
+        trips.iter().copied().reduce(f64::max),
+    ) {
+        let far = bench::placement::FAR_ROUND_TRIP_NS;
+        for r in rows.iter().filter(|r| !r.by_placement.is_empty()) {
+            let parts: Vec<String> = r
+                .by_placement
+                .iter()
+                .map(|p| {
+                    format!(
+                        "cores {} in {} of {}: {}",
+                        p.placement.name(),
+                        p.repetitions,
+                        r.scmflow.len(),
+                        p.ratio_to_faster
+                            .map_or("-".to_string(), |x| format!("{x:.2}x"))
+                    )
+                })
+                .collect();
+            println!(
+                "{} at {} threads / ranks, ratio to the faster by placement: {}",
+                r.case,
+                r.threads,
+                parts.join("; ")
+            );
+        }
+        println!(
+            "core-to-core round trips around the runs of several threads / ranks: {lo:.0}–{hi:.0} ns{}",
+            if lo < far && hi >= far {
+                " — the host moved the cores between near and far during them: the figures of \
+                 several threads mix two machines (each run's round trips are in the log and \
+                 the JSON)"
+            } else {
+                ""
+            }
         );
     }
     Ok(ExitCode::SUCCESS)
