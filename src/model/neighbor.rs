@@ -7,7 +7,7 @@
 //! far the mortar spreads. Contact history (joined flag and shear spring) is carried over by
 //! stable element ids; it survives every rebuild and reorder.
 
-use super::world::{nearest_image, Body, Load, Pair, WallContact, World, BLOCK};
+use super::world::{nearest_image, Body, Load, Pair, WallContact, World, BLOCK, JOINED};
 use crate::math::{Real, Vector};
 use rayon::prelude::*;
 
@@ -30,6 +30,16 @@ pub(crate) fn fill_pair_rows(row_start: &[u32], out: &mut Vec<u32>) {
     }
 }
 
+/// `out` := each pair's j with [`JOINED`] set on the joined ones (`World::pair_jb`).
+pub(crate) fn fill_pair_jb(pairs: &[Pair], out: &mut Vec<u32>) {
+    reuse(out, pairs.len());
+    out.extend(
+        pairs
+            .iter()
+            .map(|pr| pr.j | if pr.bonded { JOINED } else { 0 }),
+    );
+}
+
 impl World {
     /// Refill `pair_row` when it does not match the pairs: a world read back (the index is
     /// not serialised) and not rebuilt since. True when it had to.
@@ -37,6 +47,15 @@ impl World {
         let stale = self.pair_row.len() != self.pairs.len();
         if stale {
             fill_pair_rows(&self.row_start, &mut self.pair_row);
+        }
+        if stale || self.pair_jb.len() != self.pairs.len() {
+            fill_pair_jb(&self.pairs, &mut self.pair_jb);
+            // A world from elsewhere: its lists are checked here, once, before any pass
+            // reads through them unchecked.
+            let n = self.bodies.len();
+            self.lists_checked = self.row_start.len() == n + 1
+                && self.pair_row.len() == self.pairs.len()
+                && self.pairs.iter().all(|pr| (pr.j as usize) < n);
         }
         stale
     }
@@ -368,6 +387,11 @@ impl World {
         // 3. Permute element arrays (in parallel: each new slot reads its old element), into
         // the spare buffers of the rebuild before.
         let n = order.len();
+        // The pair pass's `pair_jb` keeps its mark in the top bit of j.
+        assert!(
+            n < JOINED as usize,
+            "{n} elements: a world holds fewer than 2^31"
+        );
         let mut old_to_new = std::mem::take(&mut self.spare.old_to_new);
         reuse(&mut old_to_new, n_old);
         old_to_new.resize(n_old, u32::MAX);
@@ -557,6 +581,9 @@ impl World {
         self.spare.old_to_new = old_to_new;
         self.spare.fill = fill;
         fill_pair_rows(&row_start, &mut self.pair_row);
+        fill_pair_jb(&pairs, &mut self.pair_jb);
+        // Built here: every j and every row is an element of `bodies`.
+        self.lists_checked = true;
         self.row_start = row_start;
         reuse(&mut self.pair_loads, pairs.len());
         self.pair_loads
@@ -666,6 +693,10 @@ mod tests {
             before = w.pairs.iter().map(|pr| pr.bonded).collect();
             assert!(!w.pair_torque_j.is_empty(), "the torque term is on");
             assert!(zero(&w), "step {}", w.steps);
+            // The sweep's copy of each pair's j and joint follows the joints.
+            let mut jb = Vec::new();
+            super::fill_pair_jb(&w.pairs, &mut jb);
+            assert!(w.pair_jb == jb, "pair_jb stale at step {}", w.steps);
         }
         assert!(
             w.rebuilds > rebuilds + 5,

@@ -32,6 +32,10 @@ pub use types::*;
 /// Elements per parallel block (fixed: results never depend on the thread count).
 pub(crate) const BLOCK: usize = 256;
 
+/// The bit of a `World::pair_jb` entry that says its pair is joined (j is below it: a world
+/// holds fewer than 2³¹ elements, `neighbor`).
+pub(crate) const JOINED: u32 = 1 << 31;
+
 /// Walls a world can hold.
 pub const MAX_WALLS: usize = 16;
 
@@ -75,6 +79,17 @@ pub struct World {
     /// is not serialised, and a world read back refills it (`World::refill_pair_rows`).
     #[serde(skip)]
     pub(crate) pair_row: Vec<u32>,
+    /// What the pair pass's sweep reads of each pair, aligned with `pairs`: its partner j,
+    /// with [`JOINED`] set while it is joined (`Pair::bonded`). Four bytes a pair read in
+    /// order, where the sweep read the whole 32-byte record. Written by every rebuild and
+    /// kept by the pair pass when a joint forms or parts; derived, so not serialised (a world
+    /// read back refills it, `World::refill_pair_rows`).
+    #[serde(skip)]
+    pub(crate) pair_jb: Vec<u32>,
+    /// Every pair's j and every row's element are indices of `bodies` (checked when
+    /// `pair_jb` is filled): the sweep may then read positions without a bounds check.
+    #[serde(skip)]
+    pub(crate) lists_checked: bool,
     #[serde(skip)]
     pub(crate) coordination: Vec<u16>,
     pub(crate) rev_start: Vec<u32>,
@@ -198,6 +213,8 @@ impl World {
             pair_torque_j: Vec::new(),
             pair_touch: Vec::new(),
             pair_row: Vec::new(),
+            pair_jb: Vec::new(),
+            lists_checked: false,
             coordination: Vec::new(),
             rev_start: vec![0],
             rev_pair: Vec::new(),
@@ -260,6 +277,8 @@ impl World {
         self.row_start = vec![0; k + 1];
         self.pairs.clear();
         self.pair_row.clear();
+        self.pair_jb.clear();
+        self.lists_checked = false;
         self.pair_loads.clear();
         self.rev_start = vec![0; k + 1];
         self.rev_pair.clear();

@@ -124,8 +124,15 @@ impl World {
                 .iter()
                 .any(|c| *c == 0.0 && c.is_sign_negative()),
             n,
+            // Positions read by index without a bounds check: only through lists checked
+            // against `bodies` (`World::lists_checked`), and not across a periodic boundary
+            // (the shear cell keeps the one-at-a-time sweep).
+            wide_sweep: crate::model::isa::current() == crate::model::isa::Isa::Avx2
+                && self.lists_checked
+                && self.period == [0.0; 2],
         };
         let pairs = SharedMut(self.pairs.as_mut_ptr());
+        let pair_jb = SharedMut(self.pair_jb.as_mut_ptr());
         let pair_loads = SharedMut(self.pair_loads.as_mut_ptr());
         let pair_torque_j = SharedMut(self.pair_torque_j.as_mut_ptr());
         let max_ov = SharedMut(self.pair_block_overlap.as_mut_ptr());
@@ -140,6 +147,8 @@ impl World {
             let block = unsafe { pairs.slice(p0, p1) };
             // SAFETY: as above, `pair_loads` is aligned with `pairs`.
             let loads = unsafe { pair_loads.slice(p0, p1) };
+            // SAFETY: as above, `pair_jb` is aligned with `pairs`.
+            let jb = unsafe { pair_jb.slice(p0, p1) };
             // SAFETY: as above; empty (and untouched) when no pair term adds torques.
             let tj = if torques {
                 unsafe { pair_torque_j.slice(p0, p1) }
@@ -148,7 +157,7 @@ impl World {
             };
             // SAFETY: blocks own disjoint element ranges, and one overlap slot each.
             let own = unsafe { own.slice(i0, i1) };
-            let m = crate::model::isa::dispatch!(cx.block(b, block, loads, tj, own));
+            let m = crate::model::isa::dispatch!(cx.block(b, block, jb, loads, tj, own));
             // SAFETY: as above.
             unsafe { *max_ov.at(b) = m };
         });
@@ -178,29 +187,153 @@ struct PairBlocks<'a> {
     /// sums then add every pair of the row, since -0.0 + 0.0 is +0.0.
     g_negative_zero: bool,
     n: usize,
+    /// The sweep runs four pairs at a time on AVX2 (`sweep_avx2`).
+    wide_sweep: bool,
 }
 
-/// Pairs of a block waiting for a full set of lanes: their block-local index, their row's
-/// element and the centre-to-centre vector already computed; and every pair of the block
-/// flushed so far.
+thread_local! {
+    /// The pairs of the block in hand to evaluate (block-local indices, in order), between
+    /// the sweep and the law: one buffer per thread, grown, never shrunk.
+    static PAIR_LIST: std::cell::RefCell<Vec<u32>> = const { std::cell::RefCell::new(Vec::new()) };
+}
+
+/// The sweep one pair at a time: the block-local indices of the pairs to evaluate (joined,
+/// or not apart: a NaN distance counts as not apart) into `list`, in order; returns how
+/// many. `prow` and `jb` are the block's slices of `World::pair_row` and `World::pair_jb`.
+/// Branch-free: each pair is written into the next place, and claims it only if it is to be
+/// evaluated (which pairs touch follows no pattern in a collapsing mortar).
+#[inline(always)]
+fn sweep(
+    bodies: &[Body],
+    prow: &[u32],
+    jb: &[u32],
+    two_r2: Real,
+    period: &[Real; 2],
+    list: &mut [u32],
+) -> usize {
+    let periodic = *period != [0.0; 2];
+    let mut n = 0;
+    for (q, (&i, &e)) in prow.iter().zip(jb).enumerate() {
+        let j = (e & !JOINED) as usize;
+        let mut d = bodies[j].pos - bodies[i as usize].pos;
+        if periodic {
+            d = nearest_image(d, period);
+        }
+        let apart = e & JOINED == 0 && d.norm_squared() >= two_r2;
+        list[n] = q as u32;
+        n += usize::from(!apart);
+    }
+    n
+}
+
+/// Block-local offsets of the set bits of a 4-bit mask, packed low (`sweep_avx2`).
+#[cfg(target_arch = "x86_64")]
+static PACK: [[u32; 4]; 16] = {
+    let mut t = [[0u32; 4]; 16];
+    let mut m = 0;
+    while m < 16 {
+        let (mut k, mut n) = (0, 0);
+        while k < 4 {
+            if m & (1 << k) != 0 {
+                t[m][n] = k as u32;
+                n += 1;
+            }
+            k += 1;
+        }
+        m += 1;
+    }
+    t
+};
+
+/// The sweep four pairs at a time (what [`PairBlocks::sweep`] gives, without its periodic
+/// images): each pair's two positions gathered, the squared distance in the same order of
+/// operations as `Vector::norm_squared` ((x² + y²) + z², so the same bits), and the pairs
+/// to evaluate packed into `list` by a table, with no branch on which they are.
+///
+/// # Safety
+/// The processor has AVX2; every `prow` entry and every j of `jb` is an index of `bodies`;
+/// `list` holds at least `prow.len() + 4` entries.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn sweep_avx2(
+    bodies: &[Body],
+    prow: &[u32],
+    jb: &[u32],
+    two_r2: Real,
+    list: &mut [u32],
+) -> usize {
+    use std::arch::x86_64::*;
+    debug_assert!(list.len() >= prow.len() + 4 && jb.len() == prow.len());
+    let base = bodies.as_ptr();
+    let low = _mm_set1_epi32(!JOINED as i32);
+    let limit = _mm256_set1_pd(two_r2);
+    let out = list.as_mut_ptr();
+    // A position as one 32-byte load: x, y, z and the velocity's x after them (`Body` is
+    // `repr(C)`, position first), the fourth lane unused.
+    let pos = |k: usize| _mm256_loadu_pd(base.add(k) as *const f64);
+    let (mut n, mut q) = (0usize, 0usize);
+    while q + 4 <= prow.len() {
+        let e = _mm_loadu_si128(jb.as_ptr().add(q) as *const __m128i);
+        let ev: [u32; 4] = std::mem::transmute(_mm_and_si128(e, low));
+        let pr = prow.as_ptr().add(q);
+        // Squares of the four vectors i → j, one pair a register, then transposed so that
+        // each coordinate's squares share one: (x² + y²) + z² lane by lane.
+        let sq = |k: usize| {
+            let d = _mm256_sub_pd(pos(ev[k] as usize), pos(*pr.add(k) as usize));
+            _mm256_mul_pd(d, d)
+        };
+        let (s0, s1, s2, s3) = (sq(0), sq(1), sq(2), sq(3));
+        let (a, b) = (_mm256_unpacklo_pd(s0, s1), _mm256_unpackhi_pd(s0, s1));
+        let (c, d) = (_mm256_unpacklo_pd(s2, s3), _mm256_unpackhi_pd(s2, s3));
+        let xx = _mm256_permute2f128_pd::<0x20>(a, c);
+        let yy = _mm256_permute2f128_pd::<0x20>(b, d);
+        let zz = _mm256_permute2f128_pd::<0x31>(a, c);
+        let d2 = _mm256_add_pd(_mm256_add_pd(xx, yy), zz);
+        // Apart: not joined and d² ≥ (2r)² (false for a NaN, which is evaluated, as in the
+        // scalar sweep).
+        let far = _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_GE_OQ>(d2, limit)) as usize;
+        let joined = _mm_movemask_ps(_mm_castsi128_ps(e)) as usize;
+        let keep = !(far & !joined) & 0xF;
+        let at = _mm_add_epi32(
+            _mm_set1_epi32(q as i32),
+            _mm_loadu_si128(PACK[keep].as_ptr() as *const __m128i),
+        );
+        _mm_storeu_si128(out.add(n) as *mut __m128i, at);
+        n += keep.count_ones() as usize;
+        q += 4;
+    }
+    while q < prow.len() {
+        let (i, j) = (prow[q] as usize, (jb[q] & !JOINED) as usize);
+        let d = bodies.get_unchecked(j).pos - bodies.get_unchecked(i).pos;
+        let apart = jb[q] & JOINED == 0 && d.norm_squared() >= two_r2;
+        *out.add(n) = q as u32;
+        n += usize::from(!apart);
+        q += 1;
+    }
+    n
+}
+
+/// One set of lanes of listed pairs: their block-local index, their row's element, the
+/// centre-to-centre vector and its square; `len` of them in use.
 struct Pending {
     q: [usize; LANES],
     i: [usize; LANES],
     d: Lanes<LANES>,
     dist2: [Real; LANES],
     len: usize,
-    /// The block-local indices of the pairs evaluated, in row order.
-    evaluated: Vec<u32>,
 }
 
 impl PairBlocks<'_> {
     /// Block `b`: every pair's load (and, with torque terms, j's extra torque), then each
-    /// element's own-row sum into `own`; returns the block's largest overlap.
+    /// element's own-row sum into `own`; returns the block's largest overlap. Two loops: the
+    /// sweep lists the pairs to evaluate (joined, or touching), then the law takes them
+    /// [`LANES`] at a time from the list.
     #[inline(always)]
     fn block(
         &self,
         b: usize,
         block: &mut [Pair],
+        jb: &mut [u32],
         loads: &mut [Load],
         tj: &mut [Vector],
         own: &mut [Load],
@@ -209,56 +342,76 @@ impl PairBlocks<'_> {
         let i0 = b * BLOCK;
         let i1 = (i0 + BLOCK).min(self.n);
         let p0 = rows[i0] as usize;
-        let two_r = self.two_r;
+        let prow = &self.pair_row[p0..rows[i1] as usize];
+        let mut list = PAIR_LIST.take();
+        // Grown, never shrunk; room for a full set of lanes written past the end.
+        if list.len() < prow.len() + LANES {
+            list.resize(prow.len() + LANES, 0);
+        }
+        let two_r2 = self.two_r * self.two_r;
+        let listed = if self.wide_sweep {
+            // SAFETY: AVX2 is in use (`wide_sweep`), every row and partner is an element of
+            // `bodies` (`World::lists_checked`), and `list` has room for every pair + LANES.
+            #[cfg(target_arch = "x86_64")]
+            unsafe {
+                sweep_avx2(self.bodies, prow, jb, two_r2, &mut list)
+            }
+            #[cfg(not(target_arch = "x86_64"))]
+            unreachable!("AVX2 only on x86-64")
+        } else {
+            sweep(self.bodies, prow, jb, two_r2, &self.period, &mut list)
+        };
+        let list_in = &list[..listed];
         let periodic = self.period != [0.0; 2];
         let mut m: Real = 0.0;
-        // One loop over the block's pairs, in row order, each knowing its row: a loop per
-        // row, 0 to 6 pairs long at random, mispredicted its exit once a row (pair stage
-        // 1.57 → 1.46 of the element stage on A, four pinned pairs).
-        let prow = &self.pair_row[p0..rows[i1] as usize];
         let mut pend = Pending {
             q: [0; LANES],
             i: [0; LANES],
             d: Lanes::default(),
             dist2: [0.0; LANES],
             len: 0,
-            // Room for every pair: a mortar evaluates nearly all, and growing the list
-            // as it fills cost ≈ 1 % of a gap cone run.
-            evaluated: Vec::with_capacity(prow.len()),
         };
-        for (q, &i) in prow.iter().enumerate() {
-            let i = i as usize;
-            let pr = &block[q];
-            let mut d = self.bodies[pr.j as usize].pos - self.bodies[i].pos;
-            if periodic {
-                d = nearest_image(d, &self.period);
+        for set in list_in.chunks(LANES) {
+            for (l, &q) in set.iter().enumerate() {
+                let q = q as usize;
+                let i = prow[q] as usize;
+                let j = (jb[q] & !JOINED) as usize;
+                // The sweep's vector again: the same operations, so the same bits.
+                let mut d = self.bodies[j].pos - self.bodies[i].pos;
+                if periodic {
+                    d = nearest_image(d, &self.period);
+                }
+                pend.q[l] = q;
+                pend.i[l] = i;
+                pend.d.set(l, &d);
+                pend.dist2[l] = d.norm_squared();
             }
-            let dist2 = d.norm_squared();
-            if !pr.bonded && dist2 >= two_r * two_r {
-                // Apart, and apart at the last pass too (not joined): its load is still the
-                // zero written then or by the rebuild (nothing else writes a pair's load).
-                // (Written without a branch, each pair claiming the next lane only if it is
-                // to be evaluated, the sweep ran the gap cone 1.08× slower and bench A no
-                // faster, though cachegrind's model of the predictor counted a mispredicted
-                // branch here per element of A.)
-                continue;
-            }
-            let l = pend.len;
-            pend.q[l] = q;
-            pend.i[l] = i;
-            pend.d.set(l, &d);
-            pend.dist2[l] = dist2;
-            pend.len += 1;
-            if pend.len == LANES {
-                m = m.max(self.flush(&mut pend, block, loads, tj));
-            }
+            pend.len = set.len();
+            m = m.max(self.flush(&mut pend, block, jb, loads, tj));
         }
-        if pend.len > 0 {
-            m = m.max(self.flush(&mut pend, block, loads, tj));
-        }
+        self.own_rows(i0, i1, p0, prow, loads, list_in, own);
+        PAIR_LIST.set(list);
+        m
+    }
+
+    /// The block's own-row sums into `own` (its elements' loads), from the pairs' loads;
+    /// `evaluated` lists the pairs evaluated, in row order.
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    fn own_rows(
+        &self,
+        i0: usize,
+        i1: usize,
+        p0: usize,
+        prow: &[u32],
+        loads: &[Load],
+        evaluated: &[u32],
+        own: &mut [Load],
+    ) {
+        let rows = self.rows;
         // The element's own row, summed in row order (gravity first): the element pass goes
         // on from this partial sum with the reverse pairs.
-        if self.g_negative_zero || 2 * pend.evaluated.len() > prow.len() {
+        if self.g_negative_zero || 2 * evaluated.len() > prow.len() {
             // Every pair of the row, apart or not, summed in registers. Where most pairs of
             // the block hold (a mortar at rest) this is the cheaper sum: added into memory
             // pair by pair, each element's sum waits on its own last store (≈ 2 % of a gap
@@ -283,13 +436,12 @@ impl PairBlocks<'_> {
                 own.force = self.g;
                 own.torque = Vector::zeros();
             }
-            for &q in &pend.evaluated {
+            for &q in evaluated {
                 let (pl, own) = (&loads[q as usize], &mut own[prow[q as usize] as usize - i0]);
                 own.force += pl.force;
                 own.torque += pl.torque;
             }
         }
-        m
     }
 
     /// Evaluate the pending pairs (lanes beyond `len` repeat lane 0 and are not written back);
@@ -300,13 +452,12 @@ impl PairBlocks<'_> {
         &self,
         pend: &mut Pending,
         block: &mut [Pair],
+        jb: &mut [u32],
         loads: &mut [Load],
         tj: &mut [Vector],
     ) -> Real {
         let len = pend.len;
         pend.len = 0;
-        pend.evaluated
-            .extend(pend.q[..len].iter().map(|&q| q as u32));
         for l in len..LANES {
             pend.q[l] = pend.q[0];
             pend.i[l] = pend.i[0];
@@ -356,6 +507,7 @@ impl PairBlocks<'_> {
             let pr = &mut block[q];
             let pl = &mut loads[q];
             if out.parted[l] {
+                jb[q] = pr.j;
                 pr.bonded = false;
                 pr.shear = Vector::zeros();
                 *pl = Load::default();
@@ -364,6 +516,7 @@ impl PairBlocks<'_> {
                 }
                 continue;
             }
+            jb[q] = pr.j | JOINED;
             pr.bonded = true;
             pr.shear = shear.get(l);
             pl.force = out.force.get(l);
@@ -439,4 +592,110 @@ struct TermInput<'a> {
     torque: &'a Lanes<LANES>,
     w_rel: &'a Lanes<LANES>,
     v_centre: &'a Lanes<LANES>,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The bench's block of `counts` elements on its plate, set up (first list and forces).
+    fn block(counts: [u32; 3]) -> World {
+        let problem = crate::bench::Problem {
+            name: "small",
+            counts,
+            steps: 0,
+        };
+        let sc = problem.scenario().unwrap();
+        let mut w = crate::apparatus::build(sc.config()).unwrap().world;
+        w.step().unwrap();
+        w
+    }
+
+    /// Every block's list from the one-at-a-time sweep and, where the processor has AVX2,
+    /// from the wide one.
+    fn lists(w: &World) -> Vec<(Vec<u32>, Option<Vec<u32>>)> {
+        let two_r2 = (2.0 * w.radius) * (2.0 * w.radius);
+        let n = w.bodies.len();
+        (0..n.div_ceil(BLOCK))
+            .map(|b| {
+                let (i0, i1) = (b * BLOCK, ((b + 1) * BLOCK).min(n));
+                let (p0, p1) = (w.row_start[i0] as usize, w.row_start[i1] as usize);
+                let (prow, jb) = (&w.pair_row[p0..p1], &w.pair_jb[p0..p1]);
+                let mut one = vec![0; prow.len() + LANES];
+                let k = sweep(&w.bodies, prow, jb, two_r2, &w.period, &mut one);
+                one.truncate(k);
+                #[cfg(target_arch = "x86_64")]
+                let wide = std::arch::is_x86_feature_detected!("avx2").then(|| {
+                    let mut wide = vec![0; prow.len() + LANES];
+                    // SAFETY: AVX2 checked; the world's own lists; room for every pair + 4.
+                    let k = unsafe { sweep_avx2(&w.bodies, prow, jb, two_r2, &mut wide) };
+                    wide.truncate(k);
+                    wide
+                });
+                #[cfg(not(target_arch = "x86_64"))]
+                let wide = None;
+                (one, wide)
+            })
+            .collect()
+    }
+
+    /// The sweep four pairs at a time lists exactly the pairs the one-at-a-time sweep lists,
+    /// in the same order: through a collapse (pairs that touch, join, part, stand apart, and
+    /// rows of every length, so blocks end mid-set), and with an element whose position is
+    /// NaN (its pairs are all evaluated, as `dist2 >= (2r)²` is false for a NaN). The
+    /// one-at-a-time list is checked against its definition too.
+    #[test]
+    fn the_wide_sweep_lists_what_the_one_at_a_time_sweep_lists() {
+        let mut w = block([10, 10, 6]);
+        let (mut listed, mut apart, mut odd_blocks) = (0, 0, 0);
+        let check = |w: &World, listed: &mut usize, apart: &mut usize, odd: &mut usize| {
+            let two_r2 = (2.0 * w.radius) * (2.0 * w.radius);
+            for (b, (one, wide)) in lists(w).into_iter().enumerate() {
+                let n = w.bodies.len();
+                let (i0, i1) = (b * BLOCK, ((b + 1) * BLOCK).min(n));
+                let p0 = w.row_start[i0] as usize;
+                let p1 = w.row_start[i1] as usize;
+                *odd += usize::from((p1 - p0) % 4 != 0);
+                let expect: Vec<u32> = (p0..p1)
+                    .filter(|&q| {
+                        let pr = &w.pairs[q];
+                        let d = w.bodies[pr.j as usize].pos - w.bodies[w.pair_row[q] as usize].pos;
+                        // Not apart: closer than 2r, or a NaN distance.
+                        let d2 = d.norm_squared();
+                        pr.bonded || d2 < two_r2 || d2.is_nan()
+                    })
+                    .map(|q| (q - p0) as u32)
+                    .collect();
+                assert_eq!(one, expect, "block {b}, step {}", w.steps);
+                if let Some(wide) = wide {
+                    assert_eq!(wide, one, "block {b}, step {}", w.steps);
+                }
+                *listed += one.len();
+                *apart += (p1 - p0) - one.len();
+            }
+        };
+        for s in 0..1500 {
+            w.step().unwrap();
+            if s % 50 == 0 {
+                check(&w, &mut listed, &mut apart, &mut odd_blocks);
+            }
+        }
+        assert!(
+            listed > 1000 && apart > 1000,
+            "listed {listed}, apart {apart}"
+        );
+        assert!(odd_blocks > 0, "every block's pairs a multiple of four");
+        let joined = w.pairs.iter().filter(|pr| pr.bonded).count();
+        assert!(joined > 100, "{joined} joined");
+        // An element at NaN: every pair of it is listed.
+        let k = w.bodies.len() / 2;
+        w.bodies[k].pos.y = Real::NAN;
+        let (mut l2, mut a2, mut o2) = (0, 0, 0);
+        check(&w, &mut l2, &mut a2, &mut o2);
+        let of_k = w
+            .candidate_pairs()
+            .filter(|&(i, j)| i == k || j == k)
+            .count();
+        assert!(of_k > 3, "{of_k} pairs of the NaN element");
+    }
 }
