@@ -34,6 +34,7 @@ impl World {
             + self.row_start.capacity() * size_of::<u32>()
             + self.pairs.capacity() * size_of::<Pair>()
             + self.pair_row.capacity() * size_of::<u32>()
+            + self.pair_jb.capacity() * size_of::<u32>()
             + self.rev_start.capacity() * size_of::<u32>()
             + self.rev_pair.capacity() * size_of::<u32>()
             + self.wall_start.capacity() * size_of::<u32>()
