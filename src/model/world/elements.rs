@@ -165,6 +165,13 @@ impl ElementBlocks<'_> {
         // 3. The second half kick and the block's statistics, in element order.
         let (mut kinetic, mut max_speed2, mut nonfinite) = (s.kinetic, s.max_speed2, s.nonfinite);
         let moving = kinematic == 0;
+        // Whether a position or a speed is not finite, as one sum over the block: x − x is
+        // +0 for a finite x and NaN for an infinite or NaN one, and a sum of zeros stays zero
+        // while a NaN stays NaN. Four `is_finite` tests an element, folded by `&` and `|`,
+        // were a fifth of the element pass (`perf`, bench A). The largest speed by a plain
+        // comparison: it starts at +0.0 and a NaN never passes `>`, so it is the NaN-aware
+        // `max` to the bit (a NaN speed is caught by the sum).
+        let mut bad: Real = 0.0;
         for ((body, load), &id) in chunk.iter_mut().zip(loads.iter()).zip(&ids[i0..i1]) {
             // The kicked velocities stay in registers for the statistics: read
             // back from the body just stored, one wide load over the narrower
@@ -178,17 +185,24 @@ impl ElementBlocks<'_> {
             }
             let v2 = v.norm_squared();
             kinetic += 0.5 * mass * v2 + 0.5 * inertia * w.norm_squared();
-            max_speed2 = max_speed2.max(v2);
-            nonfinite |= !(body.pos.x.is_finite()
-                & body.pos.y.is_finite()
-                & body.pos.z.is_finite()
-                & v2.is_finite());
+            max_speed2 = if v2 > max_speed2 { v2 } else { max_speed2 };
+            let p = body.pos;
+            bad += (zero_if_finite(p.x) + zero_if_finite(p.y))
+                + (zero_if_finite(p.z) + zero_if_finite(v2));
         }
+        nonfinite |= bad != 0.0;
         s.kinetic = kinetic;
         s.max_speed2 = max_speed2;
         s.nonfinite = nonfinite;
         *stats = s;
     }
+}
+
+/// +0.0 for a finite `x`, NaN for an infinite or NaN one (∞ − ∞ and NaN − NaN are NaN).
+#[inline(always)]
+#[allow(clippy::eq_op)] // x − x is the point
+fn zero_if_finite(x: Real) -> Real {
+    x - x
 }
 
 /// What the wall stage of a block reads.
@@ -543,5 +557,54 @@ mod tests {
             held > 1000 && mirrors > 100 && parted > 50,
             "{held} {mirrors} {parted}"
         );
+    }
+
+    /// The block statistics flag an element whose position (any coordinate) or speed is not
+    /// finite, +∞, −∞ or NaN, in whichever block it is and wherever in the block; and flag
+    /// nothing in a finite world (a sum of the zeros x − x, `zero_if_finite`).
+    #[test]
+    fn a_non_finite_position_or_speed_is_flagged_in_its_block() {
+        let problem = crate::bench::Problem {
+            name: "small",
+            counts: [10, 10, 6],
+            steps: 0,
+        };
+        let sc = problem.scenario().unwrap();
+        let mut w = crate::apparatus::build(sc.config()).unwrap().world;
+        for _ in 0..50 {
+            w.step().unwrap();
+        }
+        let flagged = |w: &World| -> Vec<usize> {
+            (0..w.block_stats.len())
+                .filter(|&b| w.block_stats[b].nonfinite)
+                .collect()
+        };
+        let mut probe = w.clone();
+        probe.element_pass(false);
+        assert!(flagged(&probe).is_empty(), "a finite world flagged");
+        let n = w.bodies.len();
+        assert!(n > 2 * BLOCK, "{n} elements: want three blocks");
+        for (k, value, what) in [
+            (0, Real::INFINITY, "x"),
+            (BLOCK + 17, Real::NEG_INFINITY, "y"),
+            (n - 1, Real::NAN, "z"),
+            (BLOCK - 1, Real::NAN, "v"),
+            (2 * BLOCK, Real::INFINITY, "v"),
+        ] {
+            let mut probe = w.clone();
+            let body = &mut probe.bodies[k];
+            match what {
+                "x" => body.pos.x = value,
+                "y" => body.pos.y = value,
+                "z" => body.pos.z = value,
+                _ => body.vel.z = value,
+            }
+            probe.element_pass(false);
+            assert_eq!(
+                flagged(&probe),
+                vec![k / BLOCK],
+                "{what} = {value} at element {k}"
+            );
+        }
     }
 }
