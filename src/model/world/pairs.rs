@@ -245,10 +245,11 @@ static PACK: [[u32; 4]; 16] = {
     t
 };
 
-/// The sweep four pairs at a time (what [`PairBlocks::sweep`] gives, without its periodic
-/// images): each pair's two positions gathered, the squared distance in the same order of
-/// operations as `Vector::norm_squared` ((x² + y²) + z², so the same bits), and the pairs
-/// to evaluate packed into `list` by a table, with no branch on which they are.
+/// The sweep four pairs at a time (the list [`sweep`] gives, without its periodic images):
+/// each pair's two positions loaded, the squared distance in the same order of operations as
+/// `Vector::norm_squared` ((x² + y²) + z², so the same bits), and the pairs to evaluate
+/// packed into `list` by a table, with no branch on which they are. The last pairs of a block
+/// short of four go through [`sweep`] itself.
 ///
 /// # Safety
 /// The processor has AVX2; every `prow` entry and every j of `jb` is an index of `bodies`;
@@ -302,16 +303,26 @@ unsafe fn sweep_avx2(
         n += keep.count_ones() as usize;
         q += 4;
     }
-    while q < prow.len() {
-        let (i, j) = (prow[q] as usize, (jb[q] & !JOINED) as usize);
-        let d = bodies.get_unchecked(j).pos - bodies.get_unchecked(i).pos;
-        let apart = jb[q] & JOINED == 0 && d.norm_squared() >= two_r2;
-        *out.add(n) = q as u32;
-        n += usize::from(!apart);
-        q += 1;
+    let tail = sweep(
+        bodies,
+        &prow[q..],
+        &jb[q..],
+        two_r2,
+        &[0.0; 2],
+        &mut list[n..],
+    );
+    for e in &mut list[n..n + tail] {
+        *e += q as u32;
     }
-    n
+    n + tail
 }
+
+// `sweep_avx2` loads a position as the first 32 bytes of its `Body`.
+#[cfg(target_arch = "x86_64")]
+const _: () = assert!(
+    std::mem::offset_of!(Body, pos) == 0 && std::mem::size_of::<Body>() >= 4 * 8,
+    "Body must start with its position and hold at least four f64"
+);
 
 /// One set of lanes of listed pairs: their block-local index, their row's element, the
 /// centre-to-centre vector and its square; `len` of them in use.
