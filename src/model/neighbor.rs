@@ -257,6 +257,9 @@ fn forward(keys: &[u64], at: &mut usize, before: impl Fn(u64) -> bool) {
 struct OldLists<'a> {
     rows: &'a [u32],
     pairs: &'a [Pair],
+    /// Each pair's partner with its mark (`World::pair_jb`): the joined pairs are found by
+    /// their 4 bytes here, and only their records are read.
+    jb: &'a [u32],
     /// The row that owns each pair.
     pair_row: &'a [u32],
     rev_start: &'a [u32],
@@ -273,19 +276,23 @@ impl OldLists<'_> {
     fn joined_of(&self, o: usize, i: u32, out: &mut Vec<(u32, Vector)>) {
         out.clear();
         if o + 1 < self.rows.len() {
-            for pr in &self.pairs[self.rows[o] as usize..self.rows[o + 1] as usize] {
-                let b = self.old_to_new[pr.j as usize];
-                if pr.bonded && b != u32::MAX && b > i {
-                    out.push((b, pr.shear));
+            let (q0, q1) = (self.rows[o] as usize, self.rows[o + 1] as usize);
+            for (q, &e) in (q0..q1).zip(&self.jb[q0..q1]) {
+                if e & JOINED == 0 {
+                    continue;
+                }
+                let b = self.old_to_new[(e & !JOINED) as usize];
+                if b != u32::MAX && b > i {
+                    out.push((b, self.pairs[q].shear));
                 }
             }
         }
         if o + 1 < self.rev_start.len() {
             for &q in &self.rev_pair[self.rev_start[o] as usize..self.rev_start[o + 1] as usize] {
-                let pr = &self.pairs[q as usize];
-                if !pr.bonded {
+                if self.jb[q as usize] & JOINED == 0 {
                     continue;
                 }
+                let pr = &self.pairs[q as usize];
                 let b = self.old_to_new[self.pair_row[q as usize] as usize];
                 if b != u32::MAX && b > i {
                     out.push((b, -pr.shear));
@@ -423,6 +430,7 @@ impl World {
         let old = OldLists {
             rows: &self.row_start,
             pairs: &self.pairs,
+            jb: &self.pair_jb,
             pair_row: &self.pair_row,
             rev_start: &self.rev_start,
             rev_pair: &self.rev_pair,
@@ -451,6 +459,10 @@ impl World {
                 let mut cand: Vec<u32> = Vec::with_capacity(64);
                 let mut hist: Vec<(u32, Vector)> = Vec::with_capacity(16);
                 let mut runs = Runs::new(&grid, &keys, &bodies[i0].pos);
+                // The index ranges of the runs around the cell `last_key`.
+                let mut span = [(0usize, 0usize); RUNS.len()];
+                let mut nrun = 0;
+                let mut last_key = None;
                 for i in i0..i1 {
                     let pi = bodies[i].pos;
                     // The candidates of i: `cand[..found]` (the buffer only grows).
@@ -460,7 +472,18 @@ impl World {
                         cand.len()
                     } else {
                         let mut found = 0;
-                        for (s, e) in runs.advance(&grid, &keys, &pi) {
+                        // The runs depend on the element's cell alone, and the elements
+                        // of one cell follow each other: the ranges found for the first
+                        // serve the others (≈ 1.3 elements a cell in bench A's block).
+                        if last_key != Some(keys[i]) {
+                            nrun = 0;
+                            for se in runs.advance(&grid, &keys, &pi) {
+                                span[nrun] = se;
+                                nrun += 1;
+                            }
+                            last_key = Some(keys[i]);
+                        }
+                        for &(s, e) in &span[..nrun] {
                             let from = s.max(i + 1);
                             let to = e.max(from);
                             if cand.len() < found + (to - from) {
