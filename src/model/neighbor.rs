@@ -257,9 +257,6 @@ fn forward(keys: &[u64], at: &mut usize, before: impl Fn(u64) -> bool) {
 struct OldLists<'a> {
     rows: &'a [u32],
     pairs: &'a [Pair],
-    /// Each pair's partner with its mark (`World::pair_jb`): the joined pairs are found by
-    /// their 4 bytes here, and only their records are read.
-    jb: &'a [u32],
     /// The row that owns each pair.
     pair_row: &'a [u32],
     rev_start: &'a [u32],
@@ -276,23 +273,19 @@ impl OldLists<'_> {
     fn joined_of(&self, o: usize, i: u32, out: &mut Vec<(u32, Vector)>) {
         out.clear();
         if o + 1 < self.rows.len() {
-            let (q0, q1) = (self.rows[o] as usize, self.rows[o + 1] as usize);
-            for (q, &e) in (q0..q1).zip(&self.jb[q0..q1]) {
-                if e & JOINED == 0 {
-                    continue;
-                }
-                let b = self.old_to_new[(e & !JOINED) as usize];
-                if b != u32::MAX && b > i {
-                    out.push((b, self.pairs[q].shear));
+            for pr in &self.pairs[self.rows[o] as usize..self.rows[o + 1] as usize] {
+                let b = self.old_to_new[pr.j as usize];
+                if pr.bonded && b != u32::MAX && b > i {
+                    out.push((b, pr.shear));
                 }
             }
         }
         if o + 1 < self.rev_start.len() {
             for &q in &self.rev_pair[self.rev_start[o] as usize..self.rev_start[o + 1] as usize] {
-                if self.jb[q as usize] & JOINED == 0 {
+                let pr = &self.pairs[q as usize];
+                if !pr.bonded {
                     continue;
                 }
-                let pr = &self.pairs[q as usize];
                 let b = self.old_to_new[self.pair_row[q as usize] as usize];
                 if b != u32::MAX && b > i {
                     out.push((b, -pr.shear));
@@ -430,7 +423,6 @@ impl World {
         let old = OldLists {
             rows: &self.row_start,
             pairs: &self.pairs,
-            jb: &self.pair_jb,
             pair_row: &self.pair_row,
             rev_start: &self.rev_start,
             rev_pair: &self.rev_pair,
