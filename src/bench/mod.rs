@@ -86,6 +86,22 @@ pub const B_SHORT: Problem = Problem {
     steps: 5_000,
 };
 
+/// The bench's block of `counts` lattice sites on its plate, built and not yet stepped, with
+/// `sets` (`KEY=VALUE`) applied to its scenario: the small worlds the passes' tests run.
+#[cfg(test)]
+pub(crate) fn small_world(counts: [u32; 3], sets: &[&str]) -> crate::model::World {
+    let problem = Problem {
+        name: "small",
+        counts,
+        steps: 0,
+    };
+    let mut sc = problem.scenario().unwrap();
+    for set in sets {
+        sc.apply_set(set).unwrap();
+    }
+    crate::apparatus::build(sc.config()).unwrap().world
+}
+
 impl Problem {
     /// A or B (in either case), or A-tall or B-short.
     pub fn named(name: &str) -> Result<Problem, BenchError> {

@@ -42,7 +42,9 @@ pub(crate) fn fill_pair_jb(pairs: &[Pair], out: &mut Vec<u32>) {
 
 impl World {
     /// Refill `pair_row` when it does not match the pairs: a world read back (the index is
-    /// not serialised) and not rebuilt since. True when it had to.
+    /// not serialised) and not rebuilt since. True when it had to. `pair_jb`, derived and not
+    /// serialised either, is refilled with it (or alone, when only it is missing), and the
+    /// lists are then checked against `bodies` once (`World::lists_checked`).
     pub(crate) fn refill_pair_rows(&mut self) -> bool {
         let stale = self.pair_row.len() != self.pairs.len();
         if stale {
@@ -629,16 +631,7 @@ mod tests {
 
     /// [`block`] with these `KEY=VALUE` settings of its scenario.
     fn block_with(counts: [u32; 3], sets: &[&str]) -> World {
-        let problem = crate::bench::Problem {
-            name: "small",
-            counts,
-            steps: 0,
-        };
-        let mut sc = problem.scenario().unwrap();
-        for set in sets {
-            sc.apply_set(set).unwrap();
-        }
-        crate::apparatus::build(sc.config()).unwrap().world
+        crate::bench::small_world(counts, sets)
     }
 
     /// A rebuild writes into the buffers of the rebuild before: the element arrays alternate

@@ -564,13 +564,7 @@ mod tests {
     /// nothing in a finite world (a sum of the zeros x − x, `zero_if_finite`).
     #[test]
     fn a_non_finite_position_or_speed_is_flagged_in_its_block() {
-        let problem = crate::bench::Problem {
-            name: "small",
-            counts: [10, 10, 6],
-            steps: 0,
-        };
-        let sc = problem.scenario().unwrap();
-        let mut w = crate::apparatus::build(sc.config()).unwrap().world;
+        let mut w = crate::bench::small_world([10, 10, 6], &[]);
         for _ in 0..50 {
             w.step().unwrap();
         }

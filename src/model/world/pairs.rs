@@ -611,13 +611,7 @@ mod tests {
 
     /// The bench's block of `counts` elements on its plate, set up (first list and forces).
     fn block(counts: [u32; 3]) -> World {
-        let problem = crate::bench::Problem {
-            name: "small",
-            counts,
-            steps: 0,
-        };
-        let sc = problem.scenario().unwrap();
-        let mut w = crate::apparatus::build(sc.config()).unwrap().world;
+        let mut w = crate::bench::small_world(counts, &[]);
         w.step().unwrap();
         w
     }
