@@ -203,6 +203,33 @@ fn rollback_continues_bit_identically_in_memory_and_through_bytes() {
     let n = bad.len();
     bad[n / 2..].iter_mut().for_each(|b| *b = 0xff);
     assert!(Component::deserialize_state(&bad).is_err());
+    // A blob that decodes but whose lists the passes would index out of bounds: the first of
+    // the element CSRs (`row_start`: n + 1 starts from 0) ending past the pairs, or running
+    // backwards. Refused by field, before any step reads it.
+    let mut at_snap = Component::new(&small_pipe());
+    at_snap
+        .set_state(&Component::deserialize_state(&bytes).unwrap())
+        .unwrap();
+    let n = at_snap.simulation().unwrap().world().len();
+    let mut head = ((n + 1) as u64).to_le_bytes().to_vec();
+    head.extend_from_slice(&0u32.to_le_bytes());
+    let at = bytes
+        .windows(head.len())
+        .position(|w| w == head)
+        .expect("row_start in the blob")
+        + 8;
+    let start = |bytes: &[u8], k: usize| {
+        u32::from_le_bytes(bytes[at + 4 * k..at + 4 * k + 4].try_into().unwrap())
+    };
+    let mut past = bytes.clone();
+    past[at + 4 * n..at + 4 * n + 4].copy_from_slice(&(start(&bytes, n) + 7).to_le_bytes());
+    let mut back = bytes.clone();
+    let raised = start(&bytes, n / 2 + 1) + 1;
+    back[at + 4 * (n / 2)..at + 4 * (n / 2) + 4].copy_from_slice(&raised.to_le_bytes());
+    for (what, blob) in [("past the pairs", past), ("backwards", back)] {
+        let e = Component::deserialize_state(&blob).unwrap_err();
+        assert!(e.to_string().contains("row_start"), "{what}: {e}");
+    }
     // A snapshot of another scenario is refused.
     let mut cone = Component::new(&Scenario::builtin("mortar-cone").unwrap());
     let e = cone.set_state(&snap).unwrap_err();

@@ -57,6 +57,13 @@ impl Component {
             )));
         }
         let core: Core = bincode::deserialize(&bytes[16..])?;
+        // A blob decodes to any lists at all: the passes index through them unchecked, so
+        // they are checked here, before a step can read them (`World::check_read_back`).
+        if let Some(sim) = &core.sim {
+            sim.world().check_read_back().map_err(|e| {
+                FmiError::State(format!("the state's world is not consistent: {e}"))
+            })?;
+        }
         Ok(ComponentSnapshot(Box::new(core)))
     }
 }

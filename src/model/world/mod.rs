@@ -20,6 +20,7 @@ use super::walls::Wall;
 use crate::math::{Real, Vector};
 use rayon::prelude::*;
 
+mod check;
 mod elements;
 mod inspect;
 mod pairs;
@@ -144,57 +145,11 @@ pub struct World {
 impl World {
     /// A world with no elements yet.
     pub fn new(params: WorldParams, walls: Vec<Wall>) -> Result<Self, ModelError> {
-        params.material.validate()?;
-        if !(params.dt.is_finite() && params.dt > 0.0) {
-            return Err(ParamError::new("numerics.dt", params.dt, "a positive time step").into());
-        }
+        let period = Self::check_params(&params, &walls)?;
         let r = params.material.radius;
-        if !(params.skin.is_finite() && params.skin > 0.0) {
-            return Err(ParamError::new("numerics.skin", params.skin, "positive").into());
-        }
         let ee = params
             .material
             .contact(params.material.f_s, params.material.h);
-        // A joined pair may open by A_m f_n / k_n before it parts; the skin must cover that.
-        let reach = ee.tensile_cap / ee.k_n;
-        if params.skin < 2.0 * reach {
-            return Err(ParamError::new(
-                "numerics.skin",
-                params.skin,
-                &format!(
-                    "more than twice the tensile opening A_m f_n / k_n = {reach:.3e} m (raise the \
-                     skin or lower f_s)"
-                ),
-            )
-            .into());
-        }
-        if walls.len() > MAX_WALLS {
-            return Err(ParamError::new(
-                "walls (their number)",
-                walls.len() as Real,
-                &format!("at most {MAX_WALLS}"),
-            )
-            .into());
-        }
-        for w in &walls {
-            w.shape.validate(&w.name)?;
-        }
-        let mut period = [0.0; 2];
-        if params.periodic {
-            let ext = params.domain.max - params.domain.min;
-            let cell = 2.0 * r + params.skin;
-            for (k, axis) in ["x", "y"].iter().enumerate() {
-                if !(ext[k].is_finite() && ext[k] >= 3.0 * cell) {
-                    return Err(ParamError::new(
-                        &format!("the periodic domain's length in {axis} [m]"),
-                        ext[k],
-                        &format!("at least three neighbour cells (3 x {cell:.4} m)"),
-                    )
-                    .into());
-                }
-                period[k] = ext[k];
-            }
-        }
         let nw = walls.len();
         let mut world = Self {
             ee,
@@ -243,6 +198,66 @@ impl World {
         };
         world.refresh_wall_params();
         Ok(world)
+    }
+
+    /// The checks of [`World::new`] on its parameters and walls, and the periodic lengths
+    /// they give: also made on a world read back (`World::check_read_back`).
+    pub(crate) fn check_params(
+        params: &WorldParams,
+        walls: &[Wall],
+    ) -> Result<[Real; 2], ModelError> {
+        params.material.validate()?;
+        if !(params.dt.is_finite() && params.dt > 0.0) {
+            return Err(ParamError::new("numerics.dt", params.dt, "a positive time step").into());
+        }
+        let r = params.material.radius;
+        if !(params.skin.is_finite() && params.skin > 0.0) {
+            return Err(ParamError::new("numerics.skin", params.skin, "positive").into());
+        }
+        let ee = params
+            .material
+            .contact(params.material.f_s, params.material.h);
+        // A joined pair may open by A_m f_n / k_n before it parts; the skin must cover that.
+        let reach = ee.tensile_cap / ee.k_n;
+        if params.skin < 2.0 * reach {
+            return Err(ParamError::new(
+                "numerics.skin",
+                params.skin,
+                &format!(
+                    "more than twice the tensile opening A_m f_n / k_n = {reach:.3e} m (raise the \
+                     skin or lower f_s)"
+                ),
+            )
+            .into());
+        }
+        if walls.len() > MAX_WALLS {
+            return Err(ParamError::new(
+                "walls (their number)",
+                walls.len() as Real,
+                &format!("at most {MAX_WALLS}"),
+            )
+            .into());
+        }
+        for w in walls {
+            w.shape.validate(&w.name)?;
+        }
+        let mut period = [0.0; 2];
+        if params.periodic {
+            let ext = params.domain.max - params.domain.min;
+            let cell = 2.0 * r + params.skin;
+            for (k, axis) in ["x", "y"].iter().enumerate() {
+                if !(ext[k].is_finite() && ext[k] >= 3.0 * cell) {
+                    return Err(ParamError::new(
+                        &format!("the periodic domain's length in {axis} [m]"),
+                        ext[k],
+                        &format!("at least three neighbour cells (3 x {cell:.4} m)"),
+                    )
+                    .into());
+                }
+                period[k] = ext[k];
+            }
+        }
+        Ok(period)
     }
 
     /// Add elements at rest at the given centres \[m\].
