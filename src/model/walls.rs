@@ -63,10 +63,7 @@ impl Shape {
     #[inline]
     pub fn query(&self, x: &Vector) -> Option<WallGeom> {
         match self {
-            Shape::HalfSpace { point, normal } => Some(WallGeom {
-                normal: -normal,
-                distance: (x - point).dot(normal),
-            }),
+            Shape::HalfSpace { point, normal } => Some(half_space(point, normal, x)),
             Shape::Polygon { vertices } => polygon_query(vertices, x),
             Shape::Frustum {
                 base,
@@ -256,6 +253,15 @@ fn one() -> Real {
     1.0
 }
 
+/// The plane through `point` with outward unit `normal`, seen from `x`.
+#[inline(always)]
+fn half_space(point: &Vector, normal: &Vector, x: &Vector) -> WallGeom {
+    WallGeom {
+        normal: -normal,
+        distance: (x - point).dot(normal),
+    }
+}
+
 impl Wall {
     /// A fixed, active wall that follows the material's f_s and h (its contact parameters are
     /// filled in by [`crate::model::World::new`]).
@@ -275,8 +281,15 @@ impl Wall {
     }
 
     /// Closest point to the element centre `x` (world frame), honouring the wall's offset.
+    /// A plane is answered here, in line: it is the plate of every apparatus and the floor of
+    /// the bench, and as a call into [`Shape::query`] (too large to inline) its one dot
+    /// product went through a returned `Option` in memory.
     #[inline]
     pub fn query(&self, x: &Vector) -> Option<WallGeom> {
-        self.shape.query(&(x - self.offset))
+        let x = x - self.offset;
+        match &self.shape {
+            Shape::HalfSpace { point, normal } => Some(half_space(point, normal, &x)),
+            shape => shape.query(&x),
+        }
     }
 }
