@@ -236,6 +236,21 @@ fn rollback_continues_bit_identically_in_memory_and_through_bytes() {
     assert!(e.to_string().contains("pipe-3"), "{e}");
 }
 
+/// A state taken before the first step (elements placed, no neighbour lists yet, a rebuild
+/// pending) passes the read-back check and continues as the original does.
+#[test]
+fn a_state_taken_before_the_first_step_reads_back() {
+    let mut c = stepping();
+    let bytes = Component::serialize_state(&c.get_state().unwrap()).unwrap();
+    let mut other = Component::new(&small_pipe());
+    other
+        .set_state(&Component::deserialize_state(&bytes).unwrap())
+        .unwrap();
+    c.do_step(0.0, 0.05).unwrap();
+    other.do_step(0.0, 0.05).unwrap();
+    assert_eq!(outputs(&other), outputs(&c));
+}
+
 /// `scmflow run` steps through the component: its outcome equals a component driven by hand.
 #[test]
 fn parameters_set_before_initialisation_reach_the_run() {

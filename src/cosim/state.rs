@@ -56,13 +56,13 @@ impl Component {
                 bytes.len() - 16
             )));
         }
-        let core: Core = bincode::deserialize(&bytes[16..])?;
-        // A blob decodes to any lists at all: the passes index through them unchecked, so
-        // they are checked here, before a step can read them (`World::check_read_back`).
-        if let Some(sim) = &core.sim {
-            sim.world().check_read_back().map_err(|e| {
-                FmiError::State(format!("the state's world is not consistent: {e}"))
-            })?;
+        let mut core: Core = bincode::deserialize(&bytes[16..])?;
+        // A blob decodes to any lists at all. The world would refuse them at its first step;
+        // checked here, a bad blob is refused by the call that brought it
+        // (`World::check_read_back`, made once).
+        if let Some(sim) = &mut core.sim {
+            sim.check_read_back()
+                .map_err(|e| FmiError::State(e.to_string()))?;
         }
         Ok(ComponentSnapshot(Box::new(core)))
     }

@@ -43,8 +43,8 @@ pub(crate) fn fill_pair_jb(pairs: &[Pair], out: &mut Vec<u32>) {
 impl World {
     /// Refill `pair_row` when it does not match the pairs: a world read back (the index is
     /// not serialised) and not rebuilt since. True when it had to. `pair_jb`, derived and not
-    /// serialised either, is refilled with it (or alone, when only it is missing), and the
-    /// lists are then checked against `bodies` once (`World::lists_checked`).
+    /// serialised either, is refilled with it (or alone, when only it is missing). The lists
+    /// it is filled from were checked by the step (`World::check_read_back`).
     pub(crate) fn refill_pair_rows(&mut self) -> bool {
         let stale = self.pair_row.len() != self.pairs.len();
         if stale {
@@ -52,12 +52,6 @@ impl World {
         }
         if stale || self.pair_jb.len() != self.pairs.len() {
             fill_pair_jb(&self.pairs, &mut self.pair_jb);
-            // A world from elsewhere: its lists are checked here, once, before any pass
-            // reads through them unchecked.
-            let n = self.bodies.len();
-            self.lists_checked = self.row_start.len() == n + 1
-                && self.pair_row.len() == self.pairs.len()
-                && self.pairs.iter().all(|pr| (pr.j as usize) < n);
         }
         stale
     }

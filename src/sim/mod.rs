@@ -202,6 +202,11 @@ impl Simulation {
         })
     }
 
+    /// The check of a world read back (`World::check_read_back`), for `deserialize_state`.
+    pub(crate) fn check_read_back(&mut self) -> Result<(), ModelError> {
+        self.world.check_read_back()
+    }
+
     /// The world.
     pub fn world(&self) -> &World {
         &self.world

@@ -1,5 +1,7 @@
-//! The check of a world read back from elsewhere (an FMU state blob, `cosim::state`): its
-//! parameters as [`World::new`] checks them, and every list the passes index through.
+//! The check of a world read back from elsewhere (an FMU state blob, `cosim::state`, or any
+//! other deserialisation): its parameters as [`World::new`] checks them, and every list the
+//! passes index through. [`World::step`] makes it before its first step on lists it did not
+//! build, so no path around it reaches the passes.
 //!
 //! The passes slice the pair and wall records by their CSR starts without a bounds check
 //! (disjoint ranges per block, `SharedMut::slice`), fill `pair_row` from the row lengths, and
@@ -16,7 +18,7 @@ use super::*;
 fn check_csr(field: &str, starts: &[u32], rows: usize, len: usize, of: &str) -> Result<(), String> {
     if starts.len() != rows + 1 {
         return Err(format!(
-            "{field} has {} entries, not one per element and one more ({})",
+            "{field} has {} entries, not {} (one per row and one more)",
             starts.len(),
             rows + 1
         ));
@@ -51,9 +53,20 @@ fn check_len(field: &str, got: usize, len: usize, what: &str) -> Result<(), Stri
 }
 
 impl World {
-    /// Every rule the passes rely on, for a world read back; the first broken one by field
-    /// and value (module docs).
-    pub(crate) fn check_read_back(&self) -> Result<(), String> {
+    /// Check a world whose lists this program did not build (or rebuild since): every one
+    /// deserialised, whatever the format, since `lists_checked` is not serialised. On success
+    /// the lists are marked checked, so a world is checked once, by the first of
+    /// `deserialize_state` and its first step.
+    pub(crate) fn check_read_back(&mut self) -> Result<(), ModelError> {
+        if !self.lists_checked {
+            self.broken_rule().map_err(ModelError::Inconsistent)?;
+            self.lists_checked = true;
+        }
+        Ok(())
+    }
+
+    /// Every rule the passes rely on; the first broken one by field and value (module docs).
+    fn broken_rule(&self) -> Result<(), String> {
         let period = Self::check_params(&self.params, &self.walls).map_err(|e| e.to_string())?;
         if period != self.period {
             return Err(format!(
@@ -84,8 +97,23 @@ impl World {
             walls,
         )?;
 
+        // One row per element; while a rebuild is pending, one per element up to the last
+        // rebuild (elements added since have none yet, and only the rebuild reads them).
+        let rows = |starts: &[u32]| {
+            if self.needs_rebuild {
+                starts.len().saturating_sub(1).min(n)
+            } else {
+                n
+            }
+        };
         let np = self.pairs.len();
-        check_csr("row_start", &self.row_start, n, np, "pairs")?;
+        check_csr(
+            "row_start",
+            &self.row_start,
+            rows(&self.row_start),
+            np,
+            "pairs",
+        )?;
         check_len("pair_loads", self.pair_loads.len(), np, "one per pair")?;
         for (i, w) in self.row_start.windows(2).enumerate() {
             for (q, pr) in self.pairs[w[0] as usize..w[1] as usize].iter().enumerate() {
@@ -104,7 +132,7 @@ impl World {
         check_csr(
             "rev_start",
             &self.rev_start,
-            n,
+            rows(&self.rev_start),
             self.rev_pair.len(),
             "rev_pair entries",
         )?;
@@ -127,7 +155,7 @@ impl World {
         check_csr(
             "wall_start",
             &self.wall_start,
-            n,
+            rows(&self.wall_start),
             self.wall_contacts.len(),
             "wall contacts",
         )?;
@@ -162,12 +190,23 @@ mod tests {
 
     #[test]
     fn a_world_made_here_passes_and_each_broken_list_is_named() {
+        // Built and not stepped: elements added, no rows yet, a rebuild pending.
+        let built = crate::bench::small_world([10, 10, 6], &[]);
+        assert!(built.needs_rebuild && built.row_start.len() == 1);
+        built.broken_rule().unwrap();
+        // And once the rebuild has run, the rows must cover every element.
+        let mut short = stepped();
+        short.row_start.truncate(short.bodies.len());
+        short.needs_rebuild = true;
+        short.broken_rule().unwrap();
+        short.needs_rebuild = false;
+        assert!(short.broken_rule().unwrap_err().contains("row_start"));
         let w = stepped();
-        w.check_read_back().unwrap();
+        w.broken_rule().unwrap();
         let fails = |f: &dyn Fn(&mut World), field: &str| {
             let mut b = w.clone();
             f(&mut b);
-            let e = b.check_read_back().expect_err(field);
+            let e = b.broken_rule().expect_err(field);
             assert!(e.contains(field), "{field}: {e}");
         };
         let mid = w.bodies.len() / 2;

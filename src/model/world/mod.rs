@@ -87,8 +87,10 @@ pub struct World {
     /// read back refills it, `World::refill_pair_rows`).
     #[serde(skip)]
     pub(crate) pair_jb: Vec<u32>,
-    /// Every pair's j and every row's element are indices of `bodies` (checked when
-    /// `pair_jb` is filled): the sweep may then read positions without a bounds check.
+    /// The lists keep every rule the passes index by: built by the rebuild, or checked
+    /// (`World::check_read_back`, before the first step of a world deserialised). Every
+    /// pair's j and every row's element are then indices of `bodies`, so the sweep may read
+    /// positions without a bounds check. Not serialised: a world read back starts unchecked.
     #[serde(skip)]
     pub(crate) lists_checked: bool,
     #[serde(skip)]

@@ -10,6 +10,9 @@ impl World {
     /// pool should run through [`crate::model::on_pool`]: otherwise every pass is handed to
     /// a worker and back (at 800 elements on one thread that cost a third of the CPU time).
     pub fn step(&mut self) -> Result<(), ModelError> {
+        // Lists from elsewhere (a world deserialised): checked once before any pass reads
+        // them, the rebuild's carry-over included (`check.rs`).
+        self.check_read_back()?;
         if self.needs_rebuild {
             // First step after set-up: forces of the initial configuration.
             self.rebuild();

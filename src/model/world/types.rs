@@ -122,6 +122,10 @@ pub enum ModelError {
         /// Simulated time \[s\].
         time: Real,
     },
+    /// A world from elsewhere (deserialised) breaks a rule its passes index by
+    /// (`World::check_read_back`): the first broken rule, by field and value.
+    #[error("the world's state is not consistent: {0}")]
+    Inconsistent(String),
     /// The thixotropic build-up at release raises f_s beyond what the world allows.
     #[error("thixotropic build-up to {factor:.3} x f_s at release: {source}")]
     Thixotropy {
