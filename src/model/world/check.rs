@@ -97,24 +97,34 @@ impl World {
             walls,
         )?;
 
-        // One row per element; while a rebuild is pending, one per element up to the last
-        // rebuild (elements added since have none yet, and only the rebuild reads them).
-        let rows = |starts: &[u32]| {
-            if self.needs_rebuild {
+        // The three CSRs: one row per element; while a rebuild is pending, one per element up
+        // to the last rebuild (elements added since have none yet, and only the rebuild reads
+        // them).
+        let np = self.pairs.len();
+        for (field, starts, len, of) in [
+            ("row_start", &self.row_start, np, "pairs"),
+            (
+                "rev_start",
+                &self.rev_start,
+                self.rev_pair.len(),
+                "rev_pair entries",
+            ),
+            (
+                "wall_start",
+                &self.wall_start,
+                self.wall_contacts.len(),
+                "wall contacts",
+            ),
+        ] {
+            let rows = if self.needs_rebuild {
                 starts.len().saturating_sub(1).min(n)
             } else {
                 n
-            }
-        };
-        let np = self.pairs.len();
-        check_csr(
-            "row_start",
-            &self.row_start,
-            rows(&self.row_start),
-            np,
-            "pairs",
-        )?;
+            };
+            check_csr(field, starts, rows, len, of)?;
+        }
         check_len("pair_loads", self.pair_loads.len(), np, "one per pair")?;
+        check_len("rev_pair", self.rev_pair.len(), np, "one per pair")?;
         for (i, w) in self.row_start.windows(2).enumerate() {
             for (q, pr) in self.pairs[w[0] as usize..w[1] as usize].iter().enumerate() {
                 if !(pr.j as usize > i && (pr.j as usize) < n) {
@@ -129,14 +139,6 @@ impl World {
             }
         }
 
-        check_csr(
-            "rev_start",
-            &self.rev_start,
-            rows(&self.rev_start),
-            self.rev_pair.len(),
-            "rev_pair entries",
-        )?;
-        check_len("rev_pair", self.rev_pair.len(), np, "one per pair")?;
         for (j, w) in self.rev_start.windows(2).enumerate() {
             for (k, &q) in self.rev_pair[w[0] as usize..w[1] as usize]
                 .iter()
@@ -152,13 +154,6 @@ impl World {
             }
         }
 
-        check_csr(
-            "wall_start",
-            &self.wall_start,
-            rows(&self.wall_start),
-            self.wall_contacts.len(),
-            "wall contacts",
-        )?;
         if let Some(k) = self
             .wall_contacts
             .iter()
