@@ -87,8 +87,9 @@ pub struct World {
     /// read back refills it, `World::refill_pair_rows`).
     #[serde(skip)]
     pub(crate) pair_jb: Vec<u32>,
-    /// The lists keep every rule the passes index by: built by the rebuild, or checked
-    /// (`World::check_read_back`, before the first step of a world deserialised). Every
+    /// The lists keep every rule the passes index by: made by this world (`new`, `retain`,
+    /// the rebuild), or checked (`World::check_read_back`, before the first step of a world
+    /// deserialised, the only kind that starts without it). Every
     /// pair's j and every row's element are then indices of `bodies`, so the sweep may read
     /// positions without a bounds check. Not serialised: a world read back starts unchecked.
     #[serde(skip)]
@@ -171,7 +172,8 @@ impl World {
             pair_touch: Vec::new(),
             pair_row: Vec::new(),
             pair_jb: Vec::new(),
-            lists_checked: false,
+            // Empty lists, and a rebuild pending: every rule holds.
+            lists_checked: true,
             coordination: Vec::new(),
             rev_start: vec![0],
             rev_pair: Vec::new(),
@@ -295,7 +297,8 @@ impl World {
         self.pairs.clear();
         self.pair_row.clear();
         self.pair_jb.clear();
-        self.lists_checked = false;
+        // Reset here, consistently, with a rebuild pending: the lists keep every rule.
+        self.lists_checked = true;
         self.pair_loads.clear();
         self.rev_start = vec![0; k + 1];
         self.rev_pair.clear();
