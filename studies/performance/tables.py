@@ -3,7 +3,8 @@
 import json, os, sys
 from statistics import median
 
-here = os.path.dirname(os.path.abspath(__file__))
+# The folder of the JSON files: this one, or the one given (a compare.sh run with OUT=DIR).
+here = sys.argv[1] if len(sys.argv) > 1 else os.path.dirname(os.path.abspath(__file__))
 
 def load(name):
     p = os.path.join(here, name)
@@ -55,6 +56,10 @@ if before and after:
         for n in ("A", "B"):
             if (n, 1) in by and (n, 2) in by:
                 print(f"1 -> 2 threads, {tag}, {n}: {by[(n, 2)] / by[(n, 1)]:.2f}x")
+
+coulomb = load_lines("after-coulomb.jsonl")
+if coulomb:
+    stage_table("After, the Coulomb law (the peers' physics), ns per particle-step by stage", coulomb["cases"])
 
 peers = load("peers.json")
 if peers:
