@@ -117,8 +117,8 @@ def svg(data, path):
         parts.append(f'<line x1="{w - right + 10}" y1="{y}" x2="{w - right + 30}" y2="{y}" '
                      f'stroke="{COLOURS[k]}" stroke-width="2"/>')
         parts.append(f'<text x="{w - right + 36}" y="{y + 4}">{k[0]}, {k[1]} thread{"s" if k[1] > 1 else ""}</text>')
-    parts.append(f'<text x="{left}" y="{h - 6}" fill="#555">Each run in its own hour: the same '
-                 f'step code gave A at 1 thread 1.69×, 1.88× and 1.93× on 2026-12-23.</text>')
+    parts.append(f'<text x="{left}" y="{h - 6}" fill="#555">Each run in its own hour: one step code '
+                 f'(1223c, 1223d) gave A at 1 thread 1.93× and 2.10×, B 1.38× and 1.71×.</text>')
     parts.append("</svg>")
     with open(path, "w", encoding="utf-8") as f:
         f.write("\n".join(parts) + "\n")
