@@ -13,6 +13,7 @@
 //! run pays.
 
 pub mod kernel;
+pub mod machine;
 pub mod peers;
 pub mod placement;
 

@@ -232,6 +232,10 @@ fn kernel(a: &BenchArgs) -> anyhow::Result<ExitCode> {
 pub fn bench(a: BenchArgs) -> anyhow::Result<ExitCode> {
     anyhow::ensure!(a.divide >= 1, "--divide must be >= 1");
     anyhow::ensure!(a.repeat >= 1, "--repeat must be >= 1");
+    // Every figure below belongs to this machine: name it first (stderr, and the JSON of the
+    // throughput runs), so that logs of two hosts are not read as two hours of one.
+    let machine = bench::machine::Machine::this();
+    eprintln!("machine: {}", machine.describe());
     if !a.rollback.is_empty() {
         return rollback(&a);
     }
@@ -308,7 +312,7 @@ pub fn bench(a: BenchArgs) -> anyhow::Result<ExitCode> {
         println!(
             "{}",
             serde_json::to_string_pretty(
-                &serde_json::json!({ "cases": cases, "scaling": scaling })
+                &serde_json::json!({ "machine": machine, "cases": cases, "scaling": scaling })
             )?
         );
     } else {

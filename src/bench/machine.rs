@@ -1,0 +1,171 @@
+//! What machine a benchmark ran on, as Linux describes it.
+//!
+//! A throughput figure on a shared virtual machine depends on the host: two sessions of this
+//! project ran the same step code on two machines of one kind and saw B (50,784 elements, 36 MB
+//! of arrays) cost 1.64× and 1.21× B-short per contact, while B-short (17.5 MB) cost the same in
+//! both. A figure without the processor and the last-level cache it ran on cannot be placed
+//! beside another one, so `scmflow bench` prints and records them.
+
+use serde::Serialize;
+
+/// The processor and caches of this machine, where Linux tells them (None where it does not).
+#[derive(Clone, Debug, PartialEq, Eq, Serialize)]
+pub struct Machine {
+    /// `model name` of the first processor in `/proc/cpuinfo`.
+    pub cpu_model: Option<String>,
+    /// Logical processors this process may run on.
+    pub logical_cpus: usize,
+    /// Size of the last-level cache seen by cpu0 \[bytes\], and its level.
+    pub last_level_cache: Option<Cache>,
+}
+
+/// One cache of `/sys/devices/system/cpu/cpu0/cache/index*`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+pub struct Cache {
+    /// 1, 2, 3, …
+    pub level: u32,
+    /// Size \[bytes\].
+    pub bytes: u64,
+}
+
+impl Machine {
+    /// This machine, read from `/proc/cpuinfo` and `/sys` (every part optional: a missing file
+    /// leaves its field None rather than failing a benchmark).
+    pub fn this() -> Machine {
+        let cpu_model = std::fs::read_to_string("/proc/cpuinfo")
+            .ok()
+            .and_then(|t| cpu_model(&t));
+        let mut caches = Vec::new();
+        let base = std::path::Path::new("/sys/devices/system/cpu/cpu0/cache");
+        if let Ok(entries) = std::fs::read_dir(base) {
+            for e in entries.flatten() {
+                let read = |f: &str| std::fs::read_to_string(e.path().join(f)).ok();
+                let (Some(level), Some(size)) = (read("level"), read("size")) else {
+                    continue;
+                };
+                if read("type").is_some_and(|t| t.trim() == "Instruction") {
+                    continue;
+                }
+                if let (Ok(level), Some(bytes)) = (level.trim().parse(), cache_size(&size)) {
+                    caches.push(Cache { level, bytes });
+                }
+            }
+        }
+        Machine {
+            cpu_model,
+            logical_cpus: std::thread::available_parallelism().map_or(1, |n| n.get()),
+            last_level_cache: last_level(&caches),
+        }
+    }
+
+    /// One line for a log: `AMD EPYC, 2 logical CPUs, L3 32 MiB`.
+    pub fn describe(&self) -> String {
+        let mut s = format!(
+            "{}, {} logical CPU{}",
+            self.cpu_model.as_deref().unwrap_or("processor unknown"),
+            self.logical_cpus,
+            if self.logical_cpus == 1 { "" } else { "s" }
+        );
+        match self.last_level_cache {
+            Some(c) if c.bytes % (1 << 20) == 0 => {
+                s += &format!(", L{} {} MiB", c.level, c.bytes >> 20)
+            }
+            Some(c) => s += &format!(", L{} {} KiB", c.level, c.bytes >> 10),
+            None => s += ", last-level cache unknown",
+        }
+        s
+    }
+}
+
+/// The `model name` of the first processor listed in a `/proc/cpuinfo` text.
+pub fn cpu_model(cpuinfo: &str) -> Option<String> {
+    cpuinfo.lines().find_map(|l| {
+        let (key, value) = l.split_once(':')?;
+        (key.trim() == "model name" && !value.trim().is_empty()).then(|| value.trim().to_string())
+    })
+}
+
+/// A cache size as `/sys` writes it (`32768K`, `1M`, `512`) in bytes; None for anything else.
+pub fn cache_size(text: &str) -> Option<u64> {
+    let t = text.trim();
+    let (digits, unit) = match t.as_bytes().last()? {
+        b'K' | b'k' => (&t[..t.len() - 1], 1u64 << 10),
+        b'M' | b'm' => (&t[..t.len() - 1], 1 << 20),
+        b'G' | b'g' => (&t[..t.len() - 1], 1 << 30),
+        _ => (t, 1),
+    };
+    digits.parse::<u64>().ok()?.checked_mul(unit)
+}
+
+/// The cache of the highest level (the largest of them, should one level list several).
+pub fn last_level(caches: &[Cache]) -> Option<Cache> {
+    caches.iter().copied().max_by_key(|c| (c.level, c.bytes))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn cache_sizes_as_sys_writes_them() {
+        assert_eq!(cache_size("32768K\n"), Some(32 << 20));
+        assert_eq!(cache_size("1M"), Some(1 << 20));
+        assert_eq!(cache_size("512"), Some(512));
+        assert_eq!(cache_size(" 48K "), Some(48 << 10));
+        for bad in ["", "K", "12Q", "-4K", "1.5M", "99999999999999999999G"] {
+            assert_eq!(cache_size(bad), None, "{bad:?}");
+        }
+    }
+
+    #[test]
+    fn the_first_model_name_is_the_processor() {
+        let text = "processor\t: 0\nvendor_id\t: AuthenticAMD\nmodel name\t: AMD EPYC\n\n\
+                    processor\t: 1\nmodel name\t: something else\n";
+        assert_eq!(cpu_model(text).as_deref(), Some("AMD EPYC"));
+        assert_eq!(cpu_model("processor\t: 0\nmodel name\t:   \n"), None);
+        assert_eq!(cpu_model(""), None);
+    }
+
+    #[test]
+    fn the_last_level_is_the_highest() {
+        let c = |level, bytes| Cache { level, bytes };
+        let caches = [
+            c(1, 32 << 10),
+            c(3, 32 << 20),
+            c(2, 512 << 10),
+            c(1, 32 << 10),
+        ];
+        assert_eq!(last_level(&caches), Some(c(3, 32 << 20)));
+        assert_eq!(last_level(&[]), None);
+        let m = Machine {
+            cpu_model: Some("AMD EPYC".into()),
+            logical_cpus: 2,
+            last_level_cache: Some(c(3, 32 << 20)),
+        };
+        assert_eq!(m.describe(), "AMD EPYC, 2 logical CPUs, L3 32 MiB");
+        let m = Machine {
+            cpu_model: None,
+            logical_cpus: 1,
+            last_level_cache: Some(c(2, 1536 << 10)),
+        };
+        assert_eq!(
+            m.describe(),
+            "processor unknown, 1 logical CPU, L2 1536 KiB"
+        );
+    }
+
+    #[test]
+    fn this_machine_is_read_where_linux_tells_it() {
+        let m = Machine::this();
+        assert!(m.logical_cpus >= 1);
+        let names_a_model = std::fs::read_to_string("/proc/cpuinfo").is_ok_and(|t| {
+            t.lines()
+                .any(|l| l.starts_with("model name") && l.contains(": "))
+        });
+        assert_eq!(m.cpu_model.is_some(), names_a_model, "{m:?}");
+        let l3 = std::path::Path::new("/sys/devices/system/cpu/cpu0/cache/index3/size").exists();
+        if l3 {
+            assert_eq!(m.last_level_cache.map(|c| c.level), Some(3), "{m:?}");
+        }
+    }
+}
