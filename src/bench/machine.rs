@@ -1,10 +1,10 @@
 //! What machine a benchmark ran on, as Linux describes it.
 //!
-//! A throughput figure on a shared virtual machine depends on the host: two sessions of this
-//! project ran the same step code on two machines of one kind and saw B (50,784 elements, 36 MB
-//! of arrays) cost 1.64× and 1.21× B-short per contact, while B-short (17.5 MB) cost the same in
-//! both. A figure without the processor and the last-level cache it ran on cannot be placed
-//! beside another one, so `scmflow bench` prints and records them.
+//! A throughput figure on a shared virtual machine depends on the host as well as the hour: two
+//! sessions of this project, the second on a new virtual machine of the same kind, ran the same
+//! step code and saw B (50,784 elements, 36 MB of arrays) cost 1.64× and 1.21× B-short per
+//! contact, while B-short (17.5 MB) cost the same in both, and neither log could say which host
+//! it was. So `scmflow bench` prints and records the processor and its last-level cache.
 
 use serde::Serialize;
 

@@ -11,13 +11,15 @@ out=${OUT:-studies/performance}
 mkdir -p "$out"
 : > $out/before-paper.jsonl; : > $out/after-paper.jsonl
 [ -n "${COULOMB:-}" ] && : > $out/after-coulomb.jsonl
+# One JSON line per case of a `bench --json` document.
+rows() { python3 -c 'import json,sys; [print(json.dumps(c)) for c in json.load(sys.stdin)["cases"]]'; }
 for rep in $(seq 1 $n); do
   for c in A B; do
     for t in 1 2; do
-      $old bench --cases $c --threads $t --json 2>/dev/null | python3 -c 'import json,sys; [print(json.dumps(c)) for c in json.load(sys.stdin)["cases"]]' >> $out/before-paper.jsonl
-      $new bench --law paper --cases $c --threads $t --json 2>/dev/null | python3 -c 'import json,sys; [print(json.dumps(c)) for c in json.load(sys.stdin)["cases"]]' >> $out/after-paper.jsonl
+      $old bench --cases $c --threads $t --json 2>/dev/null | rows >> $out/before-paper.jsonl
+      $new bench --law paper --cases $c --threads $t --json 2>/dev/null | rows >> $out/after-paper.jsonl
       if [ -n "${COULOMB:-}" ]; then
-        $new bench --law coulomb --cases $c --threads $t --json 2>/dev/null | python3 -c 'import json,sys; [print(json.dumps(c)) for c in json.load(sys.stdin)["cases"]]' >> $out/after-coulomb.jsonl
+        $new bench --law coulomb --cases $c --threads $t --json 2>/dev/null | rows >> $out/after-coulomb.jsonl
       fi
     done
   done
