@@ -53,7 +53,7 @@ impl Machine {
         }
         Machine {
             cpu_model,
-            logical_cpus: std::thread::available_parallelism().map_or(1, |n| n.get()),
+            logical_cpus: crate::study::machine_cores(),
             last_level_cache: last_level(&caches),
         }
     }

@@ -23,7 +23,7 @@ const GIVE_UP: Duration = Duration::from_secs(2);
 /// not run at once (a loaded machine: a spinning thread then waits for the scheduler, and the
 /// figure would say nothing of the caches).
 pub fn core_round_trip_ns() -> Option<f64> {
-    if std::thread::available_parallelism().map_or(1, |n| n.get()) < 2 {
+    if crate::study::machine_cores() < 2 {
         return None;
     }
     // The line both threads write: 2k + 1 is a ping, 2k + 2 its answer.
