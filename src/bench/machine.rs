@@ -13,8 +13,10 @@ use serde::Serialize;
 pub struct Machine {
     /// `model name` of the first processor in `/proc/cpuinfo`.
     pub cpu_model: Option<String>,
-    /// Logical processors this process may run on.
+    /// Logical processors this process may run on (fewer than the machine's under `taskset`).
     pub logical_cpus: usize,
+    /// Logical processors the machine has online (`/sys/devices/system/cpu/online`).
+    pub online_cpus: Option<usize>,
     /// Size of the last-level cache seen by cpu0 \[bytes\], and its level.
     pub last_level_cache: Option<Cache>,
 }
@@ -51,20 +53,36 @@ impl Machine {
                 }
             }
         }
+        let online_cpus = std::fs::read_to_string("/sys/devices/system/cpu/online")
+            .ok()
+            .and_then(|t| cpu_list_len(&t));
         Machine {
             cpu_model,
             logical_cpus: crate::study::machine_cores(),
+            online_cpus,
             last_level_cache: last_level(&caches),
         }
     }
 
-    /// One line for a log: `AMD EPYC, 2 logical CPUs, L3 32 MiB`.
+    /// One line for a log: `AMD EPYC, 2 logical CPUs, L3 32 MiB`; `AMD EPYC, 2 logical CPUs
+    /// (1 allowed to this process), L3 32 MiB` under `taskset -c 0`.
     pub fn describe(&self) -> String {
+        let plural = |n: usize| if n == 1 { "" } else { "s" };
+        let cpus = match self.online_cpus {
+            Some(online) if online != self.logical_cpus => format!(
+                "{online} logical CPU{} ({} allowed to this process)",
+                plural(online),
+                self.logical_cpus
+            ),
+            _ => format!(
+                "{} logical CPU{}",
+                self.logical_cpus,
+                plural(self.logical_cpus)
+            ),
+        };
         let mut s = format!(
-            "{}, {} logical CPU{}",
-            self.cpu_model.as_deref().unwrap_or("processor unknown"),
-            self.logical_cpus,
-            if self.logical_cpus == 1 { "" } else { "s" }
+            "{}, {cpus}",
+            self.cpu_model.as_deref().unwrap_or("processor unknown")
         );
         match self.last_level_cache {
             Some(c) if c.bytes % (1 << 20) == 0 => {
@@ -83,6 +101,22 @@ pub fn cpu_model(cpuinfo: &str) -> Option<String> {
         let (key, value) = l.split_once(':')?;
         (key.trim() == "model name" && !value.trim().is_empty()).then(|| value.trim().to_string())
     })
+}
+
+/// How many processors a CPU list as `/sys` writes it names (`0-1`, `0,2-5`); None for
+/// anything else (an empty list, a range that runs backwards, a word).
+pub fn cpu_list_len(text: &str) -> Option<usize> {
+    let t = text.trim();
+    if t.is_empty() {
+        return None;
+    }
+    let mut n = 0usize;
+    for part in t.split(',') {
+        let (lo, hi) = part.split_once('-').unwrap_or((part, part));
+        let (lo, hi): (usize, usize) = (lo.parse().ok()?, hi.parse().ok()?);
+        n = n.checked_add(hi.checked_sub(lo)? + 1)?;
+    }
+    Some(n)
 }
 
 /// A cache size as `/sys` writes it (`32768K`, `1M`, `512`) in bytes; None for anything else.
@@ -118,6 +152,16 @@ mod tests {
     }
 
     #[test]
+    fn cpu_lists_as_sys_writes_them() {
+        assert_eq!(cpu_list_len("0-1\n"), Some(2));
+        assert_eq!(cpu_list_len("0"), Some(1));
+        assert_eq!(cpu_list_len("0,2-5,7"), Some(6));
+        for bad in ["", "\n", "3-1", "0-", "-1", "a", "0,,1", "0-1-2"] {
+            assert_eq!(cpu_list_len(bad), None, "{bad:?}");
+        }
+    }
+
+    #[test]
     fn the_first_model_name_is_the_processor() {
         let text = "processor\t: 0\nvendor_id\t: AuthenticAMD\nmodel name\t: AMD EPYC\n\n\
                     processor\t: 1\nmodel name\t: something else\n";
@@ -140,12 +184,22 @@ mod tests {
         let m = Machine {
             cpu_model: Some("AMD EPYC".into()),
             logical_cpus: 2,
+            online_cpus: Some(2),
             last_level_cache: Some(c(3, 32 << 20)),
         };
         assert_eq!(m.describe(), "AMD EPYC, 2 logical CPUs, L3 32 MiB");
+        let pinned = Machine {
+            logical_cpus: 1,
+            ..m
+        };
+        assert_eq!(
+            pinned.describe(),
+            "AMD EPYC, 2 logical CPUs (1 allowed to this process), L3 32 MiB"
+        );
         let m = Machine {
             cpu_model: None,
             logical_cpus: 1,
+            online_cpus: None,
             last_level_cache: Some(c(2, 1536 << 10)),
         };
         assert_eq!(
@@ -158,6 +212,9 @@ mod tests {
     fn this_machine_is_read_where_linux_tells_it() {
         let m = Machine::this();
         assert!(m.logical_cpus >= 1);
+        if std::path::Path::new("/sys/devices/system/cpu/online").exists() {
+            assert!(m.online_cpus.is_some_and(|n| n >= m.logical_cpus), "{m:?}");
+        }
         let names_a_model = std::fs::read_to_string("/proc/cpuinfo").is_ok_and(|t| {
             t.lines()
                 .any(|l| l.starts_with("model name") && l.contains(": "))
