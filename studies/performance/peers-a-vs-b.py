@@ -1,16 +1,19 @@
 #!/usr/bin/env python3
 """Each code's cost per particle-step on B against A over the same 0.1 s, from the JSON documents
 of `scmflow bench --peers --json` (A at --divide 4, then B, repetition after repetition).
-usage: python3 studies/performance/peers-a-vs-b.py RUNS.json   (stdlib only)"""
+usage: python3 studies/performance/peers-a-vs-b.py RUNS.json [RUNS.json ...]   (stdlib only)
+Several files: their repetitions pooled, in the order given."""
 import json, statistics, sys
 
-text, dec, i, docs = open(sys.argv[1]).read(), json.JSONDecoder(), 0, []
-while i < len(text):
-    if text[i].isspace():
-        i += 1
-        continue
-    doc, i = dec.raw_decode(text, i)
-    docs.extend(doc)
+dec, docs = json.JSONDecoder(), []
+for path in sys.argv[1:]:
+    text, i = open(path).read(), 0
+    while i < len(text):
+        if text[i].isspace():
+            i += 1
+            continue
+        doc, i = dec.raw_decode(text, i)
+        docs.extend(doc)
 
 # ns per particle-step by (code, case), in the order the runs came.
 ns = {}
@@ -25,14 +28,14 @@ for d in docs:
 codes = sorted({c for c, _ in ns}, key=lambda c: (c != "scmflow", c))
 print("# ns per particle-step over the same 0.1 s (5,000 steps), one thread / one rank; "
       "B/A per repetition (A and B of one repetition run minutes apart)")
-print(f"{'code':10} {'A median':>9} {'B median':>9} {'B/A of medians':>15}  B/A by repetition")
+print(f"{'code':10} {'A median':>9} {'B median':>9} {'B/A of medians':>15} {'median B/A':>11}  B/A by repetition")
 for c in codes:
     a, b = ns.get((c, "A"), []), ns.get((c, "B"), [])
     if not a or not b:
         continue
     per = [y / x for x, y in zip(a, b)]
     print(f"{c:10} {statistics.median(a):9.1f} {statistics.median(b):9.1f} "
-          f"{statistics.median(b) / statistics.median(a):15.2f}  "
+          f"{statistics.median(b) / statistics.median(a):15.2f} {statistics.median(per):11.2f}  "
           + ", ".join(f"{r:.2f}" for r in per))
 
 peers = [c for c in codes if c != "scmflow"]
