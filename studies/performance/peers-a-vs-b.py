@@ -3,17 +3,12 @@
 of `scmflow bench --peers --json` (A at --divide 4, then B, repetition after repetition).
 usage: python3 studies/performance/peers-a-vs-b.py RUNS.json [RUNS.json ...]   (stdlib only)
 Several files: their repetitions pooled, in the order given."""
-import json, statistics, sys
+import statistics, sys
 
-dec, docs = json.JSONDecoder(), []
-for path in sys.argv[1:]:
-    text, i = open(path).read(), 0
-    while i < len(text):
-        if text[i].isspace():
-            i += 1
-            continue
-        doc, i = dec.raw_decode(text, i)
-        docs.extend(doc)
+from jsondocs import documents
+
+# Each document is the list of one bench run's cases.
+docs = [case for path in sys.argv[1:] for doc in documents(open(path).read()) for case in doc]
 
 # ns per particle-step by (code, case), in the order the runs came.
 ns = {}

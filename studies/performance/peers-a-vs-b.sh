@@ -8,6 +8,7 @@
 set -eu
 dir=$1; b=${2:-target/release/scmflow}; n=${REPS:-3}
 mkdir -p "$dir"; work=$(mktemp -d)   # the peers' decks, data and logs: not kept
+trap 'rm -rf "$work"' EXIT
 echo "[REPS=$n] studies/performance/peers-a-vs-b.sh $dir $b   # HEAD $(git rev-parse --short HEAD), $(date -u '+%F %H:%M') UTC" > "$dir/COMMAND"
 : > "$dir/runs.json"
 for rep in $(seq 1 "$n"); do
