@@ -4,7 +4,9 @@
 //! A peer run writes its deck and the problem's data file into a work folder, runs the program
 //! (under `mpirun` for more than one rank) and reads its log: the loop time ("Loop time of T
 //! on P procs for S steps with N atoms") and the last thermo row (kinetic energy, rotational
-//! energy, highest and farthest centre), so that its physics can be checked against ours.
+//! energy, highest and farthest centre), so that its physics can be checked against ours; and
+//! the peer's own timers (Pair, Neigh, Modify, …) and neighbour-list builds, so that its stages
+//! can be set beside ours.
 
 use super::Problem;
 use crate::math::Vector;
@@ -151,6 +153,40 @@ pub struct PeerRun {
     /// On more than one rank, the core-to-core round trip \[ns\] just before and just after
     /// the run (`super::placement`).
     pub core_round_trip_ns: Option<[f64; 2]>,
+    /// The peer's own timer breakdown of the loop (empty where its log has none).
+    pub timers: Vec<Timer>,
+    /// Neighbour-list builds in the loop, as the log counts them.
+    pub neighbor_builds: Option<u64>,
+}
+
+impl PeerRun {
+    /// One line of the peer's own timers in ns per particle-step (`Pair 52.4, Neigh 13.6, …`)
+    /// and its neighbour-list builds; None where the log had no timers.
+    pub fn timers_line(&self) -> Option<String> {
+        if self.timers.is_empty() {
+            return None;
+        }
+        let per = 1e9 / (self.atoms as f64 * self.steps as f64);
+        let mut line = self
+            .timers
+            .iter()
+            .map(|t| format!("{} {:.1}", t.section, t.seconds * per))
+            .collect::<Vec<_>>()
+            .join(", ");
+        if let Some(n) = self.neighbor_builds {
+            line += &format!("; {n} neighbour-list builds");
+        }
+        Some(line)
+    }
+}
+
+/// One section of a peer's own timer breakdown.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Timer {
+    /// The section as the log names it (`Pair`, `Neigh`, `Comm`, `Modify`, `Other`, …).
+    pub section: String,
+    /// Its seconds of the loop (the mean over ranks).
+    pub seconds: f64,
 }
 
 /// What a finished log says.
@@ -166,6 +202,10 @@ pub struct LogSummary {
     pub atoms: u64,
     /// The last thermo row as (column, value).
     pub thermo: Vec<(String, f64)>,
+    /// The timer breakdown after the loop line ([`parse_timers`]).
+    pub timers: Vec<Timer>,
+    /// "Neighbor list builds = N" after the loop line.
+    pub neighbor_builds: Option<u64>,
 }
 
 impl LogSummary {
@@ -197,6 +237,7 @@ pub fn parse_log(text: &str) -> Option<LogSummary> {
         .rev()
         .map(|l| l.split_whitespace().collect::<Vec<_>>())
         .find(|v| v.len() == names.len() && v.iter().all(|x| x.parse::<f64>().is_ok()))?;
+    let after = &lines[at + 1..];
     Some(LogSummary {
         loop_s,
         processes: procs as usize,
@@ -207,7 +248,64 @@ pub fn parse_log(text: &str) -> Option<LogSummary> {
             .zip(&row)
             .map(|(n, v)| (n.to_string(), v.parse().unwrap_or(f64::NAN)))
             .collect(),
+        timers: parse_timers(after),
+        neighbor_builds: after.iter().find_map(|l| {
+            l.trim()
+                .strip_prefix("Neighbor list builds =")
+                .and_then(|n| n.trim().parse().ok())
+        }),
     })
+}
+
+/// The timer breakdown of the log lines after a loop line, in either form:
+/// - LAMMPS 2022, a table: `Pair    | 25.008     | 25.008     | 25.008     |   0.0 | 65.36`
+///   (section, min, avg, max, %varavg, %total; `Other` has its avg alone);
+/// - LIGGGHTS 3.8 (the older LAMMPS form): `Pair  time (%) = 32.4664 (75.0509)`.
+///
+/// The avg, or the one time, of each section, in the log's order, up to the first blank line
+/// after the table; a row whose time is not a finite number ≥ 0 is left out.
+pub fn parse_timers(lines: &[&str]) -> Vec<Timer> {
+    let seconds = |v: &str| {
+        v.trim()
+            .parse::<f64>()
+            .ok()
+            .filter(|x| x.is_finite() && *x >= 0.0)
+    };
+    let mut out = Vec::new();
+    if let Some(head) = lines
+        .iter()
+        .position(|l| l.trim_start().starts_with("Section |"))
+    {
+        for l in lines[head + 1..]
+            .iter()
+            .take_while(|l| !l.trim().is_empty())
+        {
+            let f: Vec<&str> = l.split('|').collect();
+            if f.len() < 3 || f[0].trim().starts_with('-') {
+                continue;
+            }
+            if let Some(t) = seconds(f[2]) {
+                out.push(Timer {
+                    section: f[0].trim().to_string(),
+                    seconds: t,
+                });
+            }
+        }
+        return out;
+    }
+    for l in lines {
+        let Some((name, rest)) = l.split_once(" time (%) =") else {
+            continue;
+        };
+        let t = rest.split_whitespace().next().and_then(seconds);
+        if let (false, Some(t)) = (name.trim().is_empty(), t) {
+            out.push(Timer {
+                section: name.trim().to_string(),
+                seconds: t,
+            });
+        }
+    }
+    out
 }
 
 /// Run `peer` on `problem` for `steps` steps on `processes` MPI ranks, in `dir` (which holds
@@ -314,6 +412,8 @@ pub fn run(
         kinetic_rotational_j: col("c_erot")?,
         max_x_m: col("c_xmax")?,
         core_round_trip_ns: round_trip,
+        timers: s.timers,
+        neighbor_builds: s.neighbor_builds,
     })
 }
 
@@ -343,6 +443,89 @@ mod tests {
         let s = parse_log(log).unwrap();
         assert_eq!((s.loop_s, s.steps), (4.14421, 5000));
         assert_eq!(s.column("c_erot"), Some(0.0039565924));
+    }
+
+    /// Both forms of the peers' own timers, as LAMMPS 2022 and LIGGGHTS 3.8 print them (from
+    /// the logs of `bench --peers` on B), and what is left out.
+    #[test]
+    fn the_peers_timers_are_read() {
+        let lammps = "Step Atoms KinEng c_erot c_zmax c_xmax \n\
+            5000 50784 0.8 0.1 0.1 0.14 \n\
+            Loop time of 38.2619 on 1 procs for 5000 steps with 50784 atoms\n\
+            \n\
+            MPI task timing breakdown:\n\
+            Section |  min time  |  avg time  |  max time  |%varavg| %total\n\
+            ---------------------------------------------------------------\n\
+            Pair    | 25.008     | 25.008     | 25.008     |   0.0 | 65.36\n\
+            Neigh   | 3.7608     | 3.7608     | 3.7608     |   0.0 |  9.83\n\
+            Modify  | 8.0919     | 8.0919     | 8.0919     |   0.0 | 21.15\n\
+            Other   |            | 1.284      |            |       |  3.36\n\
+            \n\
+            Nlocal:        50784.0 ave       50784 max       50784 min\n\
+            Neighbor list builds = 116\n\
+            Dangerous builds = 0\n";
+        let s = parse_log(lammps).unwrap();
+        let got: Vec<(&str, f64)> = s.timers.iter().map(|t| (&*t.section, t.seconds)).collect();
+        assert_eq!(
+            got,
+            [
+                ("Pair", 25.008),
+                ("Neigh", 3.7608),
+                ("Modify", 8.0919),
+                ("Other", 1.284)
+            ]
+        );
+        assert_eq!(s.neighbor_builds, Some(116));
+        let liggghts = "Step Atoms KinEng erot zmax xmax \n\
+            5000 50784 0.8 0.1 0.1 0.14 \n\
+            Loop time of 43.2592 on 1 procs for 5000 steps with 50784 atoms, finish time Wed\n\
+            \n\
+            Pair  time (%) = 32.4664 (75.0509)\n\
+            Neigh time (%) = 3.76583 (8.70528)\n\
+            Other time (%) = 6.93746 (16.037)\n\
+            Neighbor list builds = 115\n";
+        let s = parse_log(liggghts).unwrap();
+        let got: Vec<(&str, f64)> = s.timers.iter().map(|t| (&*t.section, t.seconds)).collect();
+        assert_eq!(
+            got,
+            [("Pair", 32.4664), ("Neigh", 3.76583), ("Other", 6.93746)]
+        );
+        assert_eq!(s.neighbor_builds, Some(115));
+        // Times that are not finite numbers >= 0 are left out; a log without timers has none.
+        let bad = [
+            "Section | min | avg |",
+            "Pair | 1 | x | 1 |",
+            "Neigh | 1 | -2 | 1 |",
+            "Comm | 1 | NaN | 1 |",
+            "Modify | 1 | 0.5 | 1 |",
+        ];
+        let got = parse_timers(&bad);
+        assert_eq!(got.len(), 1, "{got:?}");
+        assert_eq!(got[0].section, "Modify");
+        assert!(parse_timers(&["Pair  time (%) = inf (1)", " time (%) = 1 (2)"]).is_empty());
+        let s = parse_log("Step Atoms\n0 1\nLoop time of 1 on 1 procs for 2 steps with 1 atoms\n")
+            .unwrap();
+        assert!(s.timers.is_empty() && s.neighbor_builds.is_none());
+        // The line in ns per particle-step.
+        let run = PeerRun {
+            peer: Peer::Lammps,
+            name: "B".into(),
+            processes: 1,
+            steps: 5000,
+            atoms: 50784,
+            loop_s: 38.2619,
+            particle_steps_per_s: 0.0,
+            kinetic_translational_j: 0.0,
+            kinetic_rotational_j: 0.0,
+            max_x_m: 0.0,
+            core_round_trip_ns: None,
+            timers: parse_log(lammps).unwrap().timers,
+            neighbor_builds: Some(116),
+        };
+        assert_eq!(
+            run.timers_line().as_deref(),
+            Some("Pair 98.5, Neigh 14.8, Modify 31.9, Other 5.1; 116 neighbour-list builds")
+        );
     }
 
     /// The data file holds every centre to the last bit.

@@ -326,7 +326,7 @@ fn progress(r: &Throughput) {
     let ns = r.stage_ns;
     eprintln!(
         "  {} {} {} threads={} elements={} steps={}: {:.2} M particle-steps/s ({:.0} ns each), {:.0} B/element, {:.2} contacts/element; \
-         ns per particle-step integrate/rebuild/pairs/elements/checks {:.1}/{:.1}/{:.1}/{:.1}/{:.1}; digest {}",
+         ns per particle-step integrate/rebuild/pairs/elements/checks {:.1}/{:.1}/{:.1}/{:.1}/{:.1}, {} neighbour-list builds (set-up included); digest {}",
         r.name,
         r.law.name(),
         r.isa.name(),
@@ -342,6 +342,7 @@ fn progress(r: &Throughput) {
         ns[2],
         ns[3],
         ns[4],
+        r.rebuilds,
         r.state_digest
     );
     if let Some(line) = placement_line(r.core_round_trip_ns, r.thread_busy) {
@@ -532,6 +533,9 @@ fn with_peers(a: &BenchArgs, problems: &[Problem], laws: &[Law]) -> anyhow::Resu
                         run.kinetic_translational_j,
                         run.max_x_m
                     );
+                    if let Some(line) = run.timers_line() {
+                        eprintln!("    its own timers, ns per particle-step: {line}");
+                    }
                     if let Some(line) = placement_line(run.core_round_trip_ns, None) {
                         eprintln!("    {line}");
                     }
