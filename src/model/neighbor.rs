@@ -7,6 +7,8 @@
 //! far the mortar spreads. Contact history (joined flag and shear spring) is carried over by
 //! stable element ids; it survives every rebuild and reorder.
 
+#[cfg(target_arch = "x86_64")]
+use super::world::PACK;
 use super::world::{nearest_image, Body, Load, Pair, WallContact, World, BLOCK, JOINED};
 use crate::math::{Real, Vector};
 use rayon::prelude::*;
@@ -249,6 +251,88 @@ fn forward(keys: &[u64], at: &mut usize, before: impl Fn(u64) -> bool) {
     }
 }
 
+/// The candidates among `bodies[run]` of an element at `pi`: every index of the run is written
+/// into the next free place of `cand` (from `found` on), and only the ones closer than the
+/// cut-off (`d² < cut2`) claim it, with no branch to mispredict on which do. Returns the new
+/// `found`. `cand` must hold `found + run.len() + 4` entries; `wide` (the processor has AVX2)
+/// takes four at a time ([`scan_run_avx2`], the same bits).
+#[inline(always)]
+fn scan_run(
+    bodies: &[Body],
+    run: std::ops::Range<usize>,
+    pi: &Vector,
+    cut2: Real,
+    cand: &mut [u32],
+    mut found: usize,
+    wide: bool,
+) -> usize {
+    assert!(run.end <= bodies.len() && cand.len() >= found + run.len() + 4);
+    #[cfg(target_arch = "x86_64")]
+    if wide {
+        // SAFETY: AVX2 is there (`wide`); the run and the room in `cand` are checked above.
+        return unsafe { scan_run_avx2(bodies, run, pi, cut2, cand, found) };
+    }
+    let _ = wide;
+    for (k, bj) in bodies[run.clone()].iter().enumerate() {
+        cand[found] = (run.start + k) as u32;
+        found += usize::from((bj.pos - pi).norm_squared() < cut2);
+    }
+    found
+}
+
+/// [`scan_run`] four elements at a time: each position one 32-byte load (x, y, z and the
+/// velocity's x, as in the pair pass's `sweep_avx2`), the squared distance in
+/// `Vector::norm_squared`'s order ((x² + y²) + z², so the same bits), the near ones packed
+/// into `cand` by a table. The last elements of a run short of four go one at a time.
+///
+/// # Safety
+/// The processor has AVX2; `run.end <= bodies.len()`; `cand` holds `found + run.len() + 4`
+/// entries.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn scan_run_avx2(
+    bodies: &[Body],
+    run: std::ops::Range<usize>,
+    pi: &Vector,
+    cut2: Real,
+    cand: &mut [u32],
+    mut found: usize,
+) -> usize {
+    use std::arch::x86_64::*;
+    let base = bodies.as_ptr();
+    let out = cand.as_mut_ptr();
+    let p = _mm256_set_pd(0.0, pi.z, pi.y, pi.x);
+    let limit = _mm256_set1_pd(cut2);
+    let sq = |m: usize| {
+        let d = _mm256_sub_pd(_mm256_loadu_pd(base.add(m) as *const f64), p);
+        _mm256_mul_pd(d, d)
+    };
+    let mut k = run.start;
+    while k + 4 <= run.end {
+        let (s0, s1, s2, s3) = (sq(k), sq(k + 1), sq(k + 2), sq(k + 3));
+        let (a, b) = (_mm256_unpacklo_pd(s0, s1), _mm256_unpackhi_pd(s0, s1));
+        let (c, d) = (_mm256_unpacklo_pd(s2, s3), _mm256_unpackhi_pd(s2, s3));
+        let xx = _mm256_permute2f128_pd::<0x20>(a, c);
+        let yy = _mm256_permute2f128_pd::<0x20>(b, d);
+        let zz = _mm256_permute2f128_pd::<0x31>(a, c);
+        let d2 = _mm256_add_pd(_mm256_add_pd(xx, yy), zz);
+        // Within the cut-off (false for a NaN, as `<` is).
+        let near = _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_LT_OQ>(d2, limit)) as usize;
+        let at = _mm_add_epi32(
+            _mm_set1_epi32(k as i32),
+            _mm_loadu_si128(PACK[near].as_ptr() as *const __m128i),
+        );
+        _mm_storeu_si128(out.add(found) as *mut __m128i, at);
+        found += near.count_ones() as usize;
+        k += 4;
+    }
+    for m in k..run.end {
+        *out.add(found) = m as u32;
+        found += usize::from(((*base.add(m)).pos - pi).norm_squared() < cut2);
+    }
+    found
+}
+
 /// The neighbour lists before a rebuild, read per element by its old index.
 struct OldLists<'a> {
     rows: &'a [u32],
@@ -429,6 +513,8 @@ impl World {
 
         // 5. Candidate pairs and wall contacts, per block in parallel.
         let cut2 = cutoff * cutoff;
+        // The candidates' distances four at a time where the processor has AVX2.
+        let wide = crate::model::isa::current() == crate::model::isa::Isa::Avx2;
         let wall_reach = r + skin;
         let walls = &self.walls;
         let nblocks = n.div_ceil(BLOCK);
@@ -474,16 +560,10 @@ impl World {
                         for &(s, e) in &span[..nrun] {
                             let from = s.max(i + 1);
                             let to = e.max(from);
-                            if cand.len() < found + (to - from) {
-                                cand.resize(2 * (found + to - from), 0);
+                            if cand.len() < found + (to - from) + 4 {
+                                cand.resize(2 * (found + to - from) + 4, 0);
                             }
-                            // Every element of the run is written into the next free place,
-                            // and only the ones within the cut-off claim it (no branch to
-                            // mispredict on which do).
-                            for (k, bj) in bodies[from..to].iter().enumerate() {
-                                cand[found] = (from + k) as u32;
-                                found += usize::from((bj.pos - pi).norm_squared() < cut2);
-                            }
+                            found = scan_run(&bodies, from..to, &pi, cut2, &mut cand, found, wide);
                         }
                         found
                     };
@@ -626,6 +706,68 @@ mod tests {
     /// [`block`] with these `KEY=VALUE` settings of its scenario.
     fn block_with(counts: [u32; 3], sets: &[&str]) -> World {
         crate::bench::small_world(counts, sets)
+    }
+
+    /// The rebuild's candidate scan four at a time lists what it lists one at a time, on runs
+    /// of every length up to 9 around one element: distances just inside, at and just outside
+    /// the cut-off (the same bits decide), a NaN and an infinite position (never listed).
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn the_wide_candidate_scan_lists_what_the_one_at_a_time_scan_lists() {
+        use super::super::world::Body;
+        use crate::math::Vector;
+        if crate::model::isa::current() != crate::model::isa::Isa::Avx2 {
+            return; // nothing to compare on this processor
+        }
+        let cut: Real = 0.00575;
+        let cut2 = cut * cut;
+        let pi = Vector::new(0.0123, -0.0456, 0.0078);
+        let mut bodies = Vec::new();
+        for k in 0..40u32 {
+            // Around the cut-off's sphere: a step either side of it in each coordinate, and
+            // points well inside and well outside.
+            let f = [0.3, 0.999_999_999, 1.0, 1.000_000_001, 1.7][k as usize % 5];
+            let dir = Vector::new(1.0, (k % 3) as Real - 1.0, (k % 7) as Real * 0.1).normalize();
+            let mut pos = pi + dir * (cut * f);
+            if k % 5 == 2 {
+                // Exactly on the cut-off where the squares allow it: d² == cut2 is not near.
+                pos = pi + Vector::new(cut, 0.0, 0.0);
+            }
+            if k == 17 {
+                pos.y = Real::NAN;
+            }
+            if k == 23 {
+                pos.z = Real::INFINITY;
+            }
+            bodies.push(Body {
+                pos,
+                vel: Vector::new(k as Real, 0.0, 0.0),
+                ..Default::default()
+            });
+        }
+        let mut listed = 0;
+        for start in 0..bodies.len() {
+            for len in 0..=9.min(bodies.len() - start) {
+                let run = start..start + len;
+                let (mut a, mut b) = (vec![u32::MAX; 4 + len + 4], vec![u32::MAX; 4 + len + 4]);
+                // Two entries already found before this run, as within an element's runs.
+                let na = super::scan_run(&bodies, run.clone(), &pi, cut2, &mut a, 2, false);
+                let nb = super::scan_run(&bodies, run.clone(), &pi, cut2, &mut b, 2, true);
+                assert_eq!(na, nb, "run {run:?}");
+                assert_eq!(a[2..na], b[2..nb], "run {run:?}");
+                for &j in &a[2..na] {
+                    let d2 = (bodies[j as usize].pos - pi).norm_squared();
+                    assert!(
+                        d2 < cut2 && run.contains(&(j as usize)),
+                        "{j}: {d2} of {cut2}"
+                    );
+                }
+                listed += na - 2;
+            }
+        }
+        // Both sides of the cut-off occur: some are listed, some are not.
+        assert!(listed > 100, "{listed}");
+        assert!(bodies.iter().any(|b| (b.pos - pi).norm_squared() >= cut2));
     }
 
     /// A rebuild writes into the buffers of the rebuild before: the element arrays alternate

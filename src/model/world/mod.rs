@@ -24,6 +24,8 @@ mod check;
 mod elements;
 mod inspect;
 mod pairs;
+#[cfg(target_arch = "x86_64")]
+pub(crate) use pairs::PACK;
 mod step;
 mod team;
 mod types;

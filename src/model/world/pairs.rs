@@ -226,9 +226,10 @@ fn sweep(
     n
 }
 
-/// Block-local offsets of the set bits of a 4-bit mask, packed low (`sweep_avx2`).
+/// Block-local offsets of the set bits of a 4-bit mask, packed low (`sweep_avx2`, and the
+/// rebuild's candidate scan, `neighbor::scan_run_avx2`).
 #[cfg(target_arch = "x86_64")]
-static PACK: [[u32; 4]; 16] = {
+pub(crate) static PACK: [[u32; 4]; 16] = {
     let mut t = [[0u32; 4]; 16];
     let mut m = 0;
     while m < 16 {
