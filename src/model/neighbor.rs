@@ -7,9 +7,9 @@
 //! far the mortar spreads. Contact history (joined flag and shear spring) is carried over by
 //! stable element ids; it survives every rebuild and reorder.
 
-#[cfg(target_arch = "x86_64")]
-use super::world::PACK;
 use super::world::{nearest_image, Body, Load, Pair, WallContact, World, BLOCK, JOINED};
+#[cfg(target_arch = "x86_64")]
+use super::world::{sum_of_squares4, PACK};
 use crate::math::{Real, Vector};
 use rayon::prelude::*;
 
@@ -263,7 +263,7 @@ fn scan_run(
     pi: &Vector,
     cut2: Real,
     cand: &mut [u32],
-    mut found: usize,
+    found: usize,
     wide: bool,
 ) -> usize {
     assert!(run.end <= bodies.len() && cand.len() >= found + run.len() + 4);
@@ -273,6 +273,19 @@ fn scan_run(
         return unsafe { scan_run_avx2(bodies, run, pi, cut2, cand, found) };
     }
     let _ = wide;
+    scan_run_one_at_a_time(bodies, run, pi, cut2, cand, found)
+}
+
+/// [`scan_run`] one element at a time.
+#[inline(always)]
+fn scan_run_one_at_a_time(
+    bodies: &[Body],
+    run: std::ops::Range<usize>,
+    pi: &Vector,
+    cut2: Real,
+    cand: &mut [u32],
+    mut found: usize,
+) -> usize {
     for (k, bj) in bodies[run.clone()].iter().enumerate() {
         cand[found] = (run.start + k) as u32;
         found += usize::from((bj.pos - pi).norm_squared() < cut2);
@@ -309,13 +322,7 @@ unsafe fn scan_run_avx2(
     };
     let mut k = run.start;
     while k + 4 <= run.end {
-        let (s0, s1, s2, s3) = (sq(k), sq(k + 1), sq(k + 2), sq(k + 3));
-        let (a, b) = (_mm256_unpacklo_pd(s0, s1), _mm256_unpackhi_pd(s0, s1));
-        let (c, d) = (_mm256_unpacklo_pd(s2, s3), _mm256_unpackhi_pd(s2, s3));
-        let xx = _mm256_permute2f128_pd::<0x20>(a, c);
-        let yy = _mm256_permute2f128_pd::<0x20>(b, d);
-        let zz = _mm256_permute2f128_pd::<0x31>(a, c);
-        let d2 = _mm256_add_pd(_mm256_add_pd(xx, yy), zz);
+        let d2 = sum_of_squares4([sq(k), sq(k + 1), sq(k + 2), sq(k + 3)]);
         // Within the cut-off (false for a NaN, as `<` is).
         let near = _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_LT_OQ>(d2, limit)) as usize;
         let at = _mm_add_epi32(
@@ -326,11 +333,7 @@ unsafe fn scan_run_avx2(
         found += near.count_ones() as usize;
         k += 4;
     }
-    for m in k..run.end {
-        *out.add(found) = m as u32;
-        found += usize::from(((*base.add(m)).pos - pi).norm_squared() < cut2);
-    }
-    found
+    scan_run_one_at_a_time(bodies, k..run.end, pi, cut2, cand, found)
 }
 
 /// The neighbour lists before a rebuild, read per element by its old index.

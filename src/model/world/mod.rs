@@ -25,7 +25,7 @@ mod elements;
 mod inspect;
 mod pairs;
 #[cfg(target_arch = "x86_64")]
-pub(crate) use pairs::PACK;
+pub(crate) use pairs::{sum_of_squares4, PACK};
 mod step;
 mod team;
 mod types;

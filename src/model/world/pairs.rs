@@ -226,6 +226,34 @@ fn sweep(
     n
 }
 
+/// The squared lengths of four vectors from their squared components, one vector a register
+/// (x², y², z² and a fourth lane, which is ignored): lane k is vector k's (x² + y²) + z², in
+/// `Vector::norm_squared`'s order, so the same bits (`sweep_avx2`, and the rebuild's candidate
+/// scan, `neighbor::scan_run_avx2`).
+///
+/// # Safety
+/// The processor has AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+pub(crate) unsafe fn sum_of_squares4(
+    s: [std::arch::x86_64::__m256d; 4],
+) -> std::arch::x86_64::__m256d {
+    use std::arch::x86_64::*;
+    let (a, b) = (
+        _mm256_unpacklo_pd(s[0], s[1]),
+        _mm256_unpackhi_pd(s[0], s[1]),
+    );
+    let (c, d) = (
+        _mm256_unpacklo_pd(s[2], s[3]),
+        _mm256_unpackhi_pd(s[2], s[3]),
+    );
+    let xx = _mm256_permute2f128_pd::<0x20>(a, c);
+    let yy = _mm256_permute2f128_pd::<0x20>(b, d);
+    let zz = _mm256_permute2f128_pd::<0x31>(a, c);
+    _mm256_add_pd(_mm256_add_pd(xx, yy), zz)
+}
+
 /// Block-local offsets of the set bits of a 4-bit mask, packed low (`sweep_avx2`, and the
 /// rebuild's candidate scan, `neighbor::scan_run_avx2`).
 #[cfg(target_arch = "x86_64")]
@@ -284,13 +312,7 @@ unsafe fn sweep_avx2(
             let d = _mm256_sub_pd(pos(ev[k] as usize), pos(*pr.add(k) as usize));
             _mm256_mul_pd(d, d)
         };
-        let (s0, s1, s2, s3) = (sq(0), sq(1), sq(2), sq(3));
-        let (a, b) = (_mm256_unpacklo_pd(s0, s1), _mm256_unpackhi_pd(s0, s1));
-        let (c, d) = (_mm256_unpacklo_pd(s2, s3), _mm256_unpackhi_pd(s2, s3));
-        let xx = _mm256_permute2f128_pd::<0x20>(a, c);
-        let yy = _mm256_permute2f128_pd::<0x20>(b, d);
-        let zz = _mm256_permute2f128_pd::<0x31>(a, c);
-        let d2 = _mm256_add_pd(_mm256_add_pd(xx, yy), zz);
+        let d2 = sum_of_squares4([sq(0), sq(1), sq(2), sq(3)]);
         // Apart: not joined and d² ≥ (2r)² (false for a NaN, which is evaluated, as in the
         // scalar sweep).
         let far = _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_GE_OQ>(d2, limit)) as usize;
