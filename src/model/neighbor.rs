@@ -9,7 +9,7 @@
 
 use super::world::{nearest_image, Body, Load, Pair, WallContact, World, BLOCK, JOINED};
 #[cfg(target_arch = "x86_64")]
-use super::world::{sum_of_squares4, PACK};
+use super::world::{push_lanes, sum_of_squares4};
 use crate::math::{Real, Vector};
 use rayon::prelude::*;
 
@@ -296,7 +296,7 @@ fn scan_run_one_at_a_time(
 /// [`scan_run`] four elements at a time: each position one 32-byte load (x, y, z and the
 /// velocity's x, as in the pair pass's `sweep_avx2`), the squared distance in
 /// `Vector::norm_squared`'s order ((x² + y²) + z², so the same bits), the near ones packed
-/// into `cand` by a table. The last elements of a run short of four go one at a time.
+/// into `cand` by the sweep's table (`push_lanes`). The last elements of a run short of four go one at a time.
 ///
 /// # Safety
 /// The processor has AVX2; `run.end <= bodies.len()`; `cand` holds `found + run.len() + 4`
@@ -325,12 +325,7 @@ unsafe fn scan_run_avx2(
         let d2 = sum_of_squares4([sq(k), sq(k + 1), sq(k + 2), sq(k + 3)]);
         // Within the cut-off (false for a NaN, as `<` is).
         let near = _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_LT_OQ>(d2, limit)) as usize;
-        let at = _mm_add_epi32(
-            _mm_set1_epi32(k as i32),
-            _mm_loadu_si128(PACK[near].as_ptr() as *const __m128i),
-        );
-        _mm_storeu_si128(out.add(found) as *mut __m128i, at);
-        found += near.count_ones() as usize;
+        found = push_lanes(out, found, k, near);
         k += 4;
     }
     scan_run_one_at_a_time(bodies, k..run.end, pi, cut2, cand, found)

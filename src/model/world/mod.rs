@@ -25,7 +25,7 @@ mod elements;
 mod inspect;
 mod pairs;
 #[cfg(target_arch = "x86_64")]
-pub(crate) use pairs::{sum_of_squares4, PACK};
+pub(crate) use pairs::{push_lanes, sum_of_squares4};
 mod step;
 mod team;
 mod types;

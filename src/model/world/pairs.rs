@@ -226,6 +226,26 @@ fn sweep(
     n
 }
 
+/// Writes `first + k` for each set bit k of the 4-bit `mask`, in order, at `out[n..]`, and
+/// returns `n` plus their number: the lanes kept of four, packed by the [`PACK`] table with
+/// no branch on which they are (`sweep_avx2`, and the rebuild's candidate scan,
+/// `neighbor::scan_run_avx2`).
+///
+/// # Safety
+/// The processor has AVX2; `out[n..n + 4]` is writable (all four entries are written).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+pub(crate) unsafe fn push_lanes(out: *mut u32, n: usize, first: usize, mask: usize) -> usize {
+    use std::arch::x86_64::*;
+    let at = _mm_add_epi32(
+        _mm_set1_epi32(first as i32),
+        _mm_loadu_si128(PACK[mask].as_ptr() as *const __m128i),
+    );
+    _mm_storeu_si128(out.add(n) as *mut __m128i, at);
+    n + mask.count_ones() as usize
+}
+
 /// The squared lengths of four vectors from their squared components, one vector a register
 /// (x², y², z² and a fourth lane, which is ignored): lane k is vector k's (x² + y²) + z², in
 /// `Vector::norm_squared`'s order, so the same bits (`sweep_avx2`, and the rebuild's candidate
@@ -254,10 +274,9 @@ pub(crate) unsafe fn sum_of_squares4(
     _mm256_add_pd(_mm256_add_pd(xx, yy), zz)
 }
 
-/// Block-local offsets of the set bits of a 4-bit mask, packed low (`sweep_avx2`, and the
-/// rebuild's candidate scan, `neighbor::scan_run_avx2`).
+/// Block-local offsets of the set bits of a 4-bit mask, packed low ([`push_lanes`]).
 #[cfg(target_arch = "x86_64")]
-pub(crate) static PACK: [[u32; 4]; 16] = {
+static PACK: [[u32; 4]; 16] = {
     let mut t = [[0u32; 4]; 16];
     let mut m = 0;
     while m < 16 {
@@ -318,12 +337,7 @@ unsafe fn sweep_avx2(
         let far = _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_GE_OQ>(d2, limit)) as usize;
         let joined = _mm_movemask_ps(_mm_castsi128_ps(e)) as usize;
         let keep = !(far & !joined) & 0xF;
-        let at = _mm_add_epi32(
-            _mm_set1_epi32(q as i32),
-            _mm_loadu_si128(PACK[keep].as_ptr() as *const __m128i),
-        );
-        _mm_storeu_si128(out.add(n) as *mut __m128i, at);
-        n += keep.count_ones() as usize;
+        n = push_lanes(out, n, q, keep);
         q += 4;
     }
     let tail = sweep(
