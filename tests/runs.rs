@@ -214,3 +214,76 @@ fn avx2_and_the_baseline_are_bit_identical() {
     }
     assert!(a == b, "the baseline and {wide:?} states differ");
 }
+
+/// Everything a run shows: its state, its samples and its outcome, to the bit (`{:?}` of a
+/// float is its shortest exact form), and how many steps had their kick and drift made ahead.
+fn run_showing(s: &Scenario, until: f64, ahead: bool, threads: usize) -> (Vec<u64>, String, u64) {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap();
+    pool.install(|| {
+        let mut sim = Simulation::new(s).unwrap();
+        sim.set_drift_ahead(ahead);
+        sim.set_until(until);
+        // In chunks, as the co-simulation steps it; the last one reaches the time limit.
+        while !sim.phase().is_final() {
+            sim.advance_to(sim.time() + 0.037).unwrap();
+        }
+        let mut outcome = sim.outcome();
+        // (The two wall-clock figures are not results.)
+        outcome.wall_time_s = 0.0;
+        outcome.steps_per_s = 0.0;
+        let shown = format!("{:?}\n{:?}", sim.samples(), outcome);
+        (state_bits(&sim), shown, sim.world().drifts_ahead)
+    })
+}
+
+/// A step's element pass that makes the next step's first half kick and drift
+/// (`Simulation::advance_to` wherever the procedure leaves the elements alone in between)
+/// changes no bit of a run: each apparatus kind, run both ways, gives the same state, samples
+/// and outcome. Through filling, levelling, the release, the mould's rise and its taking away
+/// (the cone), the gate's opening and the discharge (the funnel), with a pair term that adds
+/// torques (rolling resistance) and a strength that changes at the samples (thixotropy), on
+/// one thread and on two. And most steps did have it made ahead, or this would test nothing.
+#[test]
+fn the_kick_and_drift_made_ahead_change_no_bit() {
+    let mut cone = small_cone("quarter");
+    for kv in [
+        "effects.rolling_resistance=0.1",
+        "effects.thixotropy_buildup=10",
+        "procedure.lift_speed=0.5",
+    ] {
+        cone.apply_set(kv).unwrap();
+    }
+    let mut funnel = Scenario::builtin("mortar-funnel").unwrap();
+    for kv in [
+        "apparatus.top_width=0.09",
+        "apparatus.taper_height=0.06",
+        "apparatus.outlet_length=0.01",
+        "procedure.settle_time=0.05",
+        "procedure.gate_opening=1.0",
+    ] {
+        funnel.apply_set(kv).unwrap();
+    }
+    for (name, s, until, threads) in [
+        ("cone", &cone, 0.3, 1),
+        ("funnel", &funnel, 0.25, 2),
+        ("pipe", &small_pipe(), 0.15, 2),
+    ] {
+        let (bits, shown, ahead) = run_showing(s, until, true, threads);
+        let (bits_off, shown_off, ahead_off) = run_showing(s, until, false, threads);
+        assert_eq!(ahead_off, 0, "{name}: made ahead while off");
+        assert!(
+            shown == shown_off,
+            "{name}: the samples or the outcome differ"
+        );
+        assert!(bits == bits_off, "{name}: the final states differ");
+        let steps = Simulation::new(s).unwrap().world().dt();
+        let steps = (until / steps) as u64;
+        assert!(
+            ahead > steps * 9 / 10,
+            "{name}: {ahead} of ≈ {steps} steps made ahead"
+        );
+    }
+}

@@ -76,9 +76,7 @@ pub fn law_kernel(
         if law == Law::Coulomb {
             w.map_contact_laws(|c| c.coulomb(PEER_MU));
         }
-        for _ in 0..warm_steps.max(1) {
-            w.step()?;
-        }
+        w.steps(warm_steps.max(1))?;
         let (groups, held) = holding_groups(w);
         let contacts = groups.len() * LANES;
         let n = w.len();
@@ -104,9 +102,7 @@ pub fn law_kernel(
             let cands = w.pair_count();
             w.stage_times = Default::default();
             let t = Instant::now();
-            for _ in 0..steps {
-                w.step()?;
-            }
+            w.steps(steps)?;
             let wall = t.elapsed().as_secs_f64();
             let held = (held + w.contact_count()) as f64 / 2.0;
             let cands = (cands + w.pair_count()) as f64 / 2.0;

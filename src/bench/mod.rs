@@ -273,9 +273,7 @@ pub fn run(
         while done < steps {
             let chunk = (steps - done).min(100);
             let start = Instant::now();
-            for _ in 0..chunk {
-                w.step()?;
-            }
+            w.steps(chunk)?;
             wall += start.elapsed().as_secs_f64();
             done += chunk;
             held += w.contact_count();

@@ -49,9 +49,7 @@ pub fn live(frames: usize) -> anyhow::Result<Live> {
     w.step()?;
     let start = Instant::now();
     let steps = 200;
-    for _ in 0..steps {
-        w.step()?;
-    }
+    w.steps(steps)?;
     let dem_step = start.elapsed().as_secs_f64() / steps as f64;
     let snapshot = |w: &scmflow::model::World| {
         let mut v = Vec::new();
@@ -62,9 +60,7 @@ pub fn live(frames: usize) -> anyhow::Result<Live> {
     // compress unrealistically well).
     let mut all = Vec::with_capacity(frames);
     for _ in 0..frames {
-        for _ in 0..10 {
-            w.step()?;
-        }
+        w.steps(10)?;
         all.push(snapshot(w));
     }
     let els = &all[0];

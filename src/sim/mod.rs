@@ -207,6 +207,14 @@ impl Simulation {
         self.world.check_read_back()
     }
 
+    /// Whether `advance_to` lets a step's element pass make the next step's first half kick
+    /// and drift where nothing comes between them ([`World::set_drift_ahead`]; on by
+    /// default). The results are the same bit for bit either way (for tests and
+    /// measurements).
+    pub fn set_drift_ahead(&mut self, on: bool) {
+        self.world.set_drift_ahead(on);
+    }
+
     /// The world.
     pub fn world(&self) -> &World {
         &self.world
@@ -319,6 +327,39 @@ impl Simulation {
 
     /// Advance one DEM step, running the procedure around it.
     pub fn step(&mut self) -> Result<(), ModelError> {
+        self.step_before(None)
+    }
+
+    /// Whether the procedure between this step and the next, which would end before
+    /// `target` (`advance_to`'s), leaves the elements alone: no sample and no end after this
+    /// step, and before the next one no levelling, no release and no look at the elements for
+    /// the cone's mould. Then this step's element pass may make the next one's first half kick
+    /// and drift (`World::step_then`, the same bits): only the walls' velocities are set in
+    /// between, and the walls move after the drift. Conservative: a false "no" costs a pass,
+    /// a false "yes" would change a result (the tests run the apparatus both ways).
+    fn quiet_until_next(&self, target: Real) -> bool {
+        let dt = self.world.dt();
+        // The time after this step, as the world will make it.
+        let t1 = self.world.time + dt;
+        let p = &self.cfg.procedure;
+        let next_step_follows = t1 < target - 0.5 * dt;
+        let no_sample = t1 + 0.5 * dt < self.next_sample;
+        let no_end = t1 < self.until - 0.5 * dt;
+        let levels = !self.levelled && t1 >= p.settle_time;
+        let resting = self.phase == Phase::Resting
+            || (self.phase == Phase::Filling && (self.levelled || levels));
+        let releases = resting && t1 >= self.release_time();
+        // `drive_walls`: a cone's mould looks at the elements every 50th step while it rises
+        // (taken as any cone's every 50th step).
+        let looks_at_elements =
+            matches!(self.kind, Kind::Cone { .. }) && (self.world.steps + 1) % 50 == 0;
+        next_step_follows && no_sample && no_end && !levels && !releases && !looks_at_elements
+    }
+
+    /// One step (`step`); with `target`, the step of `advance_to` towards it, whose element
+    /// pass makes the next step's kick and drift where nothing comes between
+    /// (`quiet_until_next`).
+    fn step_before(&mut self, target: Option<Real>) -> Result<(), ModelError> {
         if self.phase.is_final() {
             return Ok(());
         }
@@ -335,7 +376,8 @@ impl Simulation {
             self.release()?;
         }
         self.drive_walls();
-        self.world.step()?;
+        let then_drift = target.is_some_and(|t| self.quiet_until_next(t));
+        self.world.step_then(then_drift)?;
         let nothing_filled = self.levelled && self.fill_elements == 0;
         if nothing_filled || (self.world.is_empty() && !matches!(self.kind, Kind::Funnel { .. })) {
             // A run with nothing left to measure must not end as a success with zeros.
@@ -617,7 +659,7 @@ impl Simulation {
         // On a worker of the pool: one thread hand-off per call, not three per step.
         let r = crate::model::on_pool(|| {
             while !self.phase.is_final() && self.world.time < t - 0.5 * self.world.dt() {
-                self.step()?;
+                self.step_before(Some(t))?;
             }
             Ok(())
         });

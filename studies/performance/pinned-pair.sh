@@ -5,16 +5,18 @@
 # whether every other output field is identical.
 # usage (from the repository root): studies/performance/pinned-pair.sh REPEATS SCENARIO [run args...]
 #   the gap study's first cone run: ... pinned-pair.sh 3 pipe-3 $(cat studies/performance/gap-cone.args)
+# Two binaries instead of the harness: X_BIN=old/scmflow Y_BIN=target/release/scmflow pinned-pair.sh ...
 set -u
 reps=$1; scen=$2; shift 2
 bin=${SCMFLOW_BIN:-target/release/scmflow}; out=${OUT:-/tmp/scmflow-pinned}
+xbin=${X_BIN:-$bin}; ybin=${Y_BIN:-$bin}
 mkdir -p "$out"
 for r in $(seq 1 "$reps"); do
-  taskset -c 0 env -u SCMFLOW_AB "$bin" run "$scen" "$@" --threads 1 -q --json > "$out/px$r.json" 2>/dev/null &
-  taskset -c 1 env SCMFLOW_AB=all "$bin" run "$scen" "$@" --threads 1 -q --json > "$out/py$r.json" 2>/dev/null &
+  taskset -c 0 env -u SCMFLOW_AB "$xbin" run "$scen" "$@" --threads 1 -q --json > "$out/px$r.json" 2>/dev/null &
+  taskset -c 1 env SCMFLOW_AB=all "$ybin" run "$scen" "$@" --threads 1 -q --json > "$out/py$r.json" 2>/dev/null &
   wait
-  taskset -c 1 env -u SCMFLOW_AB "$bin" run "$scen" "$@" --threads 1 -q --json > "$out/qx$r.json" 2>/dev/null &
-  taskset -c 0 env SCMFLOW_AB=all "$bin" run "$scen" "$@" --threads 1 -q --json > "$out/qy$r.json" 2>/dev/null &
+  taskset -c 1 env -u SCMFLOW_AB "$xbin" run "$scen" "$@" --threads 1 -q --json > "$out/qx$r.json" 2>/dev/null &
+  taskset -c 0 env SCMFLOW_AB=all "$ybin" run "$scen" "$@" --threads 1 -q --json > "$out/qy$r.json" 2>/dev/null &
   wait
   python3 - "$out" "$r" <<'PY'
 import json, sys

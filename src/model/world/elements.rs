@@ -14,11 +14,18 @@ use super::super::law::lanes::{evaluate_lanes, Lanes, LANES};
 use super::*;
 
 impl World {
-    /// Gather pair forces, add walls and gravity, second half kick (when `kick`).
-    pub(crate) fn element_pass(&mut self, kick: bool) {
+    /// Gather pair forces, add walls and gravity, second half kick (when `kick`); with
+    /// `then_drift`, also the next step's first half kick and drift, element by element as
+    /// `World::kick_drift` makes them (the same operations on the same values, so the same
+    /// bits), each block's largest squared displacement since the rebuild into
+    /// `World::block_disp`. The bodies and loads are then read once a step instead of twice.
+    pub(crate) fn element_pass(&mut self, kick: bool, then_drift: bool) {
         let n = self.bodies.len();
         let nblocks = n.div_ceil(BLOCK);
         self.block_stats.resize(nblocks, BlockStats::default());
+        if then_drift {
+            self.block_disp.resize(nblocks, 0.0);
+        }
         let cx = ElementBlocks {
             pairs: &self.pair_loads,
             torque_j: &self.pair_torque_j,
@@ -31,6 +38,9 @@ impl World {
             kinematic: self.kinematic,
             ids: &self.ids,
             kick,
+            then_drift,
+            since: &self.pos_at_rebuild,
+            disp: SharedMut(self.block_disp.as_mut_ptr()),
             dt: self.params.dt,
             r: self.radius,
             mass: self.mass,
@@ -69,6 +79,13 @@ struct ElementBlocks<'a> {
     kinematic: u32,
     ids: &'a [u32],
     kick: bool,
+    /// The next step's kick and drift too (`World::element_pass`).
+    then_drift: bool,
+    /// The positions at the last rebuild (what the drift's displacement is measured from).
+    since: &'a [Vector],
+    /// Each block's largest squared displacement (one slot a block; written with
+    /// `then_drift` alone).
+    disp: SharedMut<Real>,
     dt: Real,
     r: Real,
     mass: Real,
@@ -99,6 +116,9 @@ impl ElementBlocks<'_> {
             kinematic,
             ids,
             kick,
+            then_drift,
+            since,
+            disp,
             dt,
             r,
             mass,
@@ -162,9 +182,85 @@ impl ElementBlocks<'_> {
             cx.block(chunk, loads, &wall_start[i0..=i1], block_wc, lanes, &mut s);
             WALL_LANES.set(scratch);
         }
-        // 3. The second half kick and the block's statistics, in element order.
-        let (mut kinetic, mut max_speed2, mut nonfinite) = (s.kinetic, s.max_speed2, s.nonfinite);
+        // 3. The second half kick and the block's statistics, in element order (and with
+        // `then_drift`, the next step's kick and drift).
         let moving = kinematic == 0;
+        let kx = KickStats {
+            kick,
+            moving,
+            kinematic,
+            half_inv_m,
+            half_inv_i,
+            mass,
+            inertia,
+            dt,
+        };
+        let ids = &ids[i0..i1];
+        let (kinetic, max_speed2, bad) = if then_drift {
+            let (k, v, bad, m) = kx.run::<true>(chunk, loads, ids, &since[i0..i1], &s);
+            // SAFETY: one slot a block.
+            unsafe { *disp.at(b) = m };
+            (k, v, bad)
+        } else {
+            let (k, v, bad, _) = kx.run::<false>(chunk, loads, ids, &[], &s);
+            (k, v, bad)
+        };
+        let mut nonfinite = s.nonfinite;
+        nonfinite |= bad != 0.0;
+        s.kinetic = kinetic;
+        s.max_speed2 = max_speed2;
+        s.nonfinite = nonfinite;
+        *stats = s;
+    }
+}
+
+/// The constants of a block's last loop: the second half kick and the statistics, and the
+/// next step's kick and drift (`ElementBlocks::block`, loop 3).
+#[derive(Clone, Copy)]
+struct KickStats {
+    kick: bool,
+    moving: bool,
+    kinematic: u32,
+    half_inv_m: Real,
+    half_inv_i: Real,
+    mass: Real,
+    inertia: Real,
+    dt: Real,
+}
+
+impl KickStats {
+    /// The loop over a block's elements; returns its kinetic energy, largest squared speed and
+    /// non-finite sum (from `s`'s, which the wall stage began), and with `DRIFT` the largest
+    /// squared displacement since the rebuild after the next step's kick and drift (`since`
+    /// holds the block's positions at the rebuild; unread without `DRIFT`).
+    #[inline(always)]
+    fn run<const DRIFT: bool>(
+        &self,
+        chunk: &mut [Body],
+        loads: &[Load],
+        ids: &[u32],
+        since: &[Vector],
+        s: &BlockStats,
+    ) -> (Real, Real, Real, Real) {
+        let Self {
+            kick,
+            moving,
+            kinematic,
+            half_inv_m,
+            half_inv_i,
+            mass,
+            inertia,
+            dt,
+        } = *self;
+        if DRIFT {
+            // (And so no index check on `since` in the loop.)
+            assert_eq!(
+                since.len(),
+                chunk.len(),
+                "positions at the rebuild, a block's worth"
+            );
+        }
+        let (mut kinetic, mut max_speed2) = (s.kinetic, s.max_speed2);
         // Whether a position or a speed is not finite, as one sum over the block: x − x is
         // +0 for a finite x and NaN for an infinite or NaN one, and a sum of zeros stays zero
         // while a NaN stays NaN. Four `is_finite` tests an element, folded by `&` and `|`,
@@ -172,12 +268,14 @@ impl ElementBlocks<'_> {
         // comparison: it starts at +0.0 and a NaN never passes `>`, so it is the NaN-aware
         // `max` to the bit (a NaN speed is caught by the sum).
         let mut bad: Real = 0.0;
-        for ((body, load), &id) in chunk.iter_mut().zip(loads.iter()).zip(&ids[i0..i1]) {
+        let mut m: Real = 0.0;
+        for (k, ((body, load), &id)) in chunk.iter_mut().zip(loads).zip(ids).enumerate() {
             // The kicked velocities stay in registers for the statistics: read
             // back from the body just stored, one wide load over the narrower
             // stores stalled on the store forwarding (element stage 1.3× longer).
             let (mut v, mut w) = (body.vel, body.omega);
-            if kick && (moving || id >= kinematic) {
+            let free = moving || id >= kinematic;
+            if kick && free {
                 v += load.force * half_inv_m;
                 w += load.torque * half_inv_i;
                 body.vel = v;
@@ -189,12 +287,18 @@ impl ElementBlocks<'_> {
             let p = body.pos;
             bad += (zero_if_finite(p.x) + zero_if_finite(p.y))
                 + (zero_if_finite(p.z) + zero_if_finite(v2));
+            if DRIFT {
+                // The next step's, as `World::kick_drift` makes it (the same function). In
+                // a loop of its own after this one it cost as much as the pass it replaces.
+                let d2 = super::step::kick_drift_one(
+                    body, v, w, load, &since[k], free, half_inv_m, half_inv_i, dt,
+                );
+                if d2 > m {
+                    m = d2;
+                }
+            }
         }
-        nonfinite |= bad != 0.0;
-        s.kinetic = kinetic;
-        s.max_speed2 = max_speed2;
-        s.nonfinite = nonfinite;
-        *stats = s;
+        (kinetic, max_speed2, bad, m)
     }
 }
 
@@ -574,7 +678,7 @@ mod tests {
                 .collect()
         };
         let mut probe = w.clone();
-        probe.element_pass(false);
+        probe.element_pass(false, false);
         assert!(flagged(&probe).is_empty(), "a finite world flagged");
         let n = w.bodies.len();
         assert!(n > 2 * BLOCK, "{n} elements: want three blocks");
@@ -593,7 +697,7 @@ mod tests {
                 "z" => body.pos.z = value,
                 _ => body.vel.z = value,
             }
-            probe.element_pass(false);
+            probe.element_pass(false, false);
             assert_eq!(
                 flagged(&probe),
                 vec![k / BLOCK],

@@ -1,7 +1,9 @@
 //! The DEM world: elements, walls, contact store and the time step.
 //!
 //! One step (velocity Verlet, as LAMMPS' `fix nve/sphere`):
-//! 1. half kick + drift of every element with last step's forces (`World::kick_drift`);
+//! 1. half kick + drift of every element with last step's forces (`World::kick_drift`), or
+//!    nothing where the step before made them in its element pass ([`World::steps`]: the
+//!    same operations element by element, one pass over the elements fewer);
 //! 2. walls move with their prescribed velocities;
 //! 3. the neighbour list is rebuilt when an element or a wall may have moved half a skin
 //!    (`World::rebuild`, in `neighbor.rs`): elements leaving the domain are removed and counted,
@@ -114,6 +116,16 @@ pub struct World {
     #[serde(skip)]
     pub(crate) teams: [team::Team; 3],
     pub(crate) needs_rebuild: bool,
+    /// The elements have made the next step's first half kick and drift already, in the last
+    /// step's element pass (`World::step_then`): the next step skips them. True between the
+    /// steps of a batch ([`World::steps`], `Simulation::advance_to`), and after a step of one
+    /// that failed.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub(crate) drifted: bool,
+    /// Whether [`World::steps`] makes each next step's kick and drift in the element pass
+    /// (the same bits either way; on unless [`World::set_drift_ahead`] turned it off).
+    #[serde(skip, default = "yes")]
+    pub(crate) drift_ahead: bool,
     pub(crate) next_id: u32,
     /// Periodic lengths in x and y \[m\] (0 = not periodic), from the domain.
     #[serde(default)]
@@ -128,6 +140,10 @@ pub struct World {
     pub steps: u64,
     /// Neighbour-list rebuilds.
     pub rebuilds: u64,
+    /// Steps whose first half kick and drift the step before made in its element pass
+    /// ([`World::steps`]; a count, not state).
+    #[serde(skip)]
+    pub drifts_ahead: u64,
     /// Bonded contacts lost because a rebuild found them beyond the cut-off (should stay 0).
     pub lost_bonds: u64,
     /// Elements removed from the domain.
@@ -187,12 +203,15 @@ impl World {
             block_disp: Vec::new(),
             teams: Default::default(),
             needs_rebuild: true,
+            drifted: false,
+            drift_ahead: true,
             next_id: 0,
             period,
             kinematic: 0,
             time: 0.0,
             steps: 0,
             rebuilds: 0,
+            drifts_ahead: 0,
             lost_bonds: 0,
             removed: Removed::default(),
             stage_times: StageTimes::default(),
@@ -381,6 +400,13 @@ impl World {
         }
     }
 
+    /// Whether [`World::steps`] makes each next step's first half kick and drift in the
+    /// element pass (on by default). The results are the same bit for bit either way; off,
+    /// every step streams the elements once more (for tests and measurements of it).
+    pub fn set_drift_ahead(&mut self, on: bool) {
+        self.drift_ahead = on;
+    }
+
     /// Set gravity \[m/s²\] (a load ramp in tests, a tilted plate).
     pub fn set_gravity(&mut self, g: Vector) {
         self.params.gravity = g;
@@ -447,4 +473,9 @@ impl World {
             w.contact = if w.symmetry { c.symmetry() } else { c };
         }
     }
+}
+
+/// `serde`'s default of [`World::drift_ahead`].
+fn yes() -> bool {
+    true
 }

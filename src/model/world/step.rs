@@ -10,17 +10,50 @@ impl World {
     /// pool should run through [`crate::model::on_pool`]: otherwise every pass is handed to
     /// a worker and back (at 800 elements on one thread that cost a third of the CPU time).
     pub fn step(&mut self) -> Result<(), ModelError> {
+        self.step_then(false)
+    }
+
+    /// Advance `k` time steps, the same bit for bit as `k` calls of [`World::step`] but
+    /// cheaper: each step but the last also makes the next one's first half kick and drift in
+    /// its element pass, while the bodies and loads are at hand (`World::step_then`).
+    ///
+    /// If a step fails, the error is the one [`World::step`] gives, and the world is left as
+    /// it would have been except that, unless it was the last of the `k`, its elements have
+    /// made the next step's half kick and drift already (the next [`World::step`] goes on
+    /// from there as it would have).
+    pub fn steps(&mut self, k: u64) -> Result<(), ModelError> {
+        for s in 0..k {
+            self.step_then(s + 1 < k)?;
+        }
+        Ok(())
+    }
+
+    /// One step; with `then_drift` its element pass also makes the next step's first half
+    /// kick and drift (velocity Verlet's two half kicks with one force are then taken in one
+    /// pass, as leapfrog would, with each operation and its operands those of the separate
+    /// passes, so the same bits). The caller promises that nothing reads or changes the
+    /// elements before the next step: their positions are then half a step ahead of
+    /// `time`. The switch [`World::set_drift_ahead`] turns this off.
+    pub(crate) fn step_then(&mut self, then_drift: bool) -> Result<(), ModelError> {
         // Lists from elsewhere (a world deserialised): checked once before any pass reads
         // them, the rebuild's carry-over included (`check.rs`).
         self.check_read_back()?;
+        let then_drift = then_drift && self.drift_ahead;
         if self.needs_rebuild {
             // First step after set-up: forces of the initial configuration.
             self.rebuild();
             self.pair_pass();
-            self.element_pass(false);
+            self.element_pass(false, false);
         }
         let t0 = std::time::Instant::now();
-        let max_disp2 = self.kick_drift();
+        let max_disp2 = if std::mem::take(&mut self.drifted) {
+            self.drifts_ahead += 1;
+            // Made by the last step's element pass: its blocks' largest displacements, folded
+            // as `kick_drift` folds them.
+            fold_largest(&self.block_disp)
+        } else {
+            self.kick_drift()
+        };
         let dt = self.params.dt;
         let mut max_wall_disp: Real = 0.0;
         for (k, w) in self.walls.iter_mut().enumerate() {
@@ -38,7 +71,8 @@ impl World {
         let t2 = std::time::Instant::now();
         self.pair_pass();
         let t3 = std::time::Instant::now();
-        self.element_pass(true);
+        self.element_pass(true, then_drift);
+        self.drifted = then_drift;
         let t4 = std::time::Instant::now();
         let st = &mut self.stage_times;
         st.integrate_s += (t1 - t0).as_secs_f64();
@@ -160,39 +194,190 @@ impl World {
             // SAFETY: blocks own disjoint element ranges and one slot each.
             let chunk = unsafe { bodies_all.slice(i0, i1) };
             let (loads, since, ids) = (&loads_all[i0..i1], &since[i0..i1], &ids[i0..i1]);
-            let m = crate::model::isa::dispatch!({
-                let mut m: Real = 0.0;
-                let moving = kinematic == 0;
-                for (((body, load), at), &id) in chunk.iter_mut().zip(loads).zip(since).zip(ids) {
-                    // In registers from the load to the last use (no read-back of a store
-                    // just made, see the element pass).
-                    let mut v = body.vel;
-                    if moving || id >= kinematic {
-                        v += load.force * half_inv_m;
-                        body.vel = v;
-                        body.omega += load.torque * half_inv_i;
-                    }
-                    let p = body.pos + v * dt;
-                    body.pos = p;
-                    // `Real::max` without its NaN test, which lay on the chain from one
-                    // element to the next: a NaN displacement is passed over by both (the
-                    // element pass reports it), and a sum of squares is never -0.0.
-                    let d2 = (p - at).norm_squared();
-                    if d2 > m {
-                        m = d2;
-                    }
-                }
-                m
-            });
+            let m = crate::model::isa::dispatch!(kick_drift_block(
+                chunk,
+                loads,
+                since,
+                ids,
+                kinematic == 0,
+                kinematic,
+                half_inv_m,
+                half_inv_i,
+                dt
+            ));
             // SAFETY: as above.
             unsafe { *out.at(b) = m };
         });
         self.teams[0] = team;
-        // (As in the blocks: a NaN is passed over.)
-        let m = block_max
-            .iter()
-            .fold(0.0, |a: Real, &b| if b > a { b } else { a });
+        let m = fold_largest(&block_max);
         self.block_disp = block_max;
         m
+    }
+}
+
+/// The first half kick and drift of a block's elements (`chunk`, with their `loads`, their
+/// positions at the last rebuild `since` and their `ids`); returns their largest squared
+/// displacement since the rebuild.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn kick_drift_block(
+    chunk: &mut [Body],
+    loads: &[Load],
+    since: &[Vector],
+    ids: &[u32],
+    moving: bool,
+    kinematic: u32,
+    half_inv_m: Real,
+    half_inv_i: Real,
+    dt: Real,
+) -> Real {
+    let mut m: Real = 0.0;
+    for (((body, load), at), &id) in chunk.iter_mut().zip(loads).zip(since).zip(ids) {
+        // In registers from the load to the last use (no read-back of a store just made, see
+        // the element pass).
+        let (v, w) = (body.vel, body.omega);
+        let d2 = kick_drift_one(
+            body,
+            v,
+            w,
+            load,
+            at,
+            moving || id >= kinematic,
+            half_inv_m,
+            half_inv_i,
+            dt,
+        );
+        // `Real::max` without its NaN test, which lay on the chain from one element to the
+        // next: a NaN displacement is passed over by both (the element pass reports it), and
+        // a sum of squares is never -0.0.
+        if d2 > m {
+            m = d2;
+        }
+    }
+    m
+}
+
+/// The first half kick (when `free`) and drift of one element, whose velocities `v` and `w`
+/// are in hand; returns its squared displacement since the rebuild (from `at`). The kick-drift
+/// runs it, and so does the element pass of a step that makes the next one's
+/// (`World::step_then`): one function, so the same bits.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+pub(super) fn kick_drift_one(
+    body: &mut Body,
+    mut v: Vector,
+    w: Vector,
+    load: &Load,
+    at: &Vector,
+    free: bool,
+    half_inv_m: Real,
+    half_inv_i: Real,
+    dt: Real,
+) -> Real {
+    if free {
+        v += load.force * half_inv_m;
+        body.vel = v;
+        body.omega = w + load.torque * half_inv_i;
+    }
+    let p = body.pos + v * dt;
+    body.pos = p;
+    (p - at).norm_squared()
+}
+
+/// The largest of the blocks' squared displacements (as in the blocks, a NaN is passed over).
+fn fold_largest(block_max: &[Real]) -> Real {
+    block_max
+        .iter()
+        .fold(0.0, |a: Real, &b| if b > a { b } else { a })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Everything the two ways of stepping could differ in: the state, the loads and the
+    /// statistics of the last step.
+    fn shown(w: &World) -> (u64, Vec<[u64; 6]>, [u64; 3], u64) {
+        let loads = w
+            .loads
+            .iter()
+            .map(|l| {
+                let (f, t) = (l.force, l.torque);
+                [f.x, f.y, f.z, t.x, t.y, t.z].map(Real::to_bits)
+            })
+            .collect();
+        let stats = [w.kinetic_energy, w.last_max_overlap, w.max_overlap_ratio].map(Real::to_bits);
+        (w.state_digest(), loads, stats, w.rebuilds)
+    }
+
+    fn on_threads<T: Send>(threads: usize, f: impl FnOnce() -> T + Send) -> T {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(f)
+    }
+
+    /// `World::steps(k)` is `k` calls of `World::step` to the bit, in batches of any length
+    /// (a batch of one makes nothing ahead), through a collapse with many rebuilds and
+    /// reorders, with a pair term that adds torques on j, with kinematic elements, on one and
+    /// two threads; and each step of a batch but its last has its successor's kick and drift
+    /// made ahead.
+    #[test]
+    fn steps_are_single_steps_to_the_bit() {
+        for (sets, threads, kinematic) in [
+            (&[][..], 1, 0),
+            (&["effects.rolling_resistance=0.1"][..], 2, 0),
+            (&[][..], 2, 40),
+        ] {
+            on_threads(threads, || {
+                let mut one = crate::bench::small_world([10, 10, 6], sets);
+                one.set_kinematic(kinematic);
+                let mut batched = one.clone();
+                let batches = [1u64, 7, 2, 150, 1, 2339];
+                for _ in 0..batches.iter().sum::<u64>() {
+                    one.step().unwrap();
+                }
+                for &k in &batches {
+                    batched.steps(k).unwrap();
+                }
+                assert!(one.rebuilds > 5, "{} rebuilds", one.rebuilds);
+                assert!(one.pair_torque_j.is_empty() == sets.is_empty());
+                assert!(
+                    shown(&one) == shown(&batched),
+                    "{sets:?}, {threads} threads"
+                );
+                let ahead: u64 = batches.iter().map(|k| k - 1).sum();
+                assert_eq!(batched.drifts_ahead, ahead);
+                assert_eq!(one.drifts_ahead, 0);
+            });
+        }
+    }
+
+    /// A step of a batch that fails fails with the error a single step gives, at the same
+    /// step; the world it leaves has made the next kick and drift, and the next
+    /// `World::step` goes on from it as from the single step's world.
+    #[test]
+    fn a_batch_fails_as_its_step_and_goes_on_the_same() {
+        // A speed limit the collapse crosses after a few hundred steps.
+        let mut one = crate::bench::small_world([8, 8, 5], &["numerics.max_speed=0.05"]);
+        let mut batched = one.clone();
+        let err_one = loop {
+            if let Err(e) = one.step() {
+                break e;
+            }
+            assert!(one.steps < 20_000, "the limit was never crossed");
+        };
+        let err_batched = batched.steps(20_000).unwrap_err();
+        assert!(one.steps > 10, "failed at step {}", one.steps);
+        assert_eq!(err_one.to_string(), err_batched.to_string());
+        assert!(batched.drifted);
+        for _ in 0..3 {
+            // (Each goes on failing the same way, past the limit.)
+            let (a, b) = (one.step(), batched.step());
+            assert_eq!(a.map_err(|e| e.to_string()), b.map_err(|e| e.to_string()));
+        }
+        assert!(!batched.drifted);
+        assert!(shown(&one) == shown(&batched));
     }
 }

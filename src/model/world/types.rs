@@ -184,13 +184,15 @@ pub struct WallContact {
 /// Wall-clock seconds spent in each stage of the step (counters, not log lines).
 #[derive(Clone, Copy, Debug, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 pub struct StageTimes {
-    /// Kick and drift.
+    /// Kick and drift, where the step before did not make them in its element pass
+    /// ([`World::steps`]), and the walls' move.
     pub integrate_s: f64,
     /// Neighbour-list rebuilds.
     pub rebuild_s: f64,
     /// Pair pass (contact law).
     pub pairs_s: f64,
-    /// Element pass (gather, walls, kick).
+    /// Element pass (gather, walls, kick, and the next step's kick and drift where it makes
+    /// them).
     pub elements_s: f64,
     /// Reduction of the per-block statistics and the stability checks.
     #[serde(default)]
