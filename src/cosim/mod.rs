@@ -78,8 +78,9 @@ pub struct Component {
 
 /// The state blob's format; bumped whenever the serialised layout changes, so that a blob of
 /// another build is refused instead of misread (2: effect values by name in the material,
-/// pair terms out of the contact parameters).
-const STATE_MAGIC: &[u8; 8] = b"SCMFSTA2";
+/// pair terms out of the contact parameters; 3: the world's `drifted`, whether its elements
+/// have made the next step's kick and drift).
+const STATE_MAGIC: &[u8; 8] = b"SCMFSTA3";
 
 /// The intermediate-update callback's answer: go on, or return early.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

@@ -120,7 +120,8 @@ pub struct World {
     /// step's element pass (`World::step_then`): the next step skips them. True between the
     /// steps of a batch ([`World::steps`], `Simulation::advance_to`), and after a step of one
     /// that failed.
-    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    /// State (a snapshot of a failed step's world must go on as that world would).
+    #[serde(default)]
     pub(crate) drifted: bool,
     /// Whether [`World::steps`] makes each next step's kick and drift in the element pass
     /// (the same bits either way; on unless [`World::set_drift_ahead`] turned it off).

@@ -372,12 +372,19 @@ mod tests {
         assert!(one.steps > 10, "failed at step {}", one.steps);
         assert_eq!(err_one.to_string(), err_batched.to_string());
         assert!(batched.drifted);
+        // And so does its snapshot through bytes (an FMU's state taken after the failure).
+        let bytes = bincode::serialize(&batched).unwrap();
+        let mut back: World = bincode::deserialize(&bytes).unwrap();
+        assert!(back.drifted);
         for _ in 0..3 {
             // (Each goes on failing the same way, past the limit.)
-            let (a, b) = (one.step(), batched.step());
-            assert_eq!(a.map_err(|e| e.to_string()), b.map_err(|e| e.to_string()));
+            let (a, b, c) = (one.step(), batched.step(), back.step());
+            let a = a.map_err(|e| e.to_string());
+            assert_eq!(a, b.map_err(|e| e.to_string()));
+            assert_eq!(a, c.map_err(|e| e.to_string()));
         }
         assert!(!batched.drifted);
         assert!(shown(&one) == shown(&batched));
+        assert!(shown(&one) == shown(&back));
     }
 }
