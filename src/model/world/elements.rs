@@ -205,11 +205,9 @@ impl ElementBlocks<'_> {
             let (k, v, bad, _) = kx.run::<false>(chunk, loads, ids, &[], &s);
             (k, v, bad)
         };
-        let mut nonfinite = s.nonfinite;
-        nonfinite |= bad != 0.0;
         s.kinetic = kinetic;
         s.max_speed2 = max_speed2;
-        s.nonfinite = nonfinite;
+        s.nonfinite |= bad != 0.0;
         *stats = s;
     }
 }
