@@ -195,15 +195,7 @@ impl World {
             let chunk = unsafe { bodies_all.slice(i0, i1) };
             let (loads, since, ids) = (&loads_all[i0..i1], &since[i0..i1], &ids[i0..i1]);
             let m = crate::model::isa::dispatch!(kick_drift_block(
-                chunk,
-                loads,
-                since,
-                ids,
-                kinematic == 0,
-                kinematic,
-                half_inv_m,
-                half_inv_i,
-                dt
+                chunk, loads, since, ids, kinematic, half_inv_m, half_inv_i, dt
             ));
             // SAFETY: as above.
             unsafe { *out.at(b) = m };
@@ -225,12 +217,12 @@ fn kick_drift_block(
     loads: &[Load],
     since: &[Vector],
     ids: &[u32],
-    moving: bool,
     kinematic: u32,
     half_inv_m: Real,
     half_inv_i: Real,
     dt: Real,
 ) -> Real {
+    let moving = kinematic == 0;
     let mut m: Real = 0.0;
     for (((body, load), at), &id) in chunk.iter_mut().zip(loads).zip(since).zip(ids) {
         // In registers from the load to the last use (no read-back of a store just made, see
