@@ -32,8 +32,8 @@ impl World {
     /// kick and drift (velocity Verlet's two half kicks with one force are then taken in one
     /// pass, as leapfrog would, with each operation and its operands those of the separate
     /// passes, so the same bits). The caller promises that nothing reads or changes the
-    /// elements before the next step: their positions are then half a step ahead of
-    /// `time`. The switch [`World::set_drift_ahead`] turns this off.
+    /// elements before the next step: their positions are then a step ahead of `time`, and
+    /// their velocities half a step. The switch [`World::set_drift_ahead`] turns this off.
     pub(crate) fn step_then(&mut self, then_drift: bool) -> Result<(), ModelError> {
         // Lists from elsewhere (a world deserialised): checked once before any pass reads
         // them, the rebuild's carry-over included (`check.rs`).
