@@ -1,5 +1,6 @@
 //! The effect library: each candidate, switched on alone, moves the spread of a small pipe cone
-//! the way its documentation says; switched off, the run is the paper's model bit for bit.
+//! the way its documentation says (mould adhesion, which this pipe's spread does not resolve,
+//! the mould's drag); switched off, the run is the paper's model bit for bit.
 
 use scmflow::scenario::Scenario;
 use scmflow::sim::Simulation;
@@ -46,11 +47,51 @@ fn plate_slip_widens_the_spread() {
     assert!(s > base() + 3.0, "{s} vs {}", base());
 }
 
+/// The downward pull of the mortar on the mould while it is lifted, integrated over the
+/// release [N·s] (the small pipe, lifted at 0.1 m/s, run to 0.6 s).
+fn mould_drag(sets: &[&str]) -> f64 {
+    let mut s = crate::runs::small_pipe();
+    for kv in ["procedure.max_time=0.6", "procedure.lift_speed=0.1"]
+        .iter()
+        .chain(sets)
+    {
+        s.apply_set(kv).unwrap();
+    }
+    let mut sim = Simulation::new(&s).unwrap();
+    while !sim.phase().is_final() {
+        sim.advance_to(sim.time() + 0.05).unwrap();
+    }
+    let mould = sim.wall_names().iter().position(|n| n == "mould").unwrap();
+    let releasing: Vec<_> = sim
+        .samples()
+        .windows(2)
+        .filter(|w| w[1].phase == scmflow::sim::Phase::Releasing)
+        .map(|w| -w[1].wall_loads[mould][2] * (w[1].t - w[0].t))
+        .collect();
+    assert!(
+        releasing.len() > 10,
+        "{} samples in the release",
+        releasing.len()
+    );
+    releasing.iter().sum()
+}
+
+/// Mould adhesion holds the mortar to the mould while it is lifted: the mould drags on it
+/// harder (measured ×2.2 at a = 5, the same within 2 % for three filling seeds). The final
+/// spread of this 210-element pipe does not resolve the effect: it scatters by ±10 mm with the
+/// filling seed, and its mean over six seeds moved by 0.4 mm at a = 5 (163.4 against
+/// 163.8 mm). An earlier form of this test asked for a spread 3 mm narrower, and passed on one
+/// seed's chance until a change of the loads' summation order (2026-12-24) moved it.
 #[test]
-fn mould_adhesion_narrows_the_spread() {
-    let s = spread(&["effects.mould_adhesion=5", "procedure.lift_speed=0.1"]);
-    let b = spread(&["procedure.lift_speed=0.1"]);
-    assert!(s < b - 3.0, "{s} vs {b}");
+fn mould_adhesion_drags_the_mortar_while_the_mould_is_lifted() {
+    for seed in ["procedure.seed=1", "procedure.seed=2"] {
+        let held = mould_drag(&["effects.mould_adhesion=5", seed]);
+        let free = mould_drag(&[seed]);
+        assert!(
+            free > 0.0 && held > 1.5 * free,
+            "{seed}: {held} against {free} N s"
+        );
+    }
 }
 
 #[test]

@@ -861,10 +861,12 @@ mod tests {
         assert_eq!(back.state_digest(), w.state_digest());
     }
 
-    /// The pair pass leaves in each element's load its gravity plus its whole row, summed in
-    /// row order, bit for bit: whether it sums the whole rows (most pairs touch) or only the
-    /// pairs it evaluated (most are apart), and for a gravity with a -0.0 component too
-    /// (-0.0 + 0.0 is +0.0, so there every zero load counts).
+    /// The pair pass leaves in each element's load its reverse pairs (from +0, in pair order),
+    /// gravity, then its whole row in row order, bit for bit: whether it sums the whole rows
+    /// (most pairs touch) or only the pairs it evaluated (most are apart), and for a gravity
+    /// with a -0.0 component too (a sum that starts at -0.0 would turn into +0.0 at the
+    /// first zero load; these never start there). On every block the pass completed (one
+    /// reached by another thread's run is the element pass's to make).
     #[test]
     fn the_own_row_sums_are_the_whole_rows_bit_for_bit() {
         use crate::math::Vector;
@@ -900,7 +902,15 @@ mod tests {
                 let mut apart_only = 0;
                 for i in 0..w.len() {
                     let (r0, r1) = (w.row_start[i] as usize, w.row_start[i + 1] as usize);
-                    let (mut f, mut t) = (g * w.mass, Vector::zeros());
+                    if w.rev_cross[i / super::BLOCK] {
+                        continue;
+                    }
+                    let (mut f, mut t) = (Vector::zeros(), Vector::zeros());
+                    for &q in &w.rev_pair[w.rev_start[i] as usize..w.rev_start[i + 1] as usize] {
+                        f -= w.pair_loads[q as usize].force;
+                        t += w.pair_loads[q as usize].torque;
+                    }
+                    f += g * w.mass;
                     for pl in &w.pair_loads[r0..r1] {
                         f += pl.force;
                         t += pl.torque;

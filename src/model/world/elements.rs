@@ -1,9 +1,10 @@
-//! Stage 5 of a step, the element pass: each element sums its pair loads in a fixed order
-//! (its row, summed by the pair pass, then its transposed entries), adds its wall contacts and gravity, and gets the
-//! second half kick; per-block statistics are reduced in block order (bit-identical for any
-//! thread count).
+//! Stage 5 of a step, the element pass: each element takes the pair sums the pair pass made
+//! in its load (its reverse pairs, gravity, its own row, in that fixed order), adds its wall
+//! contacts, and gets the second half kick; per-block statistics are reduced in block order
+//! (bit-identical for any thread count).
 //!
-//! A block runs three loops over its elements, one per kind of work: the reverse rows, the
+//! A block runs three loops over its elements, one per kind of work: the pair sums made again
+//! (only in a block that a pair of another thread's run reached, `World::rev_cross`), the
 //! wall contacts (only the elements that have any), then the kick and the statistics. An
 //! element's sums are the same additions in the same order as in one loop that did all three,
 //! since no element's sums read another's; the block's statistics are folded in element order
@@ -26,7 +27,17 @@ impl World {
         if then_drift {
             self.block_disp.resize(nblocks, 0.0);
         }
+        if self.rev_cross.len() != nblocks {
+            // No pair pass before this one (a test's pass alone): every block makes its sums
+            // from the pairs' loads.
+            self.rev_cross.clear();
+            self.rev_cross.resize(nblocks, true);
+        }
+        self.rev_gathered += self.rev_cross.iter().filter(|&&c| c).count() as u64;
         let cx = ElementBlocks {
+            rev_cross: SharedMut(self.rev_cross.as_mut_ptr()),
+            rows: &self.row_start,
+            g: self.params.gravity * self.mass,
             pairs: &self.pair_loads,
             torque_j: &self.pair_torque_j,
             rev_start: &self.rev_start,
@@ -61,12 +72,19 @@ impl World {
             crate::model::isa::dispatch!(cx.block(b, chunk, loads, stats));
         });
         self.teams[2] = team;
+        self.loads_zeroed = then_drift;
     }
 }
 
 /// What every block of the element pass reads.
 #[derive(Clone, Copy)]
 struct ElementBlocks<'a> {
+    /// The blocks whose sums are made here again (`World::rev_cross`; each block reads and
+    /// clears its own).
+    rev_cross: SharedMut<bool>,
+    rows: &'a [u32],
+    /// Gravity on an element \[N\].
+    g: Vector,
     pairs: &'a [Load],
     torque_j: &'a [Vector],
     rev_start: &'a [u32],
@@ -105,6 +123,9 @@ impl ElementBlocks<'_> {
         // after each store to an element (the compiler cannot tell the stores miss them):
         // ≈ 5 % more instructions in the pass (cachegrind, bench A/40 with the mortar law).
         let Self {
+            rev_cross,
+            rows,
+            g,
             pairs,
             torque_j,
             rev_start,
@@ -126,34 +147,33 @@ impl ElementBlocks<'_> {
             half_inv_m,
             half_inv_i,
         } = *self;
-        // 1. The reverse rows, added to gravity and the element's own row (summed
-        // by the pair pass). The block's window of the CSR starts is walked in
-        // step with its elements (no index to check per element).
-        let rev_of = rev_start[i0..=i1].windows(2);
-        // Two copies, with and without the pair terms' torque on j: as one
-        // function with a const parameter the gap cone ran 0.95–0.97× as fast
-        // (six pinned pairs).
-        if torque_j.is_empty() {
-            for (load, rev) in loads.iter_mut().zip(rev_of) {
-                let (mut f, mut t) = (load.force, load.torque);
+        // 1. The pair sums. The pair pass made each element's load: its reverse sums (the
+        // loads of the pairs whose j it is, in pair order from +0), then gravity, then its
+        // own row. Where a pair of another thread's run reached the block, that run could not
+        // add its part, and the block makes its sums here again from the pairs' loads, in the
+        // same order (the pairs not evaluated add their zero loads, which change no bit), so
+        // a load has the same bits on any number of threads.
+        // SAFETY: blocks own disjoint element ranges, and one flag each.
+        if unsafe { std::mem::replace(rev_cross.at(b), false) } {
+            // The block's windows of the CSR starts are walked in step with its elements (no
+            // index to check per element).
+            let rev_of = rev_start[i0..=i1].windows(2);
+            let row_of = rows[i0..=i1].windows(2);
+            for ((load, rev), row) in loads.iter_mut().zip(rev_of).zip(row_of) {
+                let (mut f, mut t) = (Vector::zeros(), Vector::zeros());
                 for &q in &rev_pair[rev[0] as usize..rev[1] as usize] {
                     let pr = &pairs[q as usize];
                     f -= pr.force;
                     t += pr.torque;
+                    if !torque_j.is_empty() {
+                        // What the pair terms (rolling resistance) give j beyond i's torque.
+                        t += torque_j[q as usize];
+                    }
                 }
-                load.force = f;
-                load.torque = t;
-            }
-        } else {
-            for (load, rev) in loads.iter_mut().zip(rev_of) {
-                let (mut f, mut t) = (load.force, load.torque);
-                for &q in &rev_pair[rev[0] as usize..rev[1] as usize] {
-                    let pr = &pairs[q as usize];
-                    f -= pr.force;
+                f += g;
+                for pr in &pairs[row[0] as usize..row[1] as usize] {
+                    f += pr.force;
                     t += pr.torque;
-                    // What the pair terms (rolling resistance) give j beyond i's
-                    // torque.
-                    t += torque_j[q as usize];
                 }
                 load.force = f;
                 load.torque = t;
@@ -235,7 +255,7 @@ impl KickStats {
     fn run<const DRIFT: bool>(
         &self,
         chunk: &mut [Body],
-        loads: &[Load],
+        loads: &mut [Load],
         ids: &[u32],
         since: &[Vector],
         s: &BlockStats,
@@ -267,7 +287,8 @@ impl KickStats {
         // `max` to the bit (a NaN speed is caught by the sum).
         let mut bad: Real = 0.0;
         let mut m: Real = 0.0;
-        for (k, ((body, load), &id)) in chunk.iter_mut().zip(loads).zip(ids).enumerate() {
+        for (k, ((body, load), &id)) in chunk.iter_mut().zip(loads.iter_mut()).zip(ids).enumerate()
+        {
             // The kicked velocities stay in registers for the statistics: read
             // back from the body just stored, one wide load over the narrower
             // stores stalled on the store forwarding (element stage 1.3× longer).
@@ -294,6 +315,9 @@ impl KickStats {
                 if d2 > m {
                     m = d2;
                 }
+                // Used: the next pair pass scatters its reverse sums into it from +0
+                // (`World::loads_zeroed`).
+                *load = Load::default();
             }
         }
         (kinetic, max_speed2, bad, m)

@@ -73,6 +73,26 @@ pub struct World {
     /// it writes the others.
     #[serde(skip)]
     pub(crate) pair_torque_j: Vec<Vector>,
+    /// The element loads are all +0 (the element pass zeroes each one after its kick when
+    /// the next step follows at once, `then_drift`): the pair pass scatters the reverse sums
+    /// into them. False when they hold the last step's sums (for `World::loads`), or are not
+    /// known to be zero (a world read back): the pair pass then zeroes them first.
+    #[serde(skip)]
+    pub(crate) loads_zeroed: bool,
+    /// One flag a block: a pair of another thread's run, evaluated in this pair pass, has its
+    /// j in this block, so the element pass makes the block's sums again from `pair_loads`
+    /// (its reverse sums along the transposed index, then gravity and its rows: the same
+    /// additions in the same order, so the same bits as the pair pass's). Cleared by the
+    /// element pass; one left set (a pass run alone) costs that block a gather, not a bit.
+    #[serde(skip)]
+    pub(crate) rev_cross: Vec<bool>,
+    /// The pair pass's runs of blocks, as its last pass ran them (`Team::plan`).
+    #[serde(skip)]
+    pub(crate) pair_cuts: Vec<usize>,
+    /// Blocks whose reverse sums an element pass gathered (`rev_cross`), since the world was
+    /// made: a counter, not state.
+    #[serde(skip)]
+    pub(crate) rev_gathered: u64,
     /// Scratch of the surface-tension effect (empty when it is off): whether each pair
     /// touches, and each element's touching neighbours (walls count
     /// `effects::surface_tension::WALL_COORDINATION`). Recomputed every step.
@@ -188,6 +208,10 @@ impl World {
             pairs: Vec::new(),
             pair_loads: Vec::new(),
             pair_torque_j: Vec::new(),
+            loads_zeroed: false,
+            rev_cross: Vec::new(),
+            pair_cuts: Vec::new(),
+            rev_gathered: 0,
             pair_touch: Vec::new(),
             pair_row: Vec::new(),
             pair_jb: Vec::new(),

@@ -66,15 +66,26 @@ impl World {
     }
 
     /// Evaluate every candidate pair once; store forces and torques in the pair records, and
-    /// each element's sum over its own row (plus gravity) in its load, which the element pass
-    /// completes (the same additions in the same order as a gather of the whole row there).
+    /// each element's pair sums in its load: first its reverse pairs (those whose j it is:
+    /// −force, the torque, and j's extra torque, in pair order from +0), then gravity, then
+    /// its own row in row order. The element pass adds the walls.
     ///
     /// A block first sorts its pairs: the ones apart (not joined, not touching) are passed
     /// over, since their records hold the zero load already (`World::pair_loads`); the
     /// others are evaluated [`LANES`] at a time by the lane law of
-    /// [`crate::model::law::lanes`] (bit for bit the scalar law). The row sums follow, in row
-    /// order: over the whole rows where most of the block's pairs were evaluated, over the
-    /// evaluated pairs alone where most were apart (the same bits, `PairBlocks::block`).
+    /// [`crate::model::law::lanes`] (bit for bit the scalar law). Each evaluated pair's load
+    /// then goes into its j's load, as Newton's third law (LAMMPS' `newton on`), where j is
+    /// in the run of blocks of this thread (`Team::plan`); pairs are visited in order, and
+    /// a thread's run comes before any later element's row, so every reverse sum is complete
+    /// and in pair order before its element's own row is added. A j in another thread's run
+    /// flags its block instead, whose sums the element pass makes again from the pairs' loads
+    /// in the same order (`World::rev_cross`); so the loads are the same bits on any number
+    /// of threads. The row sums follow, in row order: over the whole rows where most of the
+    /// block's pairs were evaluated, over the evaluated pairs alone where most were apart
+    /// (the same bits, `PairBlocks::own_rows`).
+    ///
+    /// The loads start at +0: the element pass zeroes each after its kick when the next step
+    /// follows at once, and otherwise this pass zeroes them first (`World::loads_zeroed`).
     pub(crate) fn pair_pass(&mut self) {
         // The effect library's pair terms that are on (`law::terms`), in registration order.
         let terms = super::super::law::terms::active(&self.params.material);
@@ -104,6 +115,20 @@ impl World {
         } else {
             self.pair_torque_j.clear();
         }
+        if !self.loads_zeroed {
+            // The reverse sums start at +0 in every element, as every element pass that
+            // hands on to the next step at once leaves them.
+            self.loads.fill(Load::default());
+        }
+        self.loads_zeroed = false;
+        if self.rev_cross.len() != nblocks {
+            self.rev_cross.clear();
+            self.rev_cross.resize(nblocks, false);
+        }
+        let mut team = std::mem::take(&mut self.teams[1]);
+        let plan = team.plan(nblocks);
+        self.pair_cuts.clear();
+        self.pair_cuts.extend_from_slice(plan);
         let g = self.params.gravity * self.mass;
         let cx = PairBlocks {
             bodies: &self.bodies,
@@ -120,9 +145,6 @@ impl World {
             inertia: self.inertia,
             period: self.period,
             g,
-            g_negative_zero: [g.x, g.y, g.z]
-                .iter()
-                .any(|c| *c == 0.0 && c.is_sign_negative()),
             n,
             // Positions read by index without a bounds check: only through lists checked
             // against `bodies` (`World::lists_checked`), and not across a periodic boundary
@@ -130,15 +152,16 @@ impl World {
             wide_sweep: crate::model::isa::current() == crate::model::isa::Isa::Avx2
                 && self.lists_checked
                 && self.period == [0.0; 2],
+            rev: SharedMut(self.loads.as_mut_ptr()),
+            cross: SharedMut(self.rev_cross.as_mut_ptr()),
         };
         let pairs = SharedMut(self.pairs.as_mut_ptr());
         let pair_jb = SharedMut(self.pair_jb.as_mut_ptr());
         let pair_loads = SharedMut(self.pair_loads.as_mut_ptr());
         let pair_torque_j = SharedMut(self.pair_torque_j.as_mut_ptr());
         let max_ov = SharedMut(self.pair_block_overlap.as_mut_ptr());
-        let own = SharedMut(self.loads.as_mut_ptr());
-        let mut team = std::mem::take(&mut self.teams[1]);
         let rows = &self.row_start;
+        let cuts = &self.pair_cuts;
         team.run(nblocks, &|b| {
             let i0 = b * BLOCK;
             let i1 = (i0 + BLOCK).min(n);
@@ -155,10 +178,11 @@ impl World {
             } else {
                 &mut []
             };
-            // SAFETY: blocks own disjoint element ranges, and one overlap slot each.
-            let own = unsafe { own.slice(i0, i1) };
-            let m = crate::model::isa::dispatch!(cx.block(b, block, jb, loads, tj, own));
-            // SAFETY: as above.
+            // The end of the run of blocks this thread runs (`Team::plan`): a pair whose j
+            // lies beyond it is another thread's to sum.
+            let run_end = (cuts[cuts.partition_point(|&c| c <= b)] * BLOCK).min(n);
+            let m = crate::model::isa::dispatch!(cx.block(b, block, jb, loads, tj, run_end));
+            // SAFETY: one overlap slot a block.
             unsafe { *max_ov.at(b) = m };
         });
         self.teams[1] = team;
@@ -183,12 +207,14 @@ struct PairBlocks<'a> {
     inertia: Real,
     period: [Real; 2],
     g: Vector,
-    /// A component of `g` is -0.0 (no gravity along it, written as `-0.0`): the own-row
-    /// sums then add every pair of the row, since -0.0 + 0.0 is +0.0.
-    g_negative_zero: bool,
     n: usize,
     /// The sweep runs four pairs at a time on AVX2 (`sweep_avx2`).
     wide_sweep: bool,
+    /// The element loads (`World::loads`): a block writes its own elements' sums, and the
+    /// reverse sums of the later elements of its thread's run.
+    rev: SharedMut<Load>,
+    /// The blocks' flags (`World::rev_cross`), set by any thread (as atomics).
+    cross: SharedMut<bool>,
 }
 
 thread_local! {
@@ -384,7 +410,7 @@ impl PairBlocks<'_> {
         jb: &mut [u32],
         loads: &mut [Load],
         tj: &mut [Vector],
-        own: &mut [Load],
+        run_end: usize,
     ) -> Real {
         let rows = self.rows;
         let i0 = b * BLOCK;
@@ -437,9 +463,51 @@ impl PairBlocks<'_> {
             pend.len = set.len();
             m = m.max(self.flush(&mut pend, block, jb, loads, tj));
         }
+        // The reverse sums first (they come first in every element's sum, and some of the
+        // block's own elements receive them), then the block's own rows.
+        self.reverse_sums(jb, loads, tj, list_in, run_end);
+        // SAFETY: blocks own disjoint element ranges; the reverse sums wrote through `rev`
+        // one element at a time and hold no reference.
+        let own = unsafe { self.rev.slice(i0, i1) };
         self.own_rows(i0, i1, p0, prow, loads, list_in, own);
         PAIR_LIST.set(list);
         m
+    }
+
+    /// Each evaluated pair's load into its j's reverse sum, in pair order (`evaluated` is in
+    /// row order), where j is in this thread's run (below `run_end`); a j beyond it flags its
+    /// block, whose sums the element pass then gathers. A pair not evaluated holds the zero
+    /// load, which changes no bit of a sum that starts at +0 (the gather adds it; this leaves
+    /// it out).
+    #[inline(always)]
+    fn reverse_sums(
+        &self,
+        jb: &[u32],
+        loads: &[Load],
+        tj: &[Vector],
+        evaluated: &[u32],
+        run_end: usize,
+    ) {
+        for &q in evaluated {
+            let q = q as usize;
+            let j = (jb[q] & !JOINED) as usize;
+            if j < run_end {
+                // SAFETY: j is an element of this thread's run (i < j < run_end), whose sums
+                // no other thread writes in this pass.
+                let r = unsafe { self.rev.at(j) };
+                let pl = &loads[q];
+                r.force -= pl.force;
+                r.torque += pl.torque;
+                if self.torques {
+                    r.torque += tj[q];
+                }
+            } else {
+                // SAFETY: j / BLOCK is a block of this world; other threads may set the same
+                // flag, so it is set as an atomic (and read after the pass has joined).
+                unsafe { std::sync::atomic::AtomicBool::from_ptr(self.cross.0.add(j / BLOCK)) }
+                    .store(true, std::sync::atomic::Ordering::Relaxed);
+            }
+        }
     }
 
     /// The block's own-row sums into `own` (its elements' loads), from the pairs' loads;
@@ -457,16 +525,17 @@ impl PairBlocks<'_> {
         own: &mut [Load],
     ) {
         let rows = self.rows;
-        // The element's own row, summed in row order (gravity first): the element pass goes
-        // on from this partial sum with the reverse pairs.
-        if self.g_negative_zero || 2 * evaluated.len() > prow.len() {
+        // Each element's sum goes on from its reverse sums with gravity, then its own row in
+        // row order. It never starts at -0.0 (a sum from +0 never becomes -0.0, nor does one
+        // with gravity added), so the zero loads of the pairs apart change no bit of it
+        // (x + 0.0 = x for every other x): both forms below give the same bits.
+        if 2 * evaluated.len() > prow.len() {
             // Every pair of the row, apart or not, summed in registers. Where most pairs of
             // the block hold (a mortar at rest) this is the cheaper sum: added into memory
             // pair by pair, each element's sum waits on its own last store (≈ 2 % of a gap
-            // cone run). And with gravity -0.0 along an axis it is the only exact one:
-            // -0.0 + 0.0 is +0.0, so a sum that starts at -0.0 must add the zero loads too.
+            // cone run).
             for (i, own) in (i0..i1).zip(own.iter_mut()) {
-                let (mut f, mut t) = (self.g, Vector::zeros());
+                let (mut f, mut t) = (own.force + self.g, own.torque);
                 for pl in &loads[rows[i] as usize - p0..rows[i + 1] as usize - p0] {
                     f += pl.force;
                     t += pl.torque;
@@ -475,14 +544,11 @@ impl PairBlocks<'_> {
                 own.torque = t;
             }
         } else {
-            // Where most pairs are apart (a collapsing block), only the pairs evaluated: the
-            // others' +0.0 changes no bit of a sum that starts at a value other than -0.0
-            // (x + 0.0 = x, and such a sum never becomes -0.0). One loop over a fifth of the
-            // pairs instead of one per row over all of them (bench A's pair stage ≈ 3 %
-            // shorter).
+            // Where most pairs are apart (a collapsing block), only the pairs evaluated. One
+            // loop over a fifth of the pairs instead of one per row over all of them (bench
+            // A's pair stage ≈ 3 % shorter).
             for own in own.iter_mut() {
-                own.force = self.g;
-                own.torque = Vector::zeros();
+                own.force += self.g;
             }
             for &q in evaluated {
                 let (pl, own) = (&loads[q as usize], &mut own[prow[q as usize] as usize - i0]);

@@ -346,6 +346,36 @@ mod tests {
         }
     }
 
+    /// The reverse sums have the same bits on any number of threads: scattered by the pair
+    /// pass within a thread's run, gathered by the element pass in the blocks that a pair of
+    /// another run reaches. Twelve blocks on 1, 2, 3, 5 and 12 threads (runs of one block,
+    /// where every block with reverse pairs from the block before gathers), through a collapse
+    /// with rebuilds and reorders, with and without a pair term that adds torques on j.
+    #[test]
+    fn reverse_sums_are_the_same_bits_on_any_thread_count() {
+        for sets in [&[][..], &["effects.rolling_resistance=0.1"][..]] {
+            let world = crate::bench::small_world([16, 16, 12], sets);
+            assert_eq!(world.bodies.len().div_ceil(BLOCK), 12);
+            let runs: Vec<_> = [1, 2, 3, 5, 12]
+                .into_iter()
+                .map(|threads| {
+                    on_threads(threads, || {
+                        let mut w = world.clone();
+                        w.steps(1500).unwrap();
+                        assert!(w.rebuilds > 3, "{} rebuilds", w.rebuilds);
+                        (threads, shown(&w), w.rev_gathered)
+                    })
+                })
+                .collect();
+            let (_, one, gathered) = &runs[0];
+            assert_eq!(*gathered, 0, "one thread scatters every sum");
+            for (threads, other, gathered) in &runs[1..] {
+                assert!(*gathered > 0, "{threads} threads: no block gathered");
+                assert!(one == other, "{sets:?}: 1 and {threads} threads differ");
+            }
+        }
+    }
+
     /// A step of a batch that fails fails with the error a single step gives, at the same
     /// step; the world it leaves has made the next kick and drift, and the next
     /// `World::step` goes on from it as from the single step's world.

@@ -35,15 +35,10 @@ impl Team {
     /// Run `f(b)` for each of `nblocks` blocks on the threads of the current pool (in block
     /// order on one thread).
     pub fn run<F: Fn(usize) + Sync>(&mut self, nblocks: usize, f: &F) {
-        let t = rayon::current_num_threads().min(nblocks).max(1);
+        let t = self.plan(nblocks).len() - 1;
         if t == 1 {
             (0..nblocks).for_each(f);
             return;
-        }
-        if self.cuts.len() != t + 1 || self.cuts[t] != nblocks {
-            // A new thread count or block count (a rebuild removed elements): even runs.
-            self.cuts = (0..=t).map(|k| k * nblocks / t).collect();
-            self.secs = vec![0.0; t];
         }
         if self.busy_s.len() != t {
             // Busy times of another thread count say nothing of this one.
@@ -63,6 +58,22 @@ impl Team {
             };
         }
         balance(&mut self.cuts, &mut self.secs);
+    }
+}
+
+impl Team {
+    /// The runs the next [`Team::run`] of `nblocks` blocks gives the threads: thread k runs
+    /// blocks `cuts[k]..cuts[k + 1]` (`[0, nblocks]` on one thread). A pass whose blocks
+    /// write memory of later blocks reads its runs here first (the pair pass's reverse sums,
+    /// `World::pair_pass`).
+    pub fn plan(&mut self, nblocks: usize) -> &[usize] {
+        let t = rayon::current_num_threads().min(nblocks).max(1);
+        if self.cuts.len() != t + 1 || self.cuts[t] != nblocks {
+            // A new thread count or block count (a rebuild removed elements): even runs.
+            self.cuts = (0..=t).map(|k| k * nblocks / t).collect();
+            self.secs = vec![0.0; t];
+        }
+        &self.cuts
     }
 }
 
