@@ -108,7 +108,20 @@ pub struct Solved {
     pub y: Real,
     /// Evaluations used.
     pub evaluations: usize,
+    /// `None` when |y − target| ≤ tol. Otherwise the response did not resolve the tolerance:
+    /// the search's bracket shrank below [`X_RESOLUTION`] (or its trials ran out) with every
+    /// trial off by more than tol, and `x` is where the trend through the trials near it meets
+    /// the target ([`trend_fit`]); this is the RMS scatter of those trials about the trend, in
+    /// the response's units, and `y` the response of one more run at `x`.
+    pub scatter: Option<Real>,
 }
+
+/// The narrowest bracket the search splits, relative to the parameter (0.5 %). A response that
+/// is smooth on this scale meets any tolerance the callers set before it (Γm of the cone moves by
+/// ≈ 0.4 % for 0.5 % of f_s); one that jumps by more than its tolerance across it is scattering
+/// from run to run (a single realisation of a collapse), and the search ends with a fit
+/// instead of chasing a step of the noise.
+pub const X_RESOLUTION: Real = 0.005;
 
 /// Settings of a one-dimensional solve.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -157,9 +170,12 @@ pub fn solve_monotone(
         "the bracket must be positive and ordered"
     );
     let mut evals = 0;
+    let seen = std::cell::RefCell::new(Vec::<(Real, Real)>::new());
     let mut eval = |x: Real, evals: &mut usize| -> Result<Real, CalibrationError> {
         *evals += 1;
-        f(x)
+        let y = f(x)?;
+        seen.borrow_mut().push((x, y));
+        Ok(y)
     };
     // A start point first: when it is already within tolerance, one trial suffices.
     let (a, fa, b, fb);
@@ -170,6 +186,7 @@ pub fn solve_monotone(
                 x: s,
                 y: fs,
                 evaluations: evals,
+                scatter: None,
             });
         }
         // Probe outward geometrically towards the target until it is bracketed.
@@ -182,6 +199,7 @@ pub fn solve_monotone(
                 x: f_lo_side.0,
                 y: f_lo_side.1,
                 evaluations: evals,
+                scatter: None,
             });
         }
         let increasing = f_lo_side.1 < fs;
@@ -205,6 +223,7 @@ pub fn solve_monotone(
                     x: q,
                     y: fq,
                     evaluations: evals,
+                    scatter: None,
                 });
             }
             if (fq - target) * (fp - target) <= 0.0 {
@@ -240,6 +259,7 @@ pub fn solve_monotone(
                     x,
                     y,
                     evaluations: evals,
+                    scatter: None,
                 });
             }
         }
@@ -250,8 +270,26 @@ pub fn solve_monotone(
     // Illinois regula falsi on u = ln x, g = tr(f) − tr(target).
     let tt = tr(target);
     let (mut ua, mut ga, mut ub, mut gb) = (a.ln(), tr(fa) - tt, b.ln(), tr(fb) - tt);
+    // The trend the search was launched on: the secant across the first bracket.
+    let slope = (gb - ga) / (ub - ua);
     let mut side = 0i8;
-    while evals < max_evaluations {
+    loop {
+        if evals >= max_evaluations || (ub - ua).abs() < X_RESOLUTION.ln_1p() {
+            // Out of trials, or the bracket is narrower than the response resolves: the
+            // trend through the trials near the bracket, with one run at its root.
+            let centre = 0.5 * (ua + ub);
+            let Some((x, scatter)) = trend_fit(&seen.borrow(), centre, slope, tt, &tr, log_offset)
+            else {
+                return Err(CalibrationError::NoConvergence(evals));
+            };
+            let y = eval(x, &mut evals)?;
+            return Ok(Solved {
+                x,
+                y,
+                evaluations: evals,
+                scatter: Some(scatter),
+            });
+        }
         let mut u = (ua * gb - ub * ga) / (gb - ga);
         if !u.is_finite() || u <= ua.min(ub) || u >= ua.max(ub) {
             u = 0.5 * (ua + ub);
@@ -263,6 +301,7 @@ pub fn solve_monotone(
                 x,
                 y,
                 evaluations: evals,
+                scatter: None,
             });
         }
         let g = tr(y) - tt;
@@ -280,7 +319,54 @@ pub fn solve_monotone(
         ub = u;
         gb = g;
     }
-    Err(CalibrationError::NoConvergence(evals))
+}
+
+/// The root of the trend through the trials near a bracket whose response scatters more than
+/// the tolerance: the trials `seen` (x, y) with ln x within ln 1.25 of `centre` (at least
+/// three), the slope in (ln x, tr y) fixed at `slope` (the first bracket's secant, the
+/// monotone trend; the local trials are too noisy to give their own), the intercept their
+/// mean. Returns x where the trend meets the transformed target `tt`, and the trials' RMS
+/// scatter about the trend in the response's units; `None` with fewer than three trials, a
+/// flat trend or a trial whose response has no logarithm.
+fn trend_fit(
+    seen: &[(Real, Real)],
+    centre: Real,
+    slope: Real,
+    tt: Real,
+    tr: &impl Fn(Real) -> Real,
+    log_offset: Option<Real>,
+) -> Option<(Real, Real)> {
+    let near: Vec<(Real, Real)> = seen
+        .iter()
+        .filter(|(x, _)| (x.ln() - centre).abs() <= (1.25 as Real).ln())
+        .map(|&(x, y)| (x.ln(), tr(y)))
+        .collect();
+    if near.len() < 3
+        || !(slope.is_finite() && slope != 0.0)
+        || near.iter().any(|p| !p.1.is_finite())
+    {
+        return None;
+    }
+    let n = near.len() as Real;
+    let intercept = near.iter().map(|(u, v)| v - slope * u).sum::<Real>() / n;
+    let root = (tt - intercept) / slope;
+    let back = |v: Real| match log_offset {
+        Some(c) => v.exp() - c,
+        None => v,
+    };
+    let scatter = (near
+        .iter()
+        .map(|(u, v)| (back(*v) - back(intercept + slope * u)).powi(2))
+        .sum::<Real>()
+        / n)
+        .sqrt();
+    // The root stays within the trials it was fitted on.
+    let (lo, hi) = near
+        .iter()
+        .fold((Real::INFINITY, Real::NEG_INFINITY), |(l, h), p| {
+            (l.min(p.0), h.max(p.0))
+        });
+    Some((root.clamp(lo, hi).exp(), scatter))
 }
 
 fn out_of_range(
@@ -344,6 +430,40 @@ mod tests {
         assert!((r.x / exact - 1.0).abs() < 0.02, "{} vs {exact}", r.x);
         assert!(r.evaluations <= 5, "{} evaluations", r.evaluations);
         assert_eq!(n, r.evaluations);
+    }
+
+    /// A response that scatters from run to run by more than the tolerance (a single collapse's
+    /// spread): the search does not chase the noise into a bracket of a step of it, it stops at
+    /// [`X_RESOLUTION`] and returns the trend's root, near the smooth response's, with the
+    /// scatter. The smooth response says it met the tolerance.
+    #[test]
+    fn a_scattering_response_ends_with_the_trend_and_its_scatter() {
+        let target = 5.05;
+        let exact = ((target + 1.0) / 60.0 as Real).powf(-1.0 / 0.55);
+        // ±6 % of Γm, a different draw for every f_s (as a changed f_s reshuffles a collapse).
+        let noise = |x: Real| {
+            let v = (x * 12.9898).sin() * 43_758.545_3;
+            2.0 * (v - v.floor()) - 1.0
+        };
+        let noisy = |x: Real| Ok(gamma_of_fs(x) * (1.0 + 0.06 * noise(x)));
+        let mut s = cone(target, 0.01, None);
+        s.max_evaluations = 12;
+        let r = solve_monotone(noisy, &s).unwrap();
+        let sd = r
+            .scatter
+            .expect("the noise is 6 % of Γm, the tolerance 0.2 %");
+        assert!(sd > 0.03 && sd < 0.5, "scatter {sd}");
+        assert!((r.x / exact - 1.0).abs() < 0.1, "{} vs {exact}", r.x);
+        assert!(r.evaluations <= s.max_evaluations + 1, "{}", r.evaluations);
+        assert!((r.y - gamma_of_fs(r.x) * (1.0 + 0.06 * noise(r.x))).abs() < 1e-12);
+        let smooth = solve_monotone(|x| Ok(gamma_of_fs(x)), &cone(target, 0.01, None)).unwrap();
+        assert_eq!(smooth.scatter, None);
+        // Too few trials near the bracket for a trend: no result.
+        s.max_evaluations = 3;
+        assert!(matches!(
+            solve_monotone(noisy, &s),
+            Err(CalibrationError::NoConvergence(_))
+        ));
     }
 
     /// From two different starting points the same root is found within the tolerance.
@@ -419,6 +539,11 @@ pub struct Calibrated {
     pub trials: Vec<Trial>,
     /// Rounds of the alternation (1 when h is fixed).
     pub rounds: usize,
+    /// When the cone's Γm did not resolve its tolerance (a single run's spread scatters more
+    /// than it): the RMS scatter of Γm about the trend near the result ([`Solved::scatter`]).
+    pub gamma_scatter: Option<Real>,
+    /// The same for the funnel time \[s\].
+    pub funnel_scatter: Option<Real>,
 }
 
 /// The paper's procedure (Fig. 11): the funnel's parameter x (h, or η_p: `second`) fixed at
@@ -464,6 +589,7 @@ pub fn calibrate(
         )?;
         f_s = solved.x;
         let gamma = solved.y;
+        let gamma_scatter = solved.scatter;
         let Some(t_target) = targets.funnel_time else {
             return Ok(Calibrated {
                 f_s,
@@ -473,6 +599,8 @@ pub fn calibrate(
                 funnel_time: None,
                 trials,
                 rounds: round,
+                gamma_scatter,
+                funnel_scatter: None,
             });
         };
         let fs_now = f_s;
@@ -515,7 +643,9 @@ pub fn calibrate(
         };
         let _ = w;
         h = h_new;
-        if (g_check - targets.gamma_m).abs() <= targets.gamma_tol {
+        // Where the cone's Γm scatters more than its tolerance, within twice the scatter holds.
+        let band = targets.gamma_tol.max(2.0 * gamma_scatter.unwrap_or(0.0));
+        if (g_check - targets.gamma_m).abs() <= band {
             return Ok(Calibrated {
                 f_s,
                 second: h,
@@ -524,6 +654,8 @@ pub fn calibrate(
                 funnel_time: Some(solved_h.y),
                 trials,
                 rounds: round,
+                gamma_scatter,
+                funnel_scatter: solved_h.scatter,
             });
         }
     }

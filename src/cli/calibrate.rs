@@ -179,6 +179,8 @@ pub fn run(a: CalibrateArgs) -> anyhow::Result<ExitCode> {
         "r_m": out.funnel_time.map(|t| 10.0 / t),
         "trials": out.trials,
         "rounds": out.rounds,
+        "gamma_m_scatter": out.gamma_scatter,
+        "funnel_time_scatter_s": out.funnel_scatter,
         "target_gamma_m": target_g,
         "ensemble": a.ensemble,
         "wall_time_s": start.elapsed().as_secs_f64(),
@@ -202,6 +204,19 @@ pub fn run(a: CalibrateArgs) -> anyhow::Result<ExitCode> {
             out.rounds,
             start.elapsed().as_secs_f64()
         );
+        if let Some(sd) = out.gamma_scatter {
+            println!(
+                "  Γm scattered by {sd:.3} (RMS) from run to run near the target, more than the tolerance: \
+                 f_s is where the trend through those trials meets it (raise --ensemble to average seeds)"
+            );
+        }
+        if let Some(sd) = out.funnel_scatter {
+            println!(
+                "  the funnel time scattered by {sd:.3} s (RMS) near the target, more than the tolerance: \
+                 {} is where the trend through those trials meets it",
+                out.second_name
+            );
+        }
     }
     Ok(ExitCode::SUCCESS)
 }

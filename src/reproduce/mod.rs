@@ -146,16 +146,34 @@ fn paper_time(test: &str) -> Override {
     Override::number("max_time", if test == "mortar-cone" { 5.0 } else { 8.0 })
 }
 
+/// What the cone-only calibration gave.
+#[derive(Clone, Debug, PartialEq)]
+pub enum ConeCalibration {
+    /// The calibrated f_s.
+    Solved {
+        /// f_s \[Pa\].
+        f_s: f64,
+        /// Γm of the run at f_s.
+        gamma_m: f64,
+        /// When a single run's Γm scattered more than the tolerance near the result: its RMS
+        /// scatter (`crate::calibrate::Solved::scatter`; f_s is then where the trend through
+        /// the trials near it meets the target).
+        scatter: Option<f64>,
+    },
+    /// Why there is no f_s.
+    Failed(String),
+}
+
 /// Calibrate f_s (h = 0.5) on the mortar cone alone, with the library's calibrator (the paper's
 /// procedure without a funnel time: `crate::calibrate::calibrate`, a regula falsi on ln Γm + 1
-/// against ln f_s over [5, 320] Pa), to within the Γm of a 1 % spread error. Each trial is one
-/// cone run through the cache and is appended to `trials` as (f_s, Γm). Returns (f_s, Γm), or
-/// None when the target is out of reach or a trial fails (said through the progress).
+/// against ln f_s over [5, 320] Pa), to within the Γm of a 1 % spread error, or, where one run's
+/// spread scatters more than that, to the trend through the trials near the target. Each trial
+/// is one cone run through the cache and is appended to `trials` as (f_s, Γm).
 fn calibrate(
     ctx: &Ctx,
     target_d: f64,
     trials: &mut Vec<(f64, f64)>,
-) -> Result<Option<(f64, f64)>, ReproduceError> {
+) -> Result<ConeCalibration, ReproduceError> {
     use crate::calibrate::{calibrate, CalibrationError, FunnelParameter, Targets};
     let target = gamma(target_d);
     let tol = 2.0 * target_d * 0.01 * target_d / 1.0e4; // Γm of a 1 % spread error
@@ -208,12 +226,25 @@ fn calibrate(
         return Err(e);
     }
     match solved {
-        Ok(c) => Ok(Some((c.f_s, c.gamma_m))),
+        Ok(c) => {
+            if let Some(sd) = c.gamma_scatter {
+                ctx.runner.progress.note(&format!(
+                    "  the cone's Γm scatters by {sd:.2} (RMS) from run to run near the target, more than the \
+                     tolerance {tol:.2}: f_s = {:.2} Pa is where the trend through those trials meets it",
+                    c.f_s
+                ));
+            }
+            Ok(ConeCalibration::Solved {
+                f_s: c.f_s,
+                gamma_m: c.gamma_m,
+                scatter: c.gamma_scatter,
+            })
+        }
         Err(e) => {
             ctx.runner
                 .progress
                 .note(&format!("  calibration on the cone alone: {e}"));
-            Ok(None)
+            Ok(ConeCalibration::Failed(e.to_string()))
         }
     }
 }
@@ -260,8 +291,8 @@ pub fn reproduce(
     let mut calibrated_jobs: Vec<Job> = Vec::new();
     if a.calibration {
         progress.note("Calibrating f_s on the mortar cone (measured 246 mm, h = 0.5):");
-        calibrated = calibrate(&ctx, 246.0, &mut trials)?;
-        if let Some((fs, _)) = calibrated {
+        calibrated = Some(calibrate(&ctx, 246.0, &mut trials)?);
+        if let Some(ConeCalibration::Solved { f_s: fs, .. }) = calibrated {
             progress.note(&format!(
                 "Pipe cones and funnel predicted with f_s = {fs:.2} Pa, and"
             ));
@@ -313,7 +344,10 @@ pub fn reproduce(
 
     let mut studies = serde_json::Map::new();
     if a.studies {
-        let fs_c = calibrated.map(|c| c.0).unwrap_or(10.0);
+        let fs_c = match calibrated {
+            Some(ConeCalibration::Solved { f_s, .. }) => f_s,
+            _ => 10.0,
+        };
         let mut jobs = Vec::new();
         for reading in ["parallel", "inside_cap"] {
             for f in [10.0, 40.0, 80.0, 160.0] {

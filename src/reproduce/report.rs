@@ -59,7 +59,7 @@ pub fn write(
     out: &std::path::Path,
     runs: &std::path::Path,
     paper: &[Cached],
-    calibrated: Option<(f64, f64)>,
+    calibrated: Option<super::ConeCalibration>,
     trials: &[(f64, f64)],
     predicted: &[Cached],
     studies: &serde_json::Map<String, serde_json::Value>,
@@ -97,6 +97,14 @@ pub fn write(
             "wall_time_s": p.wall_time_s,
         })
     };
+    let solved = match &calibrated {
+        Some(super::ConeCalibration::Solved {
+            f_s,
+            gamma_m,
+            scatter,
+        }) => Some((*f_s, *gamma_m, *scatter)),
+        _ => None,
+    };
     let report = json!({
         "parameters": {"f_s_pa": 10.0, "h": 0.5},
         "calibration": validation.and_then(|(v, _)| v.headline.as_ref().map(fig11)),
@@ -110,8 +118,13 @@ pub fn write(
         "tests": tests,
         "cone_only_calibration": {
             "target_spread_mm": 246.0,
-            "f_s_pa": calibrated.map(|c| c.0),
-            "gamma_m": calibrated.map(|c| c.1),
+            "f_s_pa": solved.map(|c| c.0),
+            "gamma_m": solved.map(|c| c.1),
+            "gamma_m_scatter": solved.and_then(|c| c.2),
+            "error": match &calibrated {
+                Some(super::ConeCalibration::Failed(e)) => Some(e.as_str()),
+                _ => None,
+            },
             "trials": trials.iter().map(|(f, g)| json!({"f_s_pa": f, "gamma_m": g})).collect::<Vec<_>>(),
             "predicted": pred,
         },
@@ -147,7 +160,7 @@ pub fn write(
         points: ours(report["tests"].as_array().expect("array")),
         markers: true,
     });
-    if let Some((fs, _)) = calibrated {
+    if let Some((fs, _, _)) = solved {
         series.push(Series {
             label: format!("scmflow, f_s = {fs:.1} Pa"),
             points: ours(
@@ -520,6 +533,15 @@ fn markdown(
                 cal["gamma_m"].as_f64().unwrap_or(f64::NAN),
                 cal["trials"].as_array().map(|a| a.len()).unwrap_or(0)
             );
+            if let Some(sd) = cal["gamma_m_scatter"].as_f64() {
+                let _ = writeln!(
+                    s,
+                    "The cone's Γm scatters by {sd:.2} (RMS) from run to run near the target, more than the tolerance \
+                     (the Γm of a 1 % spread error): the search stopped when its bracket was narrower than {:.1} % of f_s, \
+                     and f_s is where the trend through the trials within ×1.25 of it meets the target (the last trial is the run there).\n",
+                    100.0 * crate::calibrate::X_RESOLUTION
+                );
+            }
             let _ = writeln!(s, "| f_s [Pa] | Γm |\n|---|---|");
             for t in cal["trials"].as_array().into_iter().flatten() {
                 let _ = writeln!(
@@ -538,7 +560,11 @@ fn markdown(
         None => {
             let _ = writeln!(
                 s,
-                "Not run or not bracketed (see the trials in `reproduction.json`)."
+                "{} (see the trials in `reproduction.json`).",
+                match cal["error"].as_str() {
+                    Some(e) => format!("No f_s: {e}"),
+                    None => "Not run".to_string(),
+                }
             );
         }
     }
