@@ -11,8 +11,11 @@ use std::sync::Mutex;
 /// Revision of the engine's results: bumped whenever a change alters what a run computes
 /// (a cached result of another revision is run again). 3: the test is free once the mould's
 /// rim clears the mortar on the plate (what the mould carries rides away with it), and the
-/// front's arrest is judged on its mean speed over the hold.
-pub const RESULTS_REVISION: u32 = 3;
+/// front's arrest is judged on its mean speed over the hold. 4: the pair pass adds each pair's
+/// load into its j's load (Newton's third law), which re-associates every element's sum of
+/// loads: the same model, other round-off, and a single collapse is chaotic enough that its
+/// spread moves by up to ±10 mm with it.
+pub const RESULTS_REVISION: u32 = 4;
 
 /// A cached result: the outcome, or the error of a run that failed (an honest result too).
 #[derive(Clone, Debug, Serialize, Deserialize)]
