@@ -212,6 +212,10 @@ pub struct Throughput {
     /// the element pass: the time spent in their blocks over threads × the passes' wall time
     /// (1 = no thread ever waited for another).
     pub thread_busy: Option<[f64; 3]>,
+    /// The share of the element pass's blocks that made their pair sums again from the pairs'
+    /// loads, because a pair of another thread's run reached them (`World::rev_cross`): 0 on
+    /// one thread.
+    pub regathered_blocks: f64,
 }
 
 /// Peak resident memory of this process \[B\] (0 where /proc is missing).
@@ -318,6 +322,8 @@ pub fn run(
             state_digest: format!("{:016x}", w.state_digest()),
             core_round_trip_ns: None,
             thread_busy: (threads > 1).then_some(busy),
+            regathered_blocks: w.rev_gathered as f64
+                / (n.div_ceil(crate::model::world::BLOCK) as f64 * w.steps.max(1) as f64),
         })
     })
     .map(|mut r: Throughput| {
