@@ -1,20 +1,52 @@
 //! The effect library: each candidate, switched on alone, moves the spread of a small pipe cone
 //! the way its documentation says (mould adhesion, which this pipe's spread does not resolve,
 //! the mould's drag); switched off, the run is the paper's model bit for bit.
+//!
+//! The spread read here is the pile's bulk spread, not its extent. The extent d1 × d2 of a
+//! 210-element pile is set by the few elements that roll furthest: from seed to seed it goes
+//! from 156 to 214 mm, and a change of f_s by 1e-8 moves it by up to 44 mm (measured over six
+//! seeds, 2026-12-24). The bulk spread is the elements' RMS distance from the axis, averaged
+//! over the flow (0.3–1.2 s) and over three seeds (independent realisations). The same change of
+//! f_s moves one seed's figure by 2.2 mm RMS (at most 3.4), so the mean of three by ≈ 1.3 mm.
+//! Every effect below moves it by 4.6 mm or more on seeds 1–3, and the tests ask 2 mm.
 
 use scmflow::scenario::Scenario;
 use scmflow::sim::Simulation;
 
-/// The small pipe of `runs.rs`, run for 1.2 s (the flow is well developed by then).
+/// The least move of the bulk spread that a test reads as the effect's [mm].
+const MOVE_MM: f64 = 2.0;
+
+/// The bulk spread of the small pipe of `runs.rs` [mm]: the elements' RMS distance from the
+/// axis, averaged over the output samples from 0.3 to 1.2 s (the lift ends at 0.15 s, the
+/// flow is well developed by 0.3 s), and over seeds 1, 2 and 3.
 fn spread(sets: &[&str]) -> f64 {
+    let seeds = 1..=3;
+    let n = seeds.clone().count() as f64;
+    seeds.map(|seed| bulk_spread(sets, seed)).sum::<f64>() / n
+}
+
+fn bulk_spread(sets: &[&str], seed: u64) -> f64 {
     let mut s = crate::runs::small_pipe();
     s.apply_set("procedure.max_time=1.2").unwrap();
+    s.apply_set(&format!("procedure.seed={seed}")).unwrap();
     for kv in sets {
         s.apply_set(kv).unwrap();
     }
-    let o = Simulation::new(&s).unwrap().run_to_end(|_| {}).unwrap();
-    let [d1, d2] = o.spread_mm.unwrap();
-    0.5 * (d1 + d2)
+    let (mut sum, mut samples) = (0.0, 0);
+    Simulation::new(&s)
+        .unwrap()
+        .run_to_end(|sim| {
+            let w = sim.world();
+            if w.time >= 0.3 {
+                let b = w.bodies();
+                let ms = b.iter().map(|b| b.pos.xy().norm_squared()).sum::<f64>() / b.len() as f64;
+                sum += 1e3 * ms.sqrt();
+                samples += 1;
+            }
+        })
+        .unwrap();
+    assert!(samples > 10, "{samples} samples after 0.3 s");
+    sum / samples as f64
 }
 
 fn base() -> f64 {
@@ -38,13 +70,13 @@ fn effects_off_are_the_papers_model_bit_for_bit() {
 #[test]
 fn rolling_resistance_narrows_the_spread() {
     let s = spread(&["effects.rolling_resistance=0.3"]);
-    assert!(s < base() - 3.0, "{s} vs {}", base());
+    assert!(s < base() - MOVE_MM, "{s} vs {}", base());
 }
 
 #[test]
 fn plate_slip_widens_the_spread() {
     let s = spread(&["effects.plate_slip=0.8"]);
-    assert!(s > base() + 3.0, "{s} vs {}", base());
+    assert!(s > base() + MOVE_MM, "{s} vs {}", base());
 }
 
 /// The downward pull of the mortar on the mould while it is lifted, integrated over the
@@ -98,25 +130,25 @@ fn mould_adhesion_drags_the_mortar_while_the_mould_is_lifted() {
 fn thixotropic_build_up_during_rest_narrows_the_spread() {
     let b = spread(&["procedure.rest_time=0.2"]);
     let s = spread(&["procedure.rest_time=0.2", "effects.thixotropy_buildup=10"]);
-    assert!(s < b - 3.0, "{s} vs {b}");
+    assert!(s < b - MOVE_MM, "{s} vs {b}");
 }
 
 #[test]
 fn surface_tension_narrows_the_spread() {
     let s = spread(&["effects.surface_tension=0.5"]);
-    assert!(s < base() - 3.0, "{s} vs {}", base());
+    assert!(s < base() - MOVE_MM, "{s} vs {}", base());
 }
 
 #[test]
 fn plastic_viscosity_narrows_the_spread() {
     let s = spread(&["effects.plastic_viscosity=10"]);
-    assert!(s < base() - 3.0, "{s} vs {}", base());
+    assert!(s < base() - MOVE_MM, "{s} vs {}", base());
 }
 
 #[test]
 fn a_slower_lift_narrows_the_spread() {
     let s = spread(&["procedure.lift_speed=0.05"]);
-    assert!(s < base() - 3.0, "{s} vs {}", base());
+    assert!(s < base() - MOVE_MM, "{s} vs {}", base());
 }
 
 #[test]
