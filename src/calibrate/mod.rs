@@ -116,6 +116,18 @@ pub struct Solved {
     pub scatter: Option<Real>,
 }
 
+impl Solved {
+    /// A result within the tolerance.
+    fn met(x: Real, y: Real, evaluations: usize) -> Self {
+        Solved {
+            x,
+            y,
+            evaluations,
+            scatter: None,
+        }
+    }
+}
+
 /// The narrowest bracket the search splits, relative to the parameter (0.5 %). A response that
 /// is smooth on this scale meets any tolerance the callers set before it (Γm of the cone moves by
 /// ≈ 0.4 % for 0.5 % of f_s); one that jumps by more than its tolerance across it is scattering
@@ -182,12 +194,7 @@ pub fn solve_monotone(
     if let Some(s) = start.filter(|s| *s > lo && *s < hi) {
         let fs = eval(s, &mut evals)?;
         if (fs - target).abs() <= tol {
-            return Ok(Solved {
-                x: s,
-                y: fs,
-                evaluations: evals,
-                scatter: None,
-            });
+            return Ok(Solved::met(s, fs, evals));
         }
         // Probe outward geometrically towards the target until it is bracketed.
         let f_lo_side = {
@@ -195,12 +202,7 @@ pub fn solve_monotone(
             (probe, eval(probe, &mut evals)?)
         };
         if (f_lo_side.1 - target).abs() <= tol {
-            return Ok(Solved {
-                x: f_lo_side.0,
-                y: f_lo_side.1,
-                evaluations: evals,
-                scatter: None,
-            });
+            return Ok(Solved::met(f_lo_side.0, f_lo_side.1, evals));
         }
         let increasing = f_lo_side.1 < fs;
         let up = (target > fs) == increasing;
@@ -219,12 +221,7 @@ pub fn solve_monotone(
             };
             let fq = eval(q, &mut evals)?;
             if (fq - target).abs() <= tol {
-                return Ok(Solved {
-                    x: q,
-                    y: fq,
-                    evaluations: evals,
-                    scatter: None,
-                });
+                return Ok(Solved::met(q, fq, evals));
             }
             if (fq - target) * (fp - target) <= 0.0 {
                 bracket = Some(((p, fp), (q, fq)));
@@ -255,12 +252,7 @@ pub fn solve_monotone(
         fb = eval(hi, &mut evals)?;
         for (x, y) in [(a, fa), (b, fb)] {
             if (y - target).abs() <= tol {
-                return Ok(Solved {
-                    x,
-                    y,
-                    evaluations: evals,
-                    scatter: None,
-                });
+                return Ok(Solved::met(x, y, evals));
             }
         }
         if (fa - target) * (fb - target) > 0.0 {
@@ -297,12 +289,7 @@ pub fn solve_monotone(
         let x = u.exp();
         let y = eval(x, &mut evals)?;
         if (y - target).abs() <= tol {
-            return Ok(Solved {
-                x,
-                y,
-                evaluations: evals,
-                scatter: None,
-            });
+            return Ok(Solved::met(x, y, evals));
         }
         let g = tr(y) - tt;
         if g * gb < 0.0 {
