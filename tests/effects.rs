@@ -20,9 +20,12 @@ const MOVE_MM: f64 = 2.0;
 /// axis, averaged over the output samples from 0.3 to 1.2 s (the lift ends at 0.15 s, the
 /// flow is well developed by 0.3 s), and over seeds 1, 2 and 3.
 fn spread(sets: &[&str]) -> f64 {
-    let seeds = 1..=3;
-    let n = seeds.clone().count() as f64;
-    seeds.map(|seed| bulk_spread(sets, seed)).sum::<f64>() / n
+    const SEEDS: [u64; 3] = [1, 2, 3];
+    SEEDS
+        .iter()
+        .map(|&seed| bulk_spread(sets, seed))
+        .sum::<f64>()
+        / SEEDS.len() as f64
 }
 
 fn bulk_spread(sets: &[&str], seed: u64) -> f64 {

@@ -59,9 +59,7 @@ impl Team {
         }
         balance(&mut self.cuts, &mut self.secs);
     }
-}
 
-impl Team {
     /// The runs the next [`Team::run`] of `nblocks` blocks gives the threads: thread k runs
     /// blocks `cuts[k]..cuts[k + 1]` (`[0, nblocks]` on one thread). A pass whose blocks
     /// write memory of later blocks reads its runs here first (the pair pass's reverse sums,
