@@ -208,10 +208,10 @@ pub struct Throughput {
     /// just after the run ([`placement`]): the host's placement of the cores, which sets what
     /// a two-thread figure can be compared with.
     pub core_round_trip_ns: Option<[f64; 2]>,
-    /// On more than one thread, how busy the threads were in the kick-drift, the pair pass and
-    /// the element pass: the time spent in their blocks over threads × the passes' wall time
-    /// (1 = no thread ever waited for another).
-    pub thread_busy: Option<[f64; 3]>,
+    /// On more than one thread, how busy the threads were in the kick-drift and in the pair
+    /// and element passes (one run): the time spent in their blocks over threads × the
+    /// passes' wall time (1 = no thread ever waited for another).
+    pub thread_busy: Option<[f64; 2]>,
     /// The share of the element pass's blocks that made their pair sums again from the pairs'
     /// loads, because a pair of another thread's run reached them (`World::rev_cross`): 0 on
     /// one thread.

@@ -352,7 +352,7 @@ fn progress(r: &Throughput) {
 
 /// What a run of several threads ran under: the core-to-core round trip before and after it,
 /// and how busy the threads were per pass.
-fn placement_line(round_trip: Option<[f64; 2]>, busy: Option<[f64; 3]>) -> Option<String> {
+fn placement_line(round_trip: Option<[f64; 2]>, busy: Option<[f64; 2]>) -> Option<String> {
     let mut parts = Vec::new();
     if let Some([a, b]) = round_trip {
         let far = |x: f64| x >= bench::placement::FAR_ROUND_TRIP_NS;
@@ -367,10 +367,9 @@ fn placement_line(round_trip: Option<[f64; 2]>, busy: Option<[f64; 3]>) -> Optio
     }
     if let Some(b) = busy {
         parts.push(format!(
-            "threads busy in kick-drift / pairs / elements {:.0} / {:.0} / {:.0} %",
+            "threads busy in kick-drift / pairs and elements {:.0} / {:.0} %",
             100.0 * b[0],
             100.0 * b[1],
-            100.0 * b[2]
         ));
     }
     (!parts.is_empty()).then(|| parts.join("; "))

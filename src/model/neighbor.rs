@@ -54,6 +54,7 @@ impl World {
         }
         if stale || self.pair_jb.len() != self.pairs.len() {
             fill_pair_jb(&self.pairs, &mut self.pair_jb);
+            self.block_reach_start.clear();
         }
         stale
     }
@@ -671,6 +672,7 @@ impl World {
         self.spare.fill = fill;
         fill_pair_rows(&row_start, &mut self.pair_row);
         fill_pair_jb(&pairs, &mut self.pair_jb);
+        self.block_reach_start.clear();
         // Built here: every j and every row is an element of `bodies`.
         self.lists_checked = true;
         self.row_start = row_start;

@@ -20,9 +20,21 @@ impl World {
     /// `World::kick_drift` makes them (the same operations on the same values, so the same
     /// bits), each block's largest squared displacement since the rebuild into
     /// `World::block_disp`. The bodies and loads are then read once a step instead of twice.
+    #[cfg(test)]
     pub(crate) fn element_pass(&mut self, kick: bool, then_drift: bool) {
-        let n = self.bodies.len();
-        let nblocks = n.div_ceil(BLOCK);
+        self.element_prepare(then_drift);
+        let mut team = std::mem::take(&mut self.teams[1]);
+        // SAFETY: nothing else reads or writes the world while `run` lives.
+        let run = unsafe { self.element_run(kick, then_drift) };
+        team.run(self.bodies.len().div_ceil(BLOCK), &|b| run.block(b));
+        self.rev_gathered += run.gathered();
+        self.teams[1] = team;
+        self.loads_zeroed = then_drift;
+    }
+
+    /// The sizes of the element pass's arrays, before its blocks run.
+    pub(super) fn element_prepare(&mut self, then_drift: bool) {
+        let nblocks = self.bodies.len().div_ceil(BLOCK);
         self.block_stats.resize(nblocks, BlockStats::default());
         if then_drift {
             self.block_disp.resize(nblocks, 0.0);
@@ -33,46 +45,101 @@ impl World {
             self.rev_cross.clear();
             self.rev_cross.resize(nblocks, true);
         }
-        self.rev_gathered += self.rev_cross.iter().filter(|&&c| c).count() as u64;
-        let cx = ElementBlocks {
-            rev_cross: SharedMut(self.rev_cross.as_mut_ptr()),
-            rows: &self.row_start,
-            g: self.params.gravity * self.mass,
-            pairs: &self.pair_loads,
-            torque_j: &self.pair_torque_j,
-            rev_start: &self.rev_start,
-            rev_pair: &self.rev_pair,
-            walls: &self.walls,
-            ee: &self.ee,
-            wall_start: &self.wall_start,
-            wcs: SharedMut(self.wall_contacts.as_mut_ptr()),
-            kinematic: self.kinematic,
-            ids: &self.ids,
-            kick,
-            then_drift,
-            since: &self.pos_at_rebuild,
-            disp: SharedMut(self.block_disp.as_mut_ptr()),
-            dt: self.params.dt,
-            r: self.radius,
-            mass: self.mass,
-            inertia: self.inertia,
-            half_inv_m: 0.5 * self.params.dt / self.mass,
-            half_inv_i: 0.5 * self.params.dt / self.inertia,
-        };
-        let mut team = std::mem::take(&mut self.teams[2]);
+    }
+
+    /// The element pass's blocks, ready to run (after [`World::element_prepare`]).
+    ///
+    /// # Safety
+    /// As [`World::pair_run`]'s: while the result lives, nothing may touch the world but the
+    /// blocks of this pass and of a pair pass run with it, as `World::pair_element_pass`
+    /// orders them.
+    pub(super) unsafe fn element_run<'x>(
+        &mut self,
+        kick: bool,
+        then_drift: bool,
+    ) -> ElementRun<'x> {
+        let n = self.bodies.len();
+        let rev_cross = SharedMut(self.rev_cross.as_mut_ptr());
+        let wcs = SharedMut(self.wall_contacts.as_mut_ptr());
+        let disp = SharedMut(self.block_disp.as_mut_ptr());
         let bodies = SharedMut(self.bodies.as_mut_ptr());
         let loads = SharedMut(self.loads.as_mut_ptr());
         let stats = SharedMut(self.block_stats.as_mut_ptr());
-        team.run(nblocks, &|b| {
-            let i0 = b * BLOCK;
-            let i1 = (i0 + BLOCK).min(n);
-            // SAFETY: blocks own disjoint element ranges, and one stats slot each.
-            let (chunk, loads, stats) =
-                unsafe { (bodies.slice(i0, i1), loads.slice(i0, i1), stats.at(b)) };
-            crate::model::isa::dispatch!(cx.block(b, chunk, loads, stats));
-        });
-        self.teams[2] = team;
-        self.loads_zeroed = then_drift;
+        // Detached from the borrow of `self` (see the safety contract); none of these arrays
+        // is written while the result lives.
+        let me: &'x World = &*(self as *const World);
+        let cx = ElementBlocks {
+            rev_cross,
+            rows: &me.row_start,
+            g: me.params.gravity * me.mass,
+            pairs: &me.pair_loads,
+            torque_j: &me.pair_torque_j,
+            rev_start: &me.rev_start,
+            rev_pair: &me.rev_pair,
+            walls: &me.walls,
+            ee: &me.ee,
+            wall_start: &me.wall_start,
+            wcs,
+            kinematic: me.kinematic,
+            ids: &me.ids,
+            kick,
+            then_drift,
+            since: &me.pos_at_rebuild,
+            disp,
+            dt: me.params.dt,
+            r: me.radius,
+            mass: me.mass,
+            inertia: me.inertia,
+            half_inv_m: 0.5 * me.params.dt / me.mass,
+            half_inv_i: 0.5 * me.params.dt / me.inertia,
+        };
+        ElementRun {
+            cx,
+            n,
+            bodies,
+            loads,
+            stats,
+            gathered: std::sync::atomic::AtomicU64::new(0),
+        }
+    }
+}
+
+/// The element pass's blocks ([`World::element_run`]).
+pub(super) struct ElementRun<'x> {
+    cx: ElementBlocks<'x>,
+    n: usize,
+    bodies: SharedMut<Body>,
+    loads: SharedMut<Load>,
+    stats: SharedMut<BlockStats>,
+    /// The blocks that made their pair sums again (`World::rev_gathered`).
+    gathered: std::sync::atomic::AtomicU64,
+}
+
+impl ElementRun<'_> {
+    /// Block `b`'s elements.
+    pub fn block(&self, b: usize) {
+        let i0 = b * BLOCK;
+        let i1 = (i0 + BLOCK).min(self.n);
+        // SAFETY: blocks own disjoint element ranges, one stats slot and one flag each.
+        let (chunk, loads, stats, flagged) = unsafe {
+            (
+                self.bodies.slice(i0, i1),
+                self.loads.slice(i0, i1),
+                self.stats.at(b),
+                *self.cx.rev_cross.at(b),
+            )
+        };
+        if flagged {
+            self.gathered
+                .fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        }
+        let cx = &self.cx;
+        crate::model::isa::dispatch!(cx.block(b, chunk, loads, stats));
+    }
+
+    /// How many blocks made their pair sums again.
+    pub fn gathered(&self) -> u64 {
+        self.gathered.load(std::sync::atomic::Ordering::Relaxed)
     }
 }
 
@@ -154,7 +221,11 @@ impl ElementBlocks<'_> {
         // same order (the pairs not evaluated add their zero loads, which change no bit), so
         // a load has the same bits on any number of threads.
         // SAFETY: blocks own disjoint element ranges, and one flag each.
-        if unsafe { std::mem::replace(rev_cross.at(b), false) } {
+        // Cleared only where set: the flags share a cache line, and a store would take it
+        // from a thread still setting flags of its own (`World::pair_element_pass`).
+        if unsafe { *rev_cross.at(b) } {
+            // SAFETY: as above.
+            unsafe { *rev_cross.at(b) = false };
             // The block's windows of the CSR starts are walked in step with its elements (no
             // index to check per element).
             let rev_of = rev_start[i0..=i1].windows(2);

@@ -13,11 +13,11 @@ impl World {
         }
     }
 
-    /// How busy the pool's threads were in the kick-drift, the pair pass and the element pass
-    /// since the world was made or its timers reset: the seconds spent in their blocks over
-    /// threads × the passes' wall seconds (1 = no thread ever waited; NaN for a pass that has
-    /// not run on more than one thread).
-    pub fn thread_busy(&self) -> [f64; 3] {
+    /// How busy the pool's threads were in the kick-drift and in the pair and element passes
+    /// (one run, `World::pair_element_pass`) since the world was made or its timers reset:
+    /// the seconds spent in their blocks over threads × the passes' wall seconds (1 = no
+    /// thread ever waited; NaN for a pass that has not run on more than one thread).
+    pub fn thread_busy(&self) -> [f64; 2] {
         self.teams.each_ref().map(|t| {
             let busy: f64 = t.busy_s.iter().sum();
             busy / (t.busy_s.len() as f64 * t.wall_s)
@@ -35,6 +35,7 @@ impl World {
             + self.pairs.capacity() * size_of::<Pair>()
             + self.pair_row.capacity() * size_of::<u32>()
             + self.pair_jb.capacity() * size_of::<u32>()
+            + (self.block_reach_start.capacity() + self.block_reach.capacity()) * size_of::<u32>()
             + self.rev_start.capacity() * size_of::<u32>()
             + self.rev_pair.capacity() * size_of::<u32>()
             + self.wall_start.capacity() * size_of::<u32>()

@@ -14,6 +14,10 @@
 //!    gravity, and gets its second half kick; per-block sums (kinetic energy, wall loads, largest
 //!    overlap) are reduced in block order.
 //!
+//! Stages 4 and 5 run as one parallel run (`World::pair_element_pass`, `fused.rs`): each
+//! thread makes the pairs of its run of blocks and then their elements, with no barrier
+//! between the passes but for the few blocks an earlier run's pairs reach.
+//!
 //! Blocks have a fixed size independent of the number of threads, and every sum runs in a fixed
 //! order: the same input gives bit-identical state with any thread count.
 
@@ -24,6 +28,7 @@ use rayon::prelude::*;
 
 mod check;
 mod elements;
+mod fused;
 mod inspect;
 mod pairs;
 #[cfg(target_arch = "x86_64")]
@@ -93,6 +98,19 @@ pub struct World {
     /// made: a counter, not state.
     #[serde(skip)]
     pub(crate) rev_gathered: u64,
+    /// Which later blocks each block's pairs reach: block b's are
+    /// `block_reach[block_reach_start[b]..block_reach_start[b + 1]]`, the blocks above b
+    /// that hold a j of one of its listed pairs, in order. Derived from `pair_jb` when a
+    /// step needs it (`World::pair_element_pass`) and emptied wherever `pair_jb` is made
+    /// again; not serialised.
+    #[serde(skip)]
+    pub(crate) block_reach_start: Vec<u32>,
+    #[serde(skip)]
+    pub(crate) block_reach: Vec<u32>,
+    /// Scratch of `World::pair_element_pass`: the blocks whose element work waits for the
+    /// pair work of the earlier threads' runs.
+    #[serde(skip)]
+    pub(crate) block_waits: Vec<bool>,
     /// Scratch of the surface-tension effect (empty when it is off): whether each pair
     /// touches, and each element's touching neighbours (walls count
     /// `effects::surface_tension::WALL_COORDINATION`). Recomputed every step.
@@ -134,7 +152,7 @@ pub struct World {
     /// Which thread runs which blocks in the kick-drift, the pair pass and the element pass
     /// (`team`; not state: which thread runs a block changes no bit).
     #[serde(skip)]
-    pub(crate) teams: [team::Team; 3],
+    pub(crate) teams: [team::Team; 2],
     pub(crate) needs_rebuild: bool,
     /// The elements have made the next step's first half kick and drift already, in the last
     /// step's element pass (`World::step_then`): the next step skips them. True between the
@@ -212,6 +230,9 @@ impl World {
             rev_cross: Vec::new(),
             pair_cuts: Vec::new(),
             rev_gathered: 0,
+            block_reach_start: Vec::new(),
+            block_reach: Vec::new(),
+            block_waits: Vec::new(),
             pair_touch: Vec::new(),
             pair_row: Vec::new(),
             pair_jb: Vec::new(),
@@ -343,6 +364,7 @@ impl World {
         self.pairs.clear();
         self.pair_row.clear();
         self.pair_jb.clear();
+        self.block_reach_start.clear();
         // Reset here, consistently, with a rebuild pending: the lists keep every rule.
         self.lists_checked = true;
         self.pair_loads.clear();

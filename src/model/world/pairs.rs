@@ -86,7 +86,20 @@ impl World {
     ///
     /// The loads start at +0: the element pass zeroes each after its kick when the next step
     /// follows at once, and otherwise this pass zeroes them first (`World::loads_zeroed`).
+    #[cfg(test)]
     pub(crate) fn pair_pass(&mut self) {
+        let mut team = std::mem::take(&mut self.teams[1]);
+        let prep = self.pair_prepare(&mut team);
+        // SAFETY: nothing else reads or writes the world while `run` lives.
+        let run = unsafe { self.pair_run(&prep) };
+        team.run(self.bodies.len().div_ceil(BLOCK), &|b| run.block(b));
+        self.teams[1] = team;
+    }
+
+    /// Everything the pair pass changes before its blocks run: surface tension's
+    /// coordination numbers, the sizes of its arrays, the loads at +0, and its runs of
+    /// blocks (`team`'s next plan) into `World::pair_cuts`.
+    pub(super) fn pair_prepare(&mut self, team: &mut super::team::Team) -> PairPrep {
         // The effect library's pair terms that are on (`law::terms`), in registration order.
         let terms = super::super::law::terms::active(&self.params.material);
         let coordinated = terms.iter().any(|t| t.term.coordination);
@@ -125,67 +138,119 @@ impl World {
             self.rev_cross.clear();
             self.rev_cross.resize(nblocks, false);
         }
-        let mut team = std::mem::take(&mut self.teams[1]);
         let plan = team.plan(nblocks);
         self.pair_cuts.clear();
         self.pair_cuts.extend_from_slice(plan);
-        let g = self.params.gravity * self.mass;
-        let cx = PairBlocks {
-            bodies: &self.bodies,
-            rows: &self.row_start,
-            pair_row: &self.pair_row,
-            coordination: &self.coordination,
-            terms: &terms,
+        PairPrep {
+            terms,
             coordinated,
             torques,
-            p: self.ee,
-            r: self.radius,
-            two_r: 2.0 * self.radius,
-            dt: self.params.dt,
-            inertia: self.inertia,
-            period: self.period,
+        }
+    }
+
+    /// The pair pass's blocks, ready to run (after [`World::pair_prepare`]).
+    ///
+    /// # Safety
+    /// The result reads and writes the world's arrays through pointers, not borrows: while
+    /// it lives, nothing may touch the world but the blocks of this pass and of an element
+    /// pass run with it (`World::pair_element_pass`), as that function orders them.
+    pub(super) unsafe fn pair_run<'x>(&mut self, prep: &'x PairPrep) -> PairRun<'x> {
+        let n = self.bodies.len();
+        let pairs = SharedMut(self.pairs.as_mut_ptr());
+        let pair_jb = SharedMut(self.pair_jb.as_mut_ptr());
+        let pair_loads = SharedMut(self.pair_loads.as_mut_ptr());
+        let pair_torque_j = SharedMut(self.pair_torque_j.as_mut_ptr());
+        let max_ov = SharedMut(self.pair_block_overlap.as_mut_ptr());
+        let rev = SharedMut(self.loads.as_mut_ptr());
+        let cross = SharedMut(self.rev_cross.as_mut_ptr());
+        // Detached from the borrow of `self` (see the safety contract): an element pass run
+        // with this one writes other elements of `bodies` meanwhile, never one a block of
+        // this pass reads then.
+        let me: &'x World = &*(self as *const World);
+        let g = me.params.gravity * me.mass;
+        let cx = PairBlocks {
+            bodies: &me.bodies,
+            rows: &me.row_start,
+            pair_row: &me.pair_row,
+            coordination: &me.coordination,
+            terms: &prep.terms,
+            coordinated: prep.coordinated,
+            torques: prep.torques,
+            p: me.ee,
+            r: me.radius,
+            two_r: 2.0 * me.radius,
+            dt: me.params.dt,
+            inertia: me.inertia,
+            period: me.period,
             g,
             n,
             // Positions read by index without a bounds check: only through lists checked
             // against `bodies` (`World::lists_checked`), and not across a periodic boundary
             // (the shear cell keeps the one-at-a-time sweep).
             wide_sweep: crate::model::isa::current() == crate::model::isa::Isa::Avx2
-                && self.lists_checked
-                && self.period == [0.0; 2],
-            rev: SharedMut(self.loads.as_mut_ptr()),
-            cross: SharedMut(self.rev_cross.as_mut_ptr()),
+                && me.lists_checked
+                && me.period == [0.0; 2],
+            rev,
+            cross,
         };
-        let pairs = SharedMut(self.pairs.as_mut_ptr());
-        let pair_jb = SharedMut(self.pair_jb.as_mut_ptr());
-        let pair_loads = SharedMut(self.pair_loads.as_mut_ptr());
-        let pair_torque_j = SharedMut(self.pair_torque_j.as_mut_ptr());
-        let max_ov = SharedMut(self.pair_block_overlap.as_mut_ptr());
-        let rows = &self.row_start;
-        let cuts = &self.pair_cuts;
-        team.run(nblocks, &|b| {
-            let i0 = b * BLOCK;
-            let i1 = (i0 + BLOCK).min(n);
-            let (p0, p1) = (rows[i0] as usize, rows[i1] as usize);
-            // SAFETY: rows of different blocks own disjoint pair ranges (CSR is monotone).
-            let block = unsafe { pairs.slice(p0, p1) };
-            // SAFETY: as above, `pair_loads` is aligned with `pairs`.
-            let loads = unsafe { pair_loads.slice(p0, p1) };
-            // SAFETY: as above, `pair_jb` is aligned with `pairs`.
-            let jb = unsafe { pair_jb.slice(p0, p1) };
-            // SAFETY: as above; empty (and untouched) when no pair term adds torques.
-            let tj = if torques {
-                unsafe { pair_torque_j.slice(p0, p1) }
-            } else {
-                &mut []
-            };
-            // The end of the run of blocks this thread runs (`Team::plan`): a pair whose j
-            // lies beyond it is another thread's to sum.
-            let run_end = (cuts[cuts.partition_point(|&c| c <= b)] * BLOCK).min(n);
-            let m = crate::model::isa::dispatch!(cx.block(b, block, jb, loads, tj, run_end));
-            // SAFETY: one overlap slot a block.
-            unsafe { *max_ov.at(b) = m };
-        });
-        self.teams[1] = team;
+        PairRun {
+            cx,
+            cuts: &me.pair_cuts,
+            pairs,
+            pair_jb,
+            pair_loads,
+            pair_torque_j,
+            max_ov,
+        }
+    }
+}
+
+/// What [`World::pair_prepare`] found: the pair terms that are on.
+pub(super) struct PairPrep {
+    terms: Vec<super::super::law::terms::ActiveTerm>,
+    coordinated: bool,
+    torques: bool,
+}
+
+/// The pair pass's blocks ([`World::pair_run`]).
+pub(super) struct PairRun<'x> {
+    cx: PairBlocks<'x>,
+    /// The runs of blocks of the pass's threads (`World::pair_cuts`).
+    cuts: &'x [usize],
+    pairs: SharedMut<Pair>,
+    pair_jb: SharedMut<u32>,
+    pair_loads: SharedMut<Load>,
+    pair_torque_j: SharedMut<Vector>,
+    max_ov: SharedMut<Real>,
+}
+
+impl PairRun<'_> {
+    /// Block `b`'s pairs.
+    pub fn block(&self, b: usize) {
+        let cx = &self.cx;
+        let (n, rows) = (cx.n, cx.rows);
+        let i0 = b * BLOCK;
+        let i1 = (i0 + BLOCK).min(n);
+        let (p0, p1) = (rows[i0] as usize, rows[i1] as usize);
+        // SAFETY: rows of different blocks own disjoint pair ranges (CSR is monotone).
+        let block = unsafe { self.pairs.slice(p0, p1) };
+        // SAFETY: as above, `pair_loads` is aligned with `pairs`.
+        let loads = unsafe { self.pair_loads.slice(p0, p1) };
+        // SAFETY: as above, `pair_jb` is aligned with `pairs`.
+        let jb = unsafe { self.pair_jb.slice(p0, p1) };
+        // SAFETY: as above; empty (and untouched) when no pair term adds torques.
+        let tj = if cx.torques {
+            unsafe { self.pair_torque_j.slice(p0, p1) }
+        } else {
+            &mut []
+        };
+        // The end of the run of blocks this thread runs (`Team::plan`): a pair whose j
+        // lies beyond it is another thread's to sum.
+        let cuts = self.cuts;
+        let run_end = (cuts[cuts.partition_point(|&c| c <= b)] * BLOCK).min(n);
+        let m = crate::model::isa::dispatch!(cx.block(b, block, jb, loads, tj, run_end));
+        // SAFETY: one overlap slot a block.
+        unsafe { *self.max_ov.at(b) = m };
     }
 }
 
@@ -504,8 +569,13 @@ impl PairBlocks<'_> {
             } else {
                 // SAFETY: j / BLOCK is a block of this world; other threads may set the same
                 // flag, so it is set as an atomic (and read after the pass has joined).
-                unsafe { std::sync::atomic::AtomicBool::from_ptr(self.cross.0.add(j / BLOCK)) }
-                    .store(true, std::sync::atomic::Ordering::Relaxed);
+                let flag =
+                    unsafe { std::sync::atomic::AtomicBool::from_ptr(self.cross.0.add(j / BLOCK)) };
+                // Stored once: the flags share a cache line, which a store takes from the
+                // other cores each time.
+                if !flag.load(std::sync::atomic::Ordering::Relaxed) {
+                    flag.store(true, std::sync::atomic::Ordering::Relaxed);
+                }
             }
         }
     }

@@ -42,8 +42,7 @@ impl World {
         if self.needs_rebuild {
             // First step after set-up: forces of the initial configuration.
             self.rebuild();
-            self.pair_pass();
-            self.element_pass(false, false);
+            self.pair_element_pass(false, false);
         }
         let t0 = std::time::Instant::now();
         let max_disp2 = if std::mem::take(&mut self.drifted) {
@@ -69,16 +68,18 @@ impl World {
             self.rebuild();
         }
         let t2 = std::time::Instant::now();
-        self.pair_pass();
-        let t3 = std::time::Instant::now();
-        self.element_pass(true, then_drift);
+        let [pairs_s, elements_s] = self.pair_element_pass(true, then_drift);
         self.drifted = then_drift;
         let t4 = std::time::Instant::now();
         let st = &mut self.stage_times;
         st.integrate_s += (t1 - t0).as_secs_f64();
         st.rebuild_s += (t2 - t1).as_secs_f64();
-        st.pairs_s += (t3 - t2).as_secs_f64();
-        st.elements_s += (t4 - t3).as_secs_f64();
+        // One run makes both passes (`fused.rs`): its wall time is split between them as
+        // the threads' time in each.
+        let both = (t4 - t2).as_secs_f64();
+        let share = pairs_s / (pairs_s + elements_s).max(f64::MIN_POSITIVE);
+        st.pairs_s += both * share;
+        st.elements_s += both * (1.0 - share);
         self.time += dt;
         self.steps += 1;
         let checked = self.check();

@@ -13,6 +13,9 @@
 //! Which thread runs a block changes no bit of the results: every block writes its own memory.
 
 use super::SharedMut;
+use std::ops::Range;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::time::Instant;
 
 /// The runs of a pass's blocks, one per thread, and how long each took.
 #[derive(Clone, Debug, Default)]
@@ -35,19 +38,106 @@ impl Team {
     /// Run `f(b)` for each of `nblocks` blocks on the threads of the current pool (in block
     /// order on one thread).
     pub fn run<F: Fn(usize) + Sync>(&mut self, nblocks: usize, f: &F) {
-        let t = self.plan(nblocks).len() - 1;
-        if t == 1 {
+        if self.plan(nblocks).len() == 2 {
             (0..nblocks).for_each(f);
             return;
         }
+        self.run_runs(nblocks, &|_, run: Range<usize>| {
+            let t = Instant::now();
+            run.for_each(f);
+            t.elapsed().as_secs_f64()
+        });
+    }
+
+    /// Two passes over the same runs of blocks with no barrier between them: each thread
+    /// runs `first(b)` for each block of its run, then `second(b)` for each, except that a
+    /// block marked in `waits` (one that `first` of an earlier thread's run may read or
+    /// write, `World::pair_element_pass`) has its `second` made only after `first` has run
+    /// on every block of every earlier run. On one thread: `first` on every block, then
+    /// `second` on every block, in block order. Returns the seconds spent in `first` and in
+    /// `second`, summed over the threads (waits excluded).
+    ///
+    /// The runs are balanced on the two passes' time together. A thread waiting runs other
+    /// work of the pool meanwhile (`rayon::yield_now`), so runs handed out in any order
+    /// finish: a run waits only on earlier ones, and the earliest unfinished one waits on
+    /// none.
+    pub fn run_two<F, G>(
+        &mut self,
+        nblocks: usize,
+        first: &F,
+        second: &G,
+        waits: &[bool],
+    ) -> [f64; 2]
+    where
+        F: Fn(usize) + Sync,
+        G: Fn(usize) + Sync,
+    {
+        let cuts = self.plan(nblocks);
+        if cuts.len() == 2 {
+            let t = Instant::now();
+            (0..nblocks).for_each(first);
+            let t1 = Instant::now();
+            (0..nblocks).for_each(second);
+            return [(t1 - t).as_secs_f64(), t1.elapsed().as_secs_f64()];
+        }
+        let done: Vec<AtomicBool> = (1..cuts.len()).map(|_| AtomicBool::new(false)).collect();
+        let parts: Vec<[AtomicU64; 2]> = (1..cuts.len()).map(|_| Default::default()).collect();
+        self.run_runs(nblocks, &|k, run: Range<usize>| {
+            let t0 = Instant::now();
+            run.clone().for_each(first);
+            done[k].store(true, Ordering::Release);
+            let t1 = Instant::now();
+            let mut later = false;
+            for b in run.clone() {
+                if waits[b] {
+                    later = true;
+                } else {
+                    second(b);
+                }
+            }
+            let t2 = Instant::now();
+            if later {
+                for d in &done[..k] {
+                    while !d.load(Ordering::Acquire) {
+                        if rayon::yield_now() != Some(rayon::Yield::Executed) {
+                            std::hint::spin_loop();
+                        }
+                    }
+                }
+            }
+            let t3 = Instant::now();
+            if later {
+                run.filter(|&b| waits[b]).for_each(second);
+            }
+            let (a, b) = (
+                (t1 - t0).as_secs_f64(),
+                (t2 - t1 + t3.elapsed()).as_secs_f64(),
+            );
+            parts[k][0].store(a.to_bits(), Ordering::Relaxed);
+            parts[k][1].store(b.to_bits(), Ordering::Relaxed);
+            a + b
+        });
+        let sum = |i: usize| {
+            parts
+                .iter()
+                .map(|p| f64::from_bits(p[i].load(Ordering::Relaxed)))
+                .sum()
+        };
+        [sum(0), sum(1)]
+    }
+
+    /// Run `body(k, run)` for each thread's run k of blocks (more than one), each returning
+    /// the seconds it was busy; keep the busy times and move the cuts toward equal times.
+    fn run_runs<B: Fn(usize, Range<usize>) -> f64 + Sync>(&mut self, nblocks: usize, body: &B) {
+        let t = self.plan(nblocks).len() - 1;
         if self.busy_s.len() != t {
             // Busy times of another thread count say nothing of this one.
             self.busy_s = vec![0.0; t];
             self.wall_s = 0.0;
         }
         let mut took = vec![0.0; t];
-        let start = std::time::Instant::now();
-        run_parts(&self.cuts, 0, f, SharedMut(took.as_mut_ptr()));
+        let start = Instant::now();
+        run_parts(&self.cuts, 0, body, SharedMut(took.as_mut_ptr()));
         self.wall_s += start.elapsed().as_secs_f64();
         for ((s, b), x) in self.secs.iter_mut().zip(&mut self.busy_s).zip(took.iter()) {
             *b += x;
@@ -101,21 +191,26 @@ fn balance(cuts: &mut [usize], secs: &mut [f64]) {
 }
 
 /// Runs the runs of `cuts` (run `first` is the first of them), the first on the calling
-/// thread and the others handed to `rayon::join`; writes each run's seconds into `out`.
-fn run_parts<F: Fn(usize) + Sync>(cuts: &[usize], first: usize, f: &F, out: SharedMut<f64>) {
+/// thread and the others handed to `rayon::join`; writes each run's busy seconds (what
+/// `body` returns) into `out`.
+fn run_parts<B: Fn(usize, Range<usize>) -> f64 + Sync>(
+    cuts: &[usize],
+    first: usize,
+    body: &B,
+    out: SharedMut<f64>,
+) {
     match cuts.len() {
         0 | 1 => {}
         2 => {
-            let t = std::time::Instant::now();
-            (cuts[0]..cuts[1]).for_each(f);
+            let s = body(first, cuts[0]..cuts[1]);
             // SAFETY: each run writes its own slot.
-            unsafe { *out.at(first) = t.elapsed().as_secs_f64() };
+            unsafe { *out.at(first) = s };
         }
         k => {
             let h = (k - 1) / 2;
             rayon::join(
-                || run_parts(&cuts[..=h], first, f, out),
-                || run_parts(&cuts[h..], first + h, f, out),
+                || run_parts(&cuts[..=h], first, body, out),
+                || run_parts(&cuts[h..], first + h, body, out),
             );
         }
     }
@@ -154,6 +249,67 @@ mod tests {
                 if used > 1 {
                     assert_eq!(team.busy_s.len(), used);
                     assert!(team.wall_s > 0.0);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn the_second_pass_of_a_waiting_block_follows_every_earlier_runs_first() {
+        // A logical clock: each call takes the next tick. Every block's `second` must come
+        // after its own `first`, and a waiting block's after the `first` of every block of
+        // the runs before its own.
+        for threads in [1, 2, 3, 5] {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            for nblocks in [1, 2, 7, 19, 64] {
+                let clock = AtomicU64::new(1);
+                let tick = || clock.fetch_add(1, Ordering::SeqCst);
+                let firsts: Vec<AtomicU64> = (0..nblocks).map(|_| AtomicU64::new(0)).collect();
+                let seconds: Vec<AtomicU64> = (0..nblocks).map(|_| AtomicU64::new(0)).collect();
+                // Every third block waits, and the last.
+                let waits: Vec<bool> = (0..nblocks)
+                    .map(|b| b % 3 == 1 || b + 1 == nblocks)
+                    .collect();
+                let mut team = Team::default();
+                for pass in 0..6 {
+                    let cuts = team.plan(nblocks).to_vec();
+                    pool.install(|| {
+                        team.run_two(
+                            nblocks,
+                            &|b| {
+                                // The earlier blocks slow, so that a later run would
+                                // overtake them; and uneven, so that the cuts move.
+                                if 2 * b < nblocks {
+                                    std::thread::sleep(std::time::Duration::from_micros(
+                                        50 + 20 * (b % 3) as u64,
+                                    ));
+                                }
+                                assert_eq!(firsts[b].swap(tick(), Ordering::SeqCst), 0);
+                            },
+                            &|b| assert_eq!(seconds[b].swap(tick(), Ordering::SeqCst), 0),
+                            &waits,
+                        )
+                    });
+                    let run_of = |b: usize| cuts.partition_point(|&c| c <= b) - 1;
+                    for c in 0..nblocks {
+                        let s = seconds[c].swap(0, Ordering::SeqCst);
+                        assert!(s > firsts[c].load(Ordering::SeqCst), "block {c}");
+                        if waits[c] {
+                            let start = cuts[run_of(c)];
+                            for (b, f) in firsts[..start].iter().enumerate() {
+                                assert!(
+                                    s > f.load(Ordering::SeqCst),
+                                    "{threads} threads, pass {pass}: block {c} before {b}'s first"
+                                );
+                            }
+                        }
+                    }
+                    for f in &firsts {
+                        assert_ne!(f.swap(0, Ordering::SeqCst), 0, "a first not run");
+                    }
                 }
             }
         }
