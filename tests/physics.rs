@@ -447,29 +447,47 @@ fn periodic_boundaries_act_through_the_nearest_image() {
 /// The neighbour search finds exactly the pairs of a brute-force O(n²) search: every pair
 /// whose centres are closer than the cut-off 2r + skin, each once, in clouds that are dense in
 /// one place and sparse in another (runs of empty cells, elements at the grid's edges), after
-/// elements have moved and the list was rebuilt again.
+/// elements have moved and the list was rebuilt again; in clouds wider than tall (the elements
+/// ordered along y) and taller than wide (along z).
 #[test]
 fn neighbour_list_equals_brute_force() {
     use scmflow::apparatus::filling::Rng;
     let r = 0.0025;
-    for seed in 1..=3u64 {
+    for seed in 1..=4u64 {
         let mut w = world(10.0, 0.5, vec![]);
         let cut = 2.0 * r + w.params().skin;
         let mut rng = Rng::new(seed);
         let mut pts = Vec::new();
+        let tall = seed % 2 == 0;
+        let height = if tall { 2.0 } else { 0.5 };
         // A dense core and a sparse halo, 1,500 elements.
         for k in 0..1500 {
             let size = if k < 1000 { 0.04 } else { 0.3 };
             pts.push(Vector::new(
                 size * (rng.uniform() - 0.5),
                 size * (rng.uniform() - 0.5),
-                0.5 * size * rng.uniform(),
+                height * size * rng.uniform(),
             ));
         }
         w.add_elements(&pts);
         for round in 0..2 {
             w.rebuild_now();
             let b = w.bodies();
+            // Ordered by cells along the longer of y and z: its cell never steps back.
+            let along = |p: &Vector| if tall { p.z } else { p.y };
+            let lo = b
+                .iter()
+                .map(|b| along(&b.pos))
+                .fold(f64::INFINITY, f64::min);
+            let cells: Vec<i64> = b
+                .iter()
+                .map(|b| ((along(&b.pos) - lo) / cut).floor() as i64)
+                .collect();
+            assert!(
+                cells.windows(2).all(|c| c[0] <= c[1]),
+                "seed {seed}, round {round}: not ordered along {}",
+                if tall { "z" } else { "y" }
+            );
             let mut brute = Vec::new();
             for i in 0..b.len() {
                 for j in i + 1..b.len() {

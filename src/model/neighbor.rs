@@ -80,11 +80,29 @@ fn neighbour_cell(c: u64, d: i64, n: u64, periodic: bool) -> Option<u64> {
 /// The cell grid of one rebuild: cells of edge `edge` (the cut-off, or on a periodic axis the
 /// period split into whole cells) from the corner `lo`, `dims` cells per axis; a cell's key is
 /// `x + nx (y + ny z)`, and elements sorted by key make each x-run of cells one index range.
+///
+/// With `y_slowest` the grid's second and third axes are z and y: cells, `dims` and keys are
+/// of (x, z, y), a key `x + nx (z + nz y)`. The rebuild takes it where the elements spread
+/// wider in y than they stand tall (`slowest_axis_y`).
 struct Grid {
     lo: Vector,
     edge: Vector,
     dims: nalgebra::Vector3<u64>,
     period: [Real; 2],
+    y_slowest: bool,
+}
+
+/// Whether the elements' order runs along y rather than z (the key's slowest axis): where
+/// they spread wider in y than they stand tall, and no axis is periodic.
+///
+/// The threads' runs of blocks are runs of that order, so their cuts are planes across the
+/// slowest axis, and the pairs that cross a cut are the ones a thread reads of another's
+/// elements (`World::pair_element_pass`). A collapsed cone cut at a height is cut across
+/// its whole spread: at two threads, bench A's first 0.05 s had ≈ 1,000 of its 7,500 pairs
+/// of the first run crossing the cut; cut across y, ≈ 350 (docs/performance.md, "A cut
+/// across the spread").
+fn slowest_axis_y(lo: &Vector, hi: &Vector, periodic: bool) -> bool {
+    !periodic && hi.y - lo.y > hi.z - lo.z
 }
 
 /// The nine (dy, dz) offsets of the x-runs of neighbour cells, in search order.
@@ -104,11 +122,21 @@ impl Grid {
     #[inline]
     fn cell_of(&self, p: &Vector) -> (u64, u64, u64) {
         let c = (p - self.lo).component_div(&self.edge);
-        (
+        let (ny, nz) = if self.y_slowest {
+            (self.dims.z, self.dims.y)
+        } else {
+            (self.dims.y, self.dims.z)
+        };
+        let (x, y, z) = (
             (c.x.max(0.0) as u64).min(self.dims.x - 1),
-            (c.y.max(0.0) as u64).min(self.dims.y - 1),
-            (c.z.max(0.0) as u64).min(self.dims.z - 1),
-        )
+            (c.y.max(0.0) as u64).min(ny - 1),
+            (c.z.max(0.0) as u64).min(nz - 1),
+        );
+        if self.y_slowest {
+            (x, z, y)
+        } else {
+            (x, y, z)
+        }
     }
 
     #[inline]
@@ -425,7 +453,8 @@ impl World {
             }
         }
 
-        // 2. Cell keys over the bounding box of the kept elements.
+        // 2. Cell keys over the bounding box of the kept elements, along y or z as it is
+        // wider or taller (`slowest_axis_y`).
         let mut lo = Vector::repeat(Real::INFINITY);
         let mut hi = Vector::repeat(Real::NEG_INFINITY);
         for &i in &kept {
@@ -448,11 +477,16 @@ impl World {
                 edge[k] = period[k] / dims[k] as Real;
             }
         }
+        let y_slowest = slowest_axis_y(&lo, &hi, periodic);
+        if y_slowest {
+            dims = nalgebra::Vector3::new(dims.x, dims.z, dims.y);
+        }
         let grid = Grid {
             lo,
             edge,
             dims,
             period,
+            y_slowest,
         };
         let (bodies_old, ids_old) = (&self.bodies, &self.ids);
         let mut order = std::mem::take(&mut self.spare.order);

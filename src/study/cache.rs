@@ -14,8 +14,10 @@ use std::sync::Mutex;
 /// front's arrest is judged on its mean speed over the hold. 4: the pair pass adds each pair's
 /// load into its j's load (Newton's third law), which re-associates every element's sum of
 /// loads: the same model, other round-off, and a single collapse is chaotic enough that its
-/// spread moves by up to ±10 mm with it.
-pub const RESULTS_REVISION: u32 = 4;
+/// spread moves by up to ±10 mm with it. 5: the elements are ordered along y rather than z
+/// where they spread wider than they stand tall (`model::neighbor`), which reorders the
+/// sums again: other round-off once more.
+pub const RESULTS_REVISION: u32 = 5;
 
 /// A cached result: the outcome, or the error of a run that failed (an honest result too).
 #[derive(Clone, Debug, Serialize, Deserialize)]

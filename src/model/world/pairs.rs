@@ -865,8 +865,13 @@ mod tests {
         assert!(odd_blocks > 0, "every block's pairs a multiple of four");
         let joined = w.pairs.iter().filter(|pr| pr.bonded).count();
         assert!(joined > 100, "{joined} joined");
-        // An element at NaN: every pair of it is listed.
-        let k = w.bodies.len() / 2;
+        // An element at NaN, the one with the most candidates: every pair of it is listed.
+        let mut count = vec![0usize; w.bodies.len()];
+        for (i, j) in w.candidate_pairs() {
+            count[i] += 1;
+            count[j] += 1;
+        }
+        let k = (0..count.len()).max_by_key(|&i| count[i]).unwrap();
         w.bodies[k].pos.y = Real::NAN;
         let (mut l2, mut a2, mut o2) = (0, 0, 0);
         check(&w, &mut l2, &mut a2, &mut o2);
