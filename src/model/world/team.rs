@@ -84,8 +84,11 @@ impl Team {
         let parts: Vec<[AtomicU64; 2]> = (1..cuts.len()).map(|_| Default::default()).collect();
         self.run_runs(nblocks, &|k, run: Range<usize>| {
             let t0 = Instant::now();
+            // Set when `first` is through, or unwinding from it: a panic reaches the caller
+            // through the join, and no later run is left waiting for this one.
+            let through = Through(&done[k]);
             run.clone().for_each(first);
-            done[k].store(true, Ordering::Release);
+            drop(through);
             let t1 = Instant::now();
             let mut later = false;
             for b in run.clone() {
@@ -162,6 +165,15 @@ impl Team {
             self.secs = vec![0.0; t];
         }
         &self.cuts
+    }
+}
+
+/// Sets its flag when dropped (`Team::run_two`).
+struct Through<'a>(&'a AtomicBool);
+
+impl Drop for Through<'_> {
+    fn drop(&mut self) {
+        self.0.store(true, Ordering::Release);
     }
 }
 
@@ -313,6 +325,22 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn a_panic_in_the_first_pass_reaches_the_caller_and_leaves_no_run_waiting() {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(2)
+            .build()
+            .unwrap();
+        let waits = vec![true; 8];
+        let mut team = Team::default();
+        let got = pool.install(|| {
+            std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                team.run_two(8, &|b| assert!(b != 1, "block 1 fails"), &|_| {}, &waits)
+            }))
+        });
+        assert!(got.is_err());
     }
 
     #[test]
