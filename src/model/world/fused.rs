@@ -6,7 +6,10 @@
 //! two virtual cores, placed far apart by the host (a cache line 300–700 ns from one core to
 //! the other), the blocks around the cut ran 2–7× slower than on one thread (per-block times
 //! measured, docs/performance.md "One run for the pair and element passes"). One run, balanced
-//! on the two passes together, keeps every block on its thread for the whole step.
+//! on the two passes together, keeps every block on its thread for the whole step. Alone it
+//! gained nothing measurable; with the cut across the pile's spread
+//! (`neighbor::slowest_axis_y`), which leaves a third of the pairs crossing, it made A and B
+//! at two threads 8 % and 10 % faster with the cores far apart.
 //!
 //! No barrier is needed but for a few blocks. A thread's pairs have i in its own run and
 //! j > i, so they never read or write an earlier run's elements; and the loads of a block's
@@ -15,13 +18,13 @@
 //! j in (`World::block_reach`, whether the pair touches or not: the sweep reads every listed
 //! j's position), wait with their element work until the earlier runs' pairs are all made:
 //! before that, their bodies may still be read, and their sums may miss a part
-//! (`World::rev_cross`). [`Team::run_two`] orders it.
+//! (`World::rev_cross`). `Team::run_two` orders it.
 
 use super::*;
 
 impl World {
     /// The pair pass and then the element pass (`kick`, `then_drift` as
-    /// [`World::element_pass`]), in one run of the pool's threads: the same bits as the two
+    /// `World::element_pass`), in one run of the pool's threads: the same bits as the two
     /// passes one after the other, on any number of threads.
     pub(crate) fn pair_element_pass(&mut self, kick: bool, then_drift: bool) -> [f64; 2] {
         let mut team = std::mem::take(&mut self.teams[1]);
