@@ -27,7 +27,9 @@ impl World {
         // SAFETY: nothing else reads or writes the world while `run` lives.
         let run = unsafe { self.element_run(kick, then_drift) };
         team.run(self.bodies.len().div_ceil(BLOCK), &|b| run.block(b));
-        self.rev_gathered += run.gathered();
+        let gathered = run.gathered();
+        // The run is gone: the world is this function's again.
+        self.rev_gathered += gathered;
         self.teams[1] = team;
         self.loads_zeroed = then_drift;
     }

@@ -43,13 +43,14 @@ impl World {
         // SAFETY: nothing else touches the world while the runs live; `Team::run_two` runs
         // a block's element work only after every pair that reads or writes its elements
         // (its own run's pairs before it, the earlier runs' before a block in `waits`).
-        let secs = unsafe {
+        let (secs, gathered) = unsafe {
             let pairs = self.pair_run(&prep);
             let elements = self.element_run(kick, then_drift);
             let secs = team.run_two(nblocks, &|b| pairs.block(b), &|b| elements.block(b), &waits);
-            self.rev_gathered += elements.gathered();
-            secs
+            (secs, elements.gathered())
         };
+        // The runs are gone: the world is this function's again.
+        self.rev_gathered += gathered;
         self.block_waits = waits;
         self.teams[1] = team;
         self.loads_zeroed = then_drift;
