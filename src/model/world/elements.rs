@@ -20,6 +20,9 @@ impl World {
     /// `World::kick_drift` makes them (the same operations on the same values, so the same
     /// bits), each block's largest squared displacement since the rebuild into
     /// `World::block_disp`. The bodies and loads are then read once a step instead of twice.
+    ///
+    /// A step runs this pass through `World::pair_element_pass` (`fused.rs`), the pair and
+    /// element passes in one run; this function runs it alone, for tests.
     #[cfg(test)]
     pub(crate) fn element_pass(&mut self, kick: bool, then_drift: bool) {
         self.element_prepare(then_drift);

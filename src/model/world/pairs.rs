@@ -86,6 +86,9 @@ impl World {
     ///
     /// The loads start at +0: the element pass zeroes each after its kick when the next step
     /// follows at once, and otherwise this pass zeroes them first (`World::loads_zeroed`).
+    ///
+    /// A step runs this pass through `World::pair_element_pass` (`fused.rs`), the pair and
+    /// element passes in one run; this function runs it alone, for tests.
     #[cfg(test)]
     pub(crate) fn pair_pass(&mut self) {
         let mut team = std::mem::take(&mut self.teams[1]);
