@@ -7,7 +7,7 @@
 //! far the mortar spreads. Contact history (joined flag and shear spring) is carried over by
 //! stable element ids; it survives every rebuild and reorder.
 
-use super::world::{nearest_image, Body, Load, Pair, WallContact, World, BLOCK, JOINED};
+use super::world::{nearest_image, Body, Load, Pair, SharedMut, WallContact, World, BLOCK, JOINED};
 #[cfg(target_arch = "x86_64")]
 use super::world::{push_lanes, sum_of_squares4};
 use crate::math::{Real, Vector};
@@ -60,12 +60,101 @@ impl World {
     }
 }
 
+/// What the rebuild finds for one block of elements (`World::rebuild`, step 5).
 struct BlockLists {
     pair_counts: Vec<u32>,
     pairs: Vec<Pair>,
     wall_counts: Vec<u32>,
     walls: Vec<WallContact>,
+    /// The blocks above this one that hold the j of one of its pairs, in increasing order,
+    /// each once (`World::block_reach`).
+    reach: Vec<u32>,
     lost: u64,
+}
+
+/// `v` emptied with room for `n` items, and a pointer to them for writers in parallel:
+/// the caller writes each of the `n` slots before it sets the length.
+fn room<T>(v: &mut Vec<T>, n: usize) -> SharedMut<T> {
+    reuse(v, n);
+    SharedMut(v.as_mut_ptr())
+}
+
+/// Elements a task of the rebuild's permutation moves.
+const PERMUTE_CHUNK: usize = 2048;
+
+/// The new lists as the rebuild lays the blocks' lists into them (`World::rebuild`,
+/// step 6): room for their whole lengths, each slot written once.
+#[derive(Clone, Copy)]
+struct Laid {
+    row_start: SharedMut<u32>,
+    wall_start: SharedMut<u32>,
+    pairs: SharedMut<Pair>,
+    walls: SharedMut<WallContact>,
+    pair_row: SharedMut<u32>,
+    pair_jb: SharedMut<u32>,
+    pair_loads: SharedMut<Load>,
+    since: SharedMut<Vector>,
+}
+
+impl Laid {
+    /// Block `b`'s lists `l`, its pairs and wall contacts from offsets `at`, and its
+    /// elements' positions (`bodies`) as those at the rebuild. What the concatenation of the
+    /// blocks' lists, `fill_pair_rows` and `fill_pair_jb` write there.
+    ///
+    /// # Safety
+    /// The slots written (block b's elements' starts after the first entry, its pairs and
+    /// wall contacts from `at`) must be in the room given, and written by no other block.
+    unsafe fn lay(self, b: usize, l: &BlockLists, at: (usize, usize), bodies: &[Body]) {
+        let i0 = b * BLOCK;
+        let (mut p, mut w) = at;
+        for (k, (&np, &nw)) in l.pair_counts.iter().zip(&l.wall_counts).enumerate() {
+            let i = i0 + k;
+            for pr in &l.pairs[p - at.0..p - at.0 + np as usize] {
+                self.pairs.write(p, *pr);
+                self.pair_row.write(p, i as u32);
+                self.pair_jb
+                    .write(p, pr.j | if pr.bonded { JOINED } else { 0 });
+                self.pair_loads.write(p, Load::default());
+                p += 1;
+            }
+            w += nw as usize;
+            self.row_start.write(i + 1, p as u32);
+            self.wall_start.write(i + 1, w as u32);
+            self.since.write(i, bodies[i].pos);
+        }
+        std::ptr::copy_nonoverlapping(l.walls.as_ptr(), self.walls.0.add(at.1), l.walls.len());
+    }
+}
+
+/// The transposed index of the pairs the blocks' `lists` hold end to end, over `n`
+/// elements: `rev_pair[rev_start[j]..rev_start[j + 1]]` the pairs whose partner is j, in
+/// increasing pair order (`fill` is scratch).
+fn transpose(
+    lists: &[BlockLists],
+    n: usize,
+    total_pairs: usize,
+    rev_start: &mut Vec<u32>,
+    rev_pair: &mut Vec<u32>,
+    fill: &mut Vec<u32>,
+) {
+    let pairs = || lists.iter().flat_map(|l| &l.pairs);
+    reuse(rev_start, n + 1);
+    rev_start.resize(n + 1, 0);
+    for pr in pairs() {
+        rev_start[pr.j as usize + 1] += 1;
+    }
+    for k in 0..n {
+        rev_start[k + 1] += rev_start[k];
+    }
+    reuse(rev_pair, total_pairs);
+    rev_pair.resize(total_pairs, 0);
+    reuse(fill, n + 1);
+    fill.extend_from_slice(rev_start);
+    for (q, pr) in pairs().enumerate() {
+        let slot = &mut fill[pr.j as usize];
+        rev_pair[*slot as usize] = q as u32;
+        *slot += 1;
+    }
 }
 
 /// The cell `c + d` along an axis of `n` cells: wrapped round on a periodic axis, None past
@@ -508,26 +597,47 @@ impl World {
         let mut old_to_new = std::mem::take(&mut self.spare.old_to_new);
         reuse(&mut old_to_new, n_old);
         old_to_new.resize(n_old, u32::MAX);
-        for (new, &(_, _, old)) in order.iter().enumerate() {
-            old_to_new[old as usize] = new as u32;
-        }
-        let (old_bodies, old_loads) = (&self.bodies, &self.loads);
         let mut bodies = std::mem::take(&mut self.spare.bodies);
-        reuse(&mut bodies, n);
-        bodies.par_extend(
-            order
-                .par_iter()
-                .map(|&(_, _, old)| old_bodies[old as usize]),
-        );
         let mut loads = std::mem::take(&mut self.spare.loads);
-        reuse(&mut loads, n);
-        loads.par_extend(order.par_iter().map(|&(_, _, old)| old_loads[old as usize]));
         let mut ids = std::mem::take(&mut self.spare.ids);
-        reuse(&mut ids, n);
-        ids.par_extend(order.par_iter().map(|&(_, id, _)| id));
         let mut keys = std::mem::take(&mut self.spare.keys);
-        reuse(&mut keys, n);
-        keys.par_extend(order.par_iter().map(|&(k, _, _)| k));
+        {
+            let (old_bodies, old_loads) = (&self.bodies, &self.loads);
+            let to_new = SharedMut(old_to_new.as_mut_ptr());
+            let (pb, pl, pi, pk) = (
+                room(&mut bodies, n),
+                room(&mut loads, n),
+                room(&mut ids, n),
+                room(&mut keys, n),
+            );
+            // One pass for the four arrays and the inverse (four passes of their own each
+            // handed their chunks to the pool and back).
+            order
+                .par_chunks(PERMUTE_CHUNK)
+                .enumerate()
+                .for_each(|(c, chunk)| {
+                    for (k, &(key, id, old)) in chunk.iter().enumerate() {
+                        let new = c * PERMUTE_CHUNK + k;
+                        let old = old as usize;
+                        // SAFETY: `new` is below `n` and each is written by this chunk
+                        // alone; the old indices of `order` are distinct and below `n_old`.
+                        unsafe {
+                            pb.write(new, old_bodies[old]);
+                            pl.write(new, old_loads[old]);
+                            pi.write(new, id);
+                            pk.write(new, key);
+                            *to_new.at(old) = new as u32;
+                        }
+                    }
+                });
+        }
+        // SAFETY: the pass above wrote each of the n slots.
+        unsafe {
+            bodies.set_len(n);
+            loads.set_len(n);
+            ids.set_len(n);
+            keys.set_len(n);
+        }
 
         // 4. What the old lists know of each element, read per new element inside the
         // parallel pass below: its joined pairs (both directions) and its wall contacts.
@@ -561,6 +671,7 @@ impl World {
                     pairs: Vec::with_capacity((i1 - i0) * 8),
                     wall_counts: Vec::with_capacity(i1 - i0),
                     walls: Vec::new(),
+                    reach: Vec::new(),
                     lost: 0,
                 };
                 let mut cand: Vec<u32> = Vec::with_capacity(64);
@@ -606,6 +717,10 @@ impl World {
                     old.joined_of(o, i as u32, &mut hist);
                     let mut hk = 0;
                     for &j in cand.iter() {
+                        let c = j / BLOCK as u32;
+                        if c as usize > b && out.reach.last() != Some(&c) {
+                            out.reach.push(c);
+                        }
                         while hk < hist.len() && hist[hk].0 < j {
                             out.lost += 1;
                             hk += 1;
@@ -642,60 +757,95 @@ impl World {
                     }
                     out.wall_counts.push((out.walls.len() - before) as u32);
                 }
+                out.reach.sort_unstable();
+                out.reach.dedup();
                 out
             })
             .collect();
 
-        // 6. Concatenate in block order, into the old lists' own buffers (nothing reads them
-        // any more).
-        let total_pairs: usize = lists.iter().map(|l| l.pairs.len()).sum();
-        let total_walls: usize = lists.iter().map(|l| l.walls.len()).sum();
+        // 6. The blocks' lists laid end to end, in block order, into the old lists' own
+        // buffers (nothing reads them any more), each block copying its own in parallel; the
+        // transposed index beside them, from the blocks' lists in the same order.
+        let mut at = Vec::with_capacity(nblocks + 1);
+        let (mut total_pairs, mut total_walls) = (0, 0);
+        for l in &lists {
+            at.push((total_pairs, total_walls));
+            total_pairs += l.pairs.len();
+            total_walls += l.walls.len();
+            self.lost_bonds += l.lost;
+        }
         let mut row_start = std::mem::take(&mut self.row_start);
         let mut wall_start = std::mem::take(&mut self.wall_start);
         let mut pairs = std::mem::take(&mut self.pairs);
         let mut wall_contacts = std::mem::take(&mut self.wall_contacts);
-        reuse(&mut row_start, n + 1);
-        reuse(&mut wall_start, n + 1);
-        reuse(&mut pairs, total_pairs);
-        reuse(&mut wall_contacts, total_walls);
-        row_start.push(0u32);
-        wall_start.push(0u32);
-        for l in lists {
-            for c in l.pair_counts {
-                row_start.push(row_start.last().unwrap() + c);
-            }
-            for c in l.wall_counts {
-                wall_start.push(wall_start.last().unwrap() + c);
-            }
-            pairs.extend_from_slice(&l.pairs);
-            wall_contacts.extend_from_slice(&l.walls);
-            self.lost_bonds += l.lost;
-        }
-
-        // Transposed index: pair indices by partner, in increasing pair order.
+        let mut pair_row = std::mem::take(&mut self.pair_row);
+        let mut pair_jb = std::mem::take(&mut self.pair_jb);
+        let mut pair_loads = std::mem::take(&mut self.pair_loads);
+        let mut since = std::mem::take(&mut self.pos_at_rebuild);
         let mut rev_start = std::mem::take(&mut self.rev_start);
-        reuse(&mut rev_start, n + 1);
-        rev_start.resize(n + 1, 0);
-        for pr in &pairs {
-            rev_start[pr.j as usize + 1] += 1;
-        }
-        for k in 0..n {
-            rev_start[k + 1] += rev_start[k];
-        }
         let mut rev_pair = std::mem::take(&mut self.rev_pair);
-        reuse(&mut rev_pair, pairs.len());
-        rev_pair.resize(pairs.len(), 0);
         let mut fill = std::mem::take(&mut self.spare.fill);
-        reuse(&mut fill, n + 1);
-        fill.extend_from_slice(&rev_start);
-        for (q, pr) in pairs.iter().enumerate() {
-            let slot = &mut fill[pr.j as usize];
-            rev_pair[*slot as usize] = q as u32;
-            *slot += 1;
+        {
+            let out = Laid {
+                row_start: room(&mut row_start, n + 1),
+                wall_start: room(&mut wall_start, n + 1),
+                pairs: room(&mut pairs, total_pairs),
+                walls: room(&mut wall_contacts, total_walls),
+                pair_row: room(&mut pair_row, total_pairs),
+                pair_jb: room(&mut pair_jb, total_pairs),
+                pair_loads: room(&mut pair_loads, total_pairs),
+                since: room(&mut since, n),
+            };
+            let (lists, at, bodies) = (&lists, &at, &bodies);
+            rayon::join(
+                || {
+                    // SAFETY: the first entries of the two CSR starts, written here alone.
+                    unsafe {
+                        out.row_start.write(0, 0);
+                        out.wall_start.write(0, 0);
+                    }
+                    lists.par_iter().enumerate().for_each(|(b, l)| {
+                        // SAFETY: block b writes rows and entries of its own alone, each
+                        // once: its elements' starts after the first entry, its pairs and
+                        // wall contacts from its offsets in `at`.
+                        unsafe { out.lay(b, l, at[b], bodies) }
+                    });
+                },
+                || {
+                    transpose(
+                        lists,
+                        n,
+                        total_pairs,
+                        &mut rev_start,
+                        &mut rev_pair,
+                        &mut fill,
+                    )
+                },
+            );
+        }
+        // SAFETY: the pass above wrote every slot of each (block b its elements' starts
+        // `b * BLOCK + 1..`, the first entries before them; its pairs and wall contacts
+        // from its offsets, which tile the totals).
+        unsafe {
+            row_start.set_len(n + 1);
+            wall_start.set_len(n + 1);
+            pairs.set_len(total_pairs);
+            wall_contacts.set_len(total_walls);
+            pair_row.set_len(total_pairs);
+            pair_jb.set_len(total_pairs);
+            pair_loads.set_len(total_pairs);
+            since.set_len(n);
+        }
+        // The blocks each pair of a block reaches, for the one run of the pair and element
+        // passes (`World::pair_element_pass`), as `World::fill_block_reach` makes them.
+        self.block_reach_start.clear();
+        self.block_reach.clear();
+        self.block_reach_start.push(0);
+        for l in &lists {
+            self.block_reach.extend_from_slice(&l.reach);
+            self.block_reach_start.push(self.block_reach.len() as u32);
         }
 
-        reuse(&mut self.pos_at_rebuild, n);
-        self.pos_at_rebuild.extend(bodies.iter().map(|b| b.pos));
         self.spare.bodies = std::mem::replace(&mut self.bodies, bodies);
         self.spare.loads = std::mem::replace(&mut self.loads, loads);
         self.spare.ids = std::mem::replace(&mut self.ids, ids);
@@ -704,15 +854,13 @@ impl World {
         self.spare.keys = keys;
         self.spare.old_to_new = old_to_new;
         self.spare.fill = fill;
-        fill_pair_rows(&row_start, &mut self.pair_row);
-        fill_pair_jb(&pairs, &mut self.pair_jb);
-        self.block_reach_start.clear();
+        self.pos_at_rebuild = since;
+        self.pair_row = pair_row;
+        self.pair_jb = pair_jb;
         // Built here: every j and every row is an element of `bodies`.
         self.lists_checked = true;
         self.row_start = row_start;
-        reuse(&mut self.pair_loads, pairs.len());
-        self.pair_loads
-            .par_extend(rayon::iter::repeat_n(Load::default(), pairs.len()));
+        self.pair_loads = pair_loads;
         // New pairs: the pair pass writes j's extra torque afresh (it writes none for the
         // pairs apart, whose entries must hold the zero torque).
         self.pair_torque_j.clear();

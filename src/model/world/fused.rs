@@ -57,7 +57,8 @@ impl World {
         secs
     }
 
-    /// `World::block_reach` from `pair_jb`, where it was emptied.
+    /// `World::block_reach` from `pair_jb`, where it was emptied (a world read back; a
+    /// rebuild lists it itself, from its blocks' candidates).
     fn fill_block_reach(&mut self) {
         let n = self.bodies.len();
         let nblocks = n.div_ceil(BLOCK);
@@ -121,11 +122,22 @@ mod tests {
 
     #[test]
     fn the_reach_lists_each_later_block_of_a_partner_once() {
+        // As the rebuild lists it, and as it is listed again for a world read back.
         let mut w = crate::bench::small_world([14, 14, 6], &[]);
         w.step().unwrap();
         assert!(w.len() > 3 * BLOCK, "{} elements", w.len());
+        check_reach(&w);
+        let rebuilt = (w.block_reach_start.clone(), w.block_reach.clone());
         w.block_reach_start.clear();
+        w.block_reach.clear();
         w.fill_block_reach();
+        check_reach(&w);
+        assert_eq!((w.block_reach_start, w.block_reach), rebuilt);
+    }
+
+    /// Each block's reach is the blocks above it of its pairs' partners, each once, in
+    /// increasing order.
+    fn check_reach(w: &World) {
         let n = w.len();
         let nblocks = n.div_ceil(BLOCK);
         assert_eq!(w.block_reach_start.len(), nblocks + 1);

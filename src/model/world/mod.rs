@@ -100,9 +100,9 @@ pub struct World {
     pub(crate) rev_gathered: u64,
     /// Which later blocks each block's pairs reach: block b's are
     /// `block_reach[block_reach_start[b]..block_reach_start[b + 1]]`, the blocks above b
-    /// that hold a j of one of its listed pairs, in order. Derived from `pair_jb` when a
-    /// step needs it (`World::pair_element_pass`) and emptied wherever `pair_jb` is made
-    /// again; not serialised.
+    /// that hold a j of one of its listed pairs, in order. Listed by each rebuild from its
+    /// blocks' candidates; emptied wherever `pair_jb` is made again otherwise, and derived
+    /// from it when a step needs it (`World::pair_element_pass`); not serialised.
     #[serde(skip)]
     pub(crate) block_reach_start: Vec<u32>,
     #[serde(skip)]

@@ -268,6 +268,15 @@ impl<T> SharedMut<T> {
     pub unsafe fn at<'a>(self, k: usize) -> &'a mut T {
         &mut *self.0.add(k)
     }
+    /// Write `v` into slot `k` without reading or dropping what it held (room reserved
+    /// and not yet written).
+    ///
+    /// # Safety
+    /// `k` must be in bounds of the allocation and no other live reference may point at it.
+    #[inline]
+    pub unsafe fn write(self, k: usize, v: T) {
+        self.0.add(k).write(v)
+    }
 }
 
 /// The buffers a neighbour-list rebuild permutes the element arrays into, and its own
