@@ -27,6 +27,7 @@ pub mod cosim;
 pub mod effects;
 pub mod fmi;
 pub mod gap;
+pub mod hugepages;
 pub mod math;
 pub mod metrics;
 pub mod model;

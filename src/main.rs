@@ -3,6 +3,10 @@
 
 mod cli;
 
+/// Large buffers on huge pages where the kernel gives them (`scmflow::hugepages`).
+#[global_allocator]
+static ALLOCATOR: scmflow::hugepages::HugePages = scmflow::hugepages::HugePages;
+
 fn main() -> std::process::ExitCode {
     match cli::main() {
         Ok(code) => code,
