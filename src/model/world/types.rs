@@ -284,8 +284,9 @@ impl<T> SharedMut<T> {
 /// new arrays; allocated afresh each time, glibc hands that memory back to the kernel and
 /// takes it again, and the passes after every rebuild pay it as page faults (at 50,784
 /// elements, one thread: 1.08× faster with the buffers kept, docs/performance.md). With
-/// these, and the lists rebuilt in their own buffers, a rebuild allocates nothing once the
-/// sizes have settled.
+/// these, and the lists rebuilt in their own buffers, a rebuild allocates nothing large once
+/// the sizes have settled (each block's candidate lists, a few kB, are its own, between the
+/// block pass and their copy into the world's lists).
 ///
 /// Not state: a clone gets empty buffers, and they are never serialised.
 #[derive(Debug, Default)]
