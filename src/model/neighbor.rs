@@ -32,14 +32,16 @@ pub(crate) fn fill_pair_rows(row_start: &[u32], out: &mut Vec<u32>) {
     }
 }
 
-/// `out` := each pair's j with [`JOINED`] set on the joined ones (`World::pair_jb`).
+/// A pair's entry in `World::pair_jb`: its j, with [`JOINED`] set if it is joined.
+#[inline]
+fn jb_entry(pr: &Pair) -> u32 {
+    pr.j | if pr.bonded { JOINED } else { 0 }
+}
+
+/// `out` := each pair's `pair_jb` entry (`World::pair_jb`).
 pub(crate) fn fill_pair_jb(pairs: &[Pair], out: &mut Vec<u32>) {
     reuse(out, pairs.len());
-    out.extend(
-        pairs
-            .iter()
-            .map(|pr| pr.j | if pr.bonded { JOINED } else { 0 }),
-    );
+    out.extend(pairs.iter().map(jb_entry));
 }
 
 impl World {
@@ -112,8 +114,7 @@ impl Laid {
             for pr in &l.pairs[p - at.0..p - at.0 + np as usize] {
                 self.pairs.write(p, *pr);
                 self.pair_row.write(p, i as u32);
-                self.pair_jb
-                    .write(p, pr.j | if pr.bonded { JOINED } else { 0 });
+                self.pair_jb.write(p, jb_entry(pr));
                 self.pair_loads.write(p, Load::default());
                 p += 1;
             }
