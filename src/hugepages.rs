@@ -31,9 +31,8 @@ pub struct HugePages;
 /// The layout a block of `layout` is allocated with.
 fn placed(layout: Layout) -> Layout {
     if layout.size() >= FROM {
-        // Cannot fail: a power of two at least the old alignment, and the size unchanged
-        // (below isize::MAX rounded to it: the size is a valid layout's, ≪ isize::MAX − 2 MiB
-        // on any allocation that can succeed).
+        // Fails only for a size within 2 MiB of isize::MAX, which no allocation reaches; the
+        // layout is then left as it is (alloc and dealloc both come here, so they agree).
         Layout::from_size_align(layout.size(), layout.align().max(HUGE_PAGE)).unwrap_or(layout)
     } else {
         layout

@@ -767,7 +767,7 @@ impl World {
         // 6. The blocks' lists laid end to end, in block order, into the old lists' own
         // buffers (nothing reads them any more), each block copying its own in parallel; the
         // transposed index beside them, from the blocks' lists in the same order.
-        let mut at = Vec::with_capacity(nblocks + 1);
+        let mut at = Vec::with_capacity(nblocks);
         let (mut total_pairs, mut total_walls) = (0, 0);
         for l in &lists {
             at.push((total_pairs, total_walls));
