@@ -991,7 +991,7 @@ mod tests {
     /// rebuild, or the pass at which its joint parted, wrote. So after every step, every pair
     /// not joined carries the zero load, and with a torque term on (rolling resistance) the
     /// zero extra torque on j, through rebuilds and joints that form and part; and a world
-    /// read back with a stale load on such a pair starts from the zero.
+    /// read back (its state holds no pair loads) starts from the zero.
     #[test]
     fn a_pair_not_joined_carries_the_zero_load() {
         let mut w = block_with([8, 8, 6], &["effects.rolling_resistance=0.3"]);
@@ -1034,16 +1034,17 @@ mod tests {
             joined > 100 && parted > 0,
             "joined {joined}, parted {parted}"
         );
-        // A state from elsewhere: a stale load on a pair not joined is dropped before the
-        // first pass, so the step goes on as from the state that was written.
+        // A state holds no pair loads (which are stale where no block gathers): read back,
+        // the first pass makes them, and the steps go on as from the state written.
         let json = serde_json::to_string(&w).unwrap();
         let mut back: World = serde_json::from_str(&json).unwrap();
-        let q = back.pairs.iter().position(|pr| !pr.bonded).unwrap();
-        back.pair_loads[q].force.x = 1.0;
-        w.step().unwrap();
-        back.step().unwrap();
-        assert!(zero(&back));
-        assert_eq!(back.state_digest(), w.state_digest());
+        assert!(back.pair_loads.is_empty());
+        for _ in 0..50 {
+            w.step().unwrap();
+            back.step().unwrap();
+            assert!(zero(&back));
+            assert_eq!(back.state_digest(), w.state_digest());
+        }
     }
 
     /// The pair pass leaves in each element's load its reverse pairs (from +0, in pair order),

@@ -123,7 +123,10 @@ impl World {
             };
             check_csr(field, starts, rows, len, of)?;
         }
-        check_len("pair_loads", self.pair_loads.len(), np, "one per pair")?;
+        if !self.pair_loads.is_empty() {
+            // (Empty in a state read back: the first pair pass makes them.)
+            check_len("pair_loads", self.pair_loads.len(), np, "one per pair")?;
+        }
         check_len("rev_pair", self.rev_pair.len(), np, "one per pair")?;
         for (i, w) in self.row_start.windows(2).enumerate() {
             for (q, pr) in self.pairs[w[0] as usize..w[1] as usize].iter().enumerate() {

@@ -44,7 +44,7 @@ impl World {
         // a block's element work only after every pair that reads or writes its elements
         // (its own run's pairs before it, the earlier runs' before a block in `waits`).
         let (secs, gathered) = unsafe {
-            let pairs = self.pair_run(&prep);
+            let pairs = self.pair_run(&prep, &waits);
             let elements = self.element_run(kick, then_drift);
             let secs = team.run_two(nblocks, &|b| pairs.block(b), &|b| elements.block(b), &waits);
             (secs, elements.gathered())

@@ -66,10 +66,16 @@ pub struct World {
     // Verlet list (CSR by row i) and its transpose (pair indices by partner j).
     pub(crate) row_start: Vec<u32>,
     pub(crate) pairs: Vec<Pair>,
-    /// Load of each pair on its i (j gets −force and the same torque), aligned with `pairs`.
-    /// A pair not joined carries the zero load: the rebuild writes it, and so does the pass
-    /// at which a joint parts; the pass writes nothing for a pair apart (a world read back
-    /// has it restored before its first pass).
+    /// Load of each pair on its i (j gets −force and the same torque), aligned with `pairs`,
+    /// for the element pass's gather (`rev_cross`): the pair pass makes its sums from a
+    /// per-thread scratch and writes a load here only for a pair whose i or j is in a block
+    /// that may gather this step (`block_waits`, where a pair of an earlier run reaches it); the
+    /// load of a joined pair elsewhere is stale, and is never read. A pair not joined carries
+    /// the zero load: the rebuild writes it, and so does the pass at which a joint parts; the
+    /// pass writes nothing for a pair apart. Not part of a state (which cuts left which loads
+    /// stale depends on the thread count): a world read back has it made, all zero, before
+    /// its first pass.
+    #[serde(skip)]
     pub(crate) pair_loads: Vec<Load>,
     /// The torque of each pair on its j beyond its torque on i (a rolling-resistance moment
     /// acts oppositely on the two), aligned with `pairs`; empty when no pair term adds torques

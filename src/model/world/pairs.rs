@@ -93,8 +93,11 @@ impl World {
     pub(crate) fn pair_pass(&mut self) {
         let mut team = std::mem::take(&mut self.teams[1]);
         let prep = self.pair_prepare(&mut team);
+        // Alone, the pass keeps every pair's load in its record (as if every block gathered
+        // its sums), which the tests read.
+        let every = vec![true; self.bodies.len().div_ceil(BLOCK)];
         // SAFETY: nothing else reads or writes the world while `run` lives.
-        let run = unsafe { self.pair_run(&prep) };
+        let run = unsafe { self.pair_run(&prep, &every) };
         team.run(self.bodies.len().div_ceil(BLOCK), &|b| run.block(b));
         self.teams[1] = team;
     }
@@ -116,15 +119,12 @@ impl World {
         let n = self.bodies.len();
         let nblocks = n.div_ceil(BLOCK);
         self.pair_block_overlap.resize(nblocks, 0.0);
-        if self.refill_pair_rows() {
-            // A world read back. The sweep leaves the loads of pairs apart as they are: a
-            // state from elsewhere must start with the zero load on every pair not joined, as
-            // a pass leaves it.
-            for (pr, pl) in self.pairs.iter().zip(self.pair_loads.iter_mut()) {
-                if !pr.bonded {
-                    *pl = Load::default();
-                }
-            }
+        if self.refill_pair_rows() || self.pair_loads.len() != self.pairs.len() {
+            // A world read back. The sweep leaves the loads of pairs apart as they are, and a
+            // state holds none: every pair starts with the zero load (a joined pair's is made
+            // by this pass before anything reads it).
+            self.pair_loads.clear();
+            self.pair_loads.resize(self.pairs.len(), Load::default());
         }
         if torques {
             self.pair_torque_j.resize(self.pairs.len(), NO_TORQUE);
@@ -157,7 +157,16 @@ impl World {
     /// The result reads and writes the world's arrays through pointers, not borrows: while
     /// it lives, nothing may touch the world but the blocks of this pass and of an element
     /// pass run with it (`World::pair_element_pass`), as that function orders them.
-    pub(super) unsafe fn pair_run<'x>(&mut self, prep: &'x PairPrep) -> PairRun<'x> {
+    pub(super) unsafe fn pair_run<'x>(
+        &mut self,
+        prep: &'x PairPrep,
+        waits: &'x [bool],
+    ) -> PairRun<'x> {
+        assert_eq!(
+            waits.len(),
+            self.bodies.len().div_ceil(BLOCK),
+            "one flag a block"
+        );
         let n = self.bodies.len();
         let pairs = SharedMut(self.pairs.as_mut_ptr());
         let pair_jb = SharedMut(self.pair_jb.as_mut_ptr());
@@ -195,6 +204,7 @@ impl World {
                 && me.period == [0.0; 2],
             rev,
             cross,
+            waits,
         };
         PairRun {
             cx,
@@ -238,7 +248,7 @@ impl PairRun<'_> {
         // SAFETY: rows of different blocks own disjoint pair ranges (CSR is monotone).
         let block = unsafe { self.pairs.slice(p0, p1) };
         // SAFETY: as above, `pair_loads` is aligned with `pairs`.
-        let loads = unsafe { self.pair_loads.slice(p0, p1) };
+        let kept = unsafe { self.pair_loads.slice(p0, p1) };
         // SAFETY: as above, `pair_jb` is aligned with `pairs`.
         let jb = unsafe { self.pair_jb.slice(p0, p1) };
         // SAFETY: as above; empty (and untouched) when no pair term adds torques.
@@ -251,7 +261,7 @@ impl PairRun<'_> {
         // lies beyond it is another thread's to sum.
         let cuts = self.cuts;
         let run_end = (cuts[cuts.partition_point(|&c| c <= b)] * BLOCK).min(n);
-        let m = crate::model::isa::dispatch!(cx.block(b, block, jb, loads, tj, run_end));
+        let m = crate::model::isa::dispatch!(cx.block(b, block, jb, kept, tj, run_end));
         // SAFETY: one overlap slot a block.
         unsafe { *self.max_ov.at(b) = m };
     }
@@ -283,12 +293,20 @@ struct PairBlocks<'a> {
     rev: SharedMut<Load>,
     /// The blocks' flags (`World::rev_cross`), set by any thread (as atomics).
     cross: SharedMut<bool>,
+    /// The blocks whose sums the element pass may gather (`World::block_waits`): a pair with
+    /// its j in one keeps its load in `World::pair_loads`.
+    waits: &'a [bool],
 }
 
 thread_local! {
     /// The pairs of the block in hand to evaluate (block-local indices, in order), between
     /// the sweep and the law: one buffer per thread, grown, never shrunk.
     static PAIR_LIST: std::cell::RefCell<Vec<u32>> = const { std::cell::RefCell::new(Vec::new()) };
+    /// The loads of the block in hand's pairs (block-local indices; only the evaluated ones
+    /// are written and read), for its reverse and row sums: one buffer per thread, in cache
+    /// from block to block, where `World::pair_loads` is a stream to memory.
+    static PAIR_SCRATCH: std::cell::RefCell<Vec<Load>> =
+        const { std::cell::RefCell::new(Vec::new()) };
 }
 
 /// The sweep one pair at a time: the block-local indices of the pairs to evaluate (joined,
@@ -470,13 +488,19 @@ impl PairBlocks<'_> {
     /// element's own-row sum into `own`; returns the block's largest overlap. Two loops: the
     /// sweep lists the pairs to evaluate (joined, or touching), then the law takes them
     /// [`LANES`] at a time from the list.
+    ///
+    /// The loads go into the thread's scratch ([`PAIR_SCRATCH`]), from which the block's
+    /// reverse and row sums are made; `kept` (the block's part of `World::pair_loads`) gets
+    /// the load of each pair whose i's or j's block may gather (`waits`: the element pass
+    /// makes such a block's sums again, its reverse pairs and its rows), and the zero load
+    /// of each pair whose joint parts (so every pair not joined still holds the zero there).
     #[inline(always)]
     fn block(
         &self,
         b: usize,
         block: &mut [Pair],
         jb: &mut [u32],
-        loads: &mut [Load],
+        kept: &mut [Load],
         tj: &mut [Vector],
         run_end: usize,
     ) -> Real {
@@ -490,6 +514,14 @@ impl PairBlocks<'_> {
         if list.len() < prow.len() + LANES {
             list.resize(prow.len() + LANES, 0);
         }
+        let mut scratch = PAIR_SCRATCH.take();
+        if scratch.len() < prow.len() {
+            scratch.resize(prow.len(), Load::default());
+        }
+        let loads = &mut scratch[..prow.len()];
+        // A block that may gather makes its own rows' sums again too, from every load of
+        // its rows.
+        let keep_all = self.waits[b];
         let two_r2 = self.two_r * self.two_r;
         let listed = if self.wide_sweep {
             // SAFETY: AVX2 is in use (`wide_sweep`), every row and partner is an element of
@@ -529,7 +561,7 @@ impl PairBlocks<'_> {
                 pend.dist2[l] = d.norm_squared();
             }
             pend.len = set.len();
-            m = m.max(self.flush(&mut pend, block, jb, loads, tj));
+            m = m.max(self.flush(&mut pend, block, jb, loads, kept, keep_all, tj));
         }
         // The reverse sums first (they come first in every element's sum, and some of the
         // block's own elements receive them), then the block's own rows.
@@ -539,6 +571,7 @@ impl PairBlocks<'_> {
         let own = unsafe { self.rev.slice(i0, i1) };
         self.own_rows(i0, i1, p0, prow, loads, list_in, own);
         PAIR_LIST.set(list);
+        PAIR_SCRATCH.set(scratch);
         m
     }
 
@@ -583,8 +616,9 @@ impl PairBlocks<'_> {
         }
     }
 
-    /// The block's own-row sums into `own` (its elements' loads), from the pairs' loads;
-    /// `evaluated` lists the pairs evaluated, in row order.
+    /// The block's own-row sums into `own` (its elements' loads), from the pairs' loads
+    /// (block-local, only the evaluated ones written); `evaluated` lists the pairs evaluated,
+    /// in row order.
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
     fn own_rows(
@@ -600,26 +634,33 @@ impl PairBlocks<'_> {
         let rows = self.rows;
         // Each element's sum goes on from its reverse sums with gravity, then its own row in
         // row order. It never starts at -0.0 (a sum from +0 never becomes -0.0, nor does one
-        // with gravity added), so the zero loads of the pairs apart change no bit of it
-        // (x + 0.0 = x for every other x): both forms below give the same bits.
+        // with gravity added), so leaving out the zero loads of the pairs apart changes no
+        // bit of it (x + 0.0 = x for every other x): both forms below give the same bits as
+        // the whole row's sum.
         if 2 * evaluated.len() > prow.len() {
-            // Every pair of the row, apart or not, summed in registers. Where most pairs of
-            // the block hold (a mortar at rest) this is the cheaper sum: added into memory
-            // pair by pair, each element's sum waits on its own last store (≈ 2 % of a gap
-            // cone run).
+            // Row by row, summed in registers. Where most pairs of the block hold (a mortar
+            // at rest) this is the cheaper sum: added into memory pair by pair, each
+            // element's sum waits on its own last store (≈ 2 % of a gap cone run).
+            let mut k = 0;
             for (i, own) in (i0..i1).zip(own.iter_mut()) {
+                let end = (rows[i + 1] as usize - p0) as u32;
                 let (mut f, mut t) = (own.force + self.g, own.torque);
-                for pl in &loads[rows[i] as usize - p0..rows[i + 1] as usize - p0] {
+                while let Some(&q) = evaluated.get(k) {
+                    if q >= end {
+                        break;
+                    }
+                    let pl = &loads[q as usize];
                     f += pl.force;
                     t += pl.torque;
+                    k += 1;
                 }
                 own.force = f;
                 own.torque = t;
             }
         } else {
-            // Where most pairs are apart (a collapsing block), only the pairs evaluated. One
-            // loop over a fifth of the pairs instead of one per row over all of them (bench
-            // A's pair stage ≈ 3 % shorter).
+            // Where most pairs are apart (a collapsing block), pair by pair into memory: one
+            // loop over a fifth of the pairs instead of one per row (bench A's pair stage
+            // ≈ 3 % shorter).
             for own in own.iter_mut() {
                 own.force += self.g;
             }
@@ -632,15 +673,22 @@ impl PairBlocks<'_> {
     }
 
     /// Evaluate the pending pairs (lanes beyond `len` repeat lane 0 and are not written back);
-    /// returns their largest overlap among the holding ones.
+    /// returns their largest overlap among the holding ones. Their loads go into `loads`
+    /// (the block's scratch), and into `kept` (`World::pair_loads`) where the element pass
+    /// may read them: a pair with its i or its j in a block that may gather (`keep_all`,
+    /// `waits`), and a pair whose joint parts (the zero load, so that a pair not joined
+    /// holds the zero wherever the next passes' cuts fall).
     #[inline(always)]
     #[allow(clippy::needless_range_loop)] // a lane indexes several arrays at once
+    #[allow(clippy::too_many_arguments)]
     fn flush(
         &self,
         pend: &mut Pending,
         block: &mut [Pair],
         jb: &mut [u32],
         loads: &mut [Load],
+        kept: &mut [Load],
+        keep_all: bool,
         tj: &mut [Vector],
     ) -> Real {
         let len = pend.len;
@@ -689,6 +737,8 @@ impl PairBlocks<'_> {
         );
         let torque = lanes::cross(&lanes::scale_all(&nrm, self.r), &out.tangential);
         let mut m: Real = 0.0;
+        // The lanes whose load goes into `kept` too.
+        let mut keep = [false; LANES];
         for l in 0..len {
             let q = pend.q[l];
             let pr = &mut block[q];
@@ -698,11 +748,13 @@ impl PairBlocks<'_> {
                 pr.bonded = false;
                 pr.shear = Vector::zeros();
                 *pl = Load::default();
+                kept[q] = Load::default();
                 if self.torques {
                     tj[q] = NO_TORQUE;
                 }
                 continue;
             }
+            keep[l] = keep_all || self.waits[pr.j as usize / BLOCK];
             jb[q] = pr.j | JOINED;
             pr.bonded = true;
             pr.shear = shear.get(l);
@@ -721,6 +773,11 @@ impl PairBlocks<'_> {
                 v_centre: &v_centre,
             };
             self.terms_on_lanes(pend, len, &cx, block, loads, tj);
+        }
+        for l in 0..len {
+            if keep[l] {
+                kept[pend.q[l]] = loads[pend.q[l]];
+            }
         }
         m
     }
