@@ -294,7 +294,7 @@ struct PairBlocks<'a> {
     /// The blocks' flags (`World::rev_cross`), set by any thread (as atomics).
     cross: SharedMut<bool>,
     /// The blocks whose sums the element pass may gather (`World::block_waits`): a pair with
-    /// its j in one keeps its load in `World::pair_loads`.
+    /// its i or its j in one keeps its load in `World::pair_loads`.
     waits: &'a [bool],
 }
 
