@@ -19,6 +19,7 @@ fn world_dt(f_s: Real, h: Real, walls: Vec<Wall>, safety: Real) -> World {
         gravity: Vector::zeros(),
         dt,
         skin: 0.3 * 0.0025,
+        watch: 0.4 * 0.0025,
         limits: StabilityLimits::default(),
         domain: Aabb {
             min: Vector::repeat(-1.0),
@@ -357,6 +358,7 @@ fn surface_tension_pulls_a_lone_pair_to_the_closed_form_overlap() {
         material,
         gravity: Vector::zeros(),
         skin: 0.3 * 0.0025,
+        watch: 0.4 * 0.0025,
         limits: StabilityLimits::default(),
         domain: Aabb {
             min: Vector::repeat(-1.0),
@@ -394,6 +396,7 @@ fn periodic_boundaries_act_through_the_nearest_image() {
         material: material.clone(),
         gravity: Vector::zeros(),
         skin: 0.3 * r,
+        watch: 0.4 * r,
         limits: StabilityLimits::default(),
         domain: Aabb {
             min: Vector::zeros(),
@@ -445,7 +448,8 @@ fn periodic_boundaries_act_through_the_nearest_image() {
 }
 
 /// The neighbour search finds exactly the pairs of a brute-force O(n²) search: every pair
-/// whose centres are closer than the cut-off 2r + skin, each once, in clouds that are dense in
+/// whose centres are closer than the cut-off 2r + skin, each once, and as watched pairs every
+/// pair between the cut-off and the cut-off plus the watched shell, in clouds that are dense in
 /// one place and sparse in another (runs of empty cells, elements at the grid's edges), after
 /// elements have moved and the list was rebuilt again; in clouds wider than tall (the elements
 /// ordered along y) and taller than wide (along z).
@@ -456,6 +460,8 @@ fn neighbour_list_equals_brute_force() {
     for seed in 1..=4u64 {
         let mut w = world(10.0, 0.5, vec![]);
         let cut = 2.0 * r + w.params().skin;
+        let reach = cut + w.params().watch;
+        assert!(reach > cut);
         let mut rng = Rng::new(seed);
         let mut pts = Vec::new();
         let tall = seed % 2 == 0;
@@ -481,24 +487,34 @@ fn neighbour_list_equals_brute_force() {
                 .fold(f64::INFINITY, f64::min);
             let cells: Vec<i64> = b
                 .iter()
-                .map(|b| ((along(&b.pos) - lo) / cut).floor() as i64)
+                .map(|b| ((along(&b.pos) - lo) / reach).floor() as i64)
                 .collect();
             assert!(
                 cells.windows(2).all(|c| c[0] <= c[1]),
                 "seed {seed}, round {round}: not ordered along {}",
                 if tall { "z" } else { "y" }
             );
-            let mut brute = Vec::new();
+            let (mut brute, mut brute_watched) = (Vec::new(), Vec::new());
             for i in 0..b.len() {
                 for j in i + 1..b.len() {
-                    if (b[j].pos - b[i].pos).norm() < cut {
+                    let d = (b[j].pos - b[i].pos).norm();
+                    if d < cut {
                         brute.push((i, j));
+                    } else if d < reach {
+                        brute_watched.push((i, j));
                     }
                 }
             }
             let mut found: Vec<(usize, usize)> = w.candidate_pairs().collect();
             found.sort_unstable();
             assert_eq!(found, brute, "seed {seed}, round {round}");
+            let mut watched: Vec<(usize, usize)> = w.watched_pairs().collect();
+            watched.sort_unstable();
+            assert!(!watched.is_empty());
+            assert_eq!(
+                watched, brute_watched,
+                "seed {seed}, round {round}: watched"
+            );
             // Move every element a little before the next rebuild.
             for body in w.bodies_mut() {
                 body.pos.x += 0.004 * (rng.uniform() - 0.5);

@@ -193,6 +193,7 @@ pub fn build(cfg: &ScenarioConfig) -> Result<Apparatus, ModelError> {
         gravity: Vector::new(0.0, 0.0, -cfg.numerics.gravity),
         dt,
         skin: cfg.numerics.skin_ratio * r,
+        watch: cfg.numerics.watch_ratio * r,
         limits: StabilityLimits {
             max_overlap_ratio: cfg.numerics.max_overlap_ratio,
             max_speed: cfg.numerics.max_speed,

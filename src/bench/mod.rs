@@ -188,6 +188,9 @@ pub struct Throughput {
     pub contacts_per_element: f64,
     /// Neighbour-list rebuilds.
     pub rebuilds: u64,
+    /// Measures of the watched gaps between rebuilds (`numerics.watch_ratio`), counted in the
+    /// rebuild stage's time.
+    pub watches: u64,
     /// Share of the loop's time per stage: integrate, rebuild, pairs, elements, checks.
     pub stage_fraction: [f64; 5],
     /// Nanoseconds per particle-step per stage, in the same order.
@@ -310,6 +313,7 @@ pub fn run(
             pairs_per_element: w.pair_count() as f64 / n as f64,
             contacts_per_element: held as f64 / (samples.max(1) * n) as f64,
             rebuilds: w.rebuilds,
+            watches: w.watches,
             stage_fraction: t.named().map(|(_, s)| s / t.total()),
             stage_ns: t
                 .named()

@@ -326,7 +326,7 @@ fn progress(r: &Throughput) {
     let ns = r.stage_ns;
     eprintln!(
         "  {} {} {} threads={} elements={} steps={}: {:.2} M particle-steps/s ({:.0} ns each), {:.0} B/element, {:.2} contacts/element; \
-         ns per particle-step integrate/rebuild/pairs/elements/checks {:.1}/{:.1}/{:.1}/{:.1}/{:.1}, {} neighbour-list builds (set-up included); digest {}",
+         ns per particle-step integrate/rebuild/pairs/elements/checks {:.1}/{:.1}/{:.1}/{:.1}/{:.1}, {} neighbour-list builds (set-up included), {} watches; digest {}",
         r.name,
         r.law.name(),
         r.isa.name(),
@@ -343,6 +343,7 @@ fn progress(r: &Throughput) {
         ns[3],
         ns[4],
         r.rebuilds,
+        r.watches,
         r.state_digest
     );
     if let Some(line) = placement_line(r.core_round_trip_ns, r.thread_busy) {

@@ -79,8 +79,9 @@ pub struct Component {
 /// The state blob's format; bumped whenever the serialised layout changes, so that a blob of
 /// another build is refused instead of misread (2: effect values by name in the material,
 /// pair terms out of the contact parameters; 3: the world's `drifted`, whether its elements
-/// have made the next step's kick and drift; 4: no pair loads, which the first pass makes).
-const STATE_MAGIC: &[u8; 8] = b"SCMFSTA4";
+/// have made the next step's kick and drift; 4: no pair loads, which the first pass makes;
+/// 5: the watched pairs and the watch's gap and motion, which decide the next rebuild).
+const STATE_MAGIC: &[u8; 8] = b"SCMFSTA5";
 
 /// The intermediate-update callback's answer: go on, or return early.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

@@ -71,6 +71,8 @@ struct BlockLists {
     /// The blocks above this one that hold the j of one of its pairs, in increasing order,
     /// each once (`World::block_reach`).
     reach: Vec<u32>,
+    /// Its watched pairs (`World::watch_pairs`).
+    watch: Vec<[u32; 2]>,
     lost: u64,
 }
 
@@ -513,6 +515,9 @@ impl World {
         let n_old = self.bodies.len();
         let period = self.period;
         let periodic = period != [0.0; 2];
+        // The cells hold the watched shell too: the candidates of an element are the elements
+        // within `reach` of it, those within the cut-off its pairs, the others watched.
+        let reach = cutoff + self.watch_width();
 
         // 0. Periodic axes: every element back into the cell.
         if periodic {
@@ -556,10 +561,11 @@ impl World {
             lo = Vector::zeros();
             hi = Vector::zeros();
         }
-        let mut dims = ((hi - lo) / cutoff).map(|v| v.floor() as u64 + 1);
-        // Cell edges: the cut-off, or on a periodic axis the period split into whole cells
-        // of at least the cut-off (three or more: World::new checks).
-        let mut edge = Vector::repeat(cutoff);
+        let mut dims = ((hi - lo) / reach).map(|v| v.floor() as u64 + 1);
+        // Cell edges: the cut-off and the watched shell, or on a periodic axis (which watches
+        // none) the period split into whole cells of at least the cut-off (three or more:
+        // World::new checks).
+        let mut edge = Vector::repeat(reach);
         for k in 0..2 {
             if period[k] > 0.0 {
                 lo[k] = domain.min[k];
@@ -655,8 +661,10 @@ impl World {
             old_to_new: &old_to_new,
         };
 
-        // 5. Candidate pairs and wall contacts, per block in parallel.
+        // 5. Candidate pairs, watched pairs and wall contacts, per block in parallel.
         let cut2 = cutoff * cutoff;
+        let reach2 = reach * reach;
+        let watching = reach2 > cut2;
         // The candidates' distances four at a time where the processor has AVX2.
         let wide = crate::model::isa::current() == crate::model::isa::Isa::Avx2;
         let wall_reach = r + skin;
@@ -673,6 +681,7 @@ impl World {
                     wall_counts: Vec::with_capacity(i1 - i0),
                     walls: Vec::new(),
                     reach: Vec::new(),
+                    watch: Vec::new(),
                     lost: 0,
                 };
                 let mut cand: Vec<u32> = Vec::with_capacity(64);
@@ -687,7 +696,7 @@ impl World {
                     // The candidates of i: `cand[..found]` (the buffer only grows).
                     let found = if periodic {
                         cand.clear();
-                        grid.periodic_candidates(&keys, &bodies, i, cut2, &mut cand);
+                        grid.periodic_candidates(&keys, &bodies, i, reach2, &mut cand);
                         cand.len()
                     } else {
                         let mut found = 0;
@@ -708,10 +717,27 @@ impl World {
                             if cand.len() < found + (to - from) + 4 {
                                 cand.resize(2 * (found + to - from) + 4, 0);
                             }
-                            found = scan_run(&bodies, from..to, &pi, cut2, &mut cand, found, wide);
+                            found =
+                                scan_run(&bodies, from..to, &pi, reach2, &mut cand, found, wide);
                         }
                         found
                     };
+                    let mut found = found;
+                    if watching {
+                        // The candidates beyond the cut-off are watched, not listed (the
+                        // same squared distance as the scan's, so the same split).
+                        let mut kept = 0;
+                        for k in 0..found {
+                            let j = cand[k];
+                            if (bodies[j as usize].pos - pi).norm_squared() < cut2 {
+                                cand[kept] = j;
+                                kept += 1;
+                            } else {
+                                out.watch.push([i as u32, j]);
+                            }
+                        }
+                        found = kept;
+                    }
                     let cand = &mut cand[..found];
                     cand.sort_unstable();
                     let o = order[i].2 as usize;
@@ -846,6 +872,16 @@ impl World {
             self.block_reach.extend_from_slice(&l.reach);
             self.block_reach_start.push(self.block_reach.len() as u32);
         }
+        // The watched pairs, in block order (a copy of ≈ 2 pairs an element, against the
+        // block pass's ≈ 200 ns an element: not worth a parallel lay).
+        self.watch_pairs.clear();
+        for l in &lists {
+            self.watch_pairs.extend_from_slice(&l.watch);
+        }
+        // Every pair not listed is at least the skin from touching, and so is every element
+        // from a wall it has no contact with (the wall contacts reach r + skin).
+        self.watch_gap = skin;
+        self.watch_motion = 0.0;
 
         self.spare.bodies = std::mem::replace(&mut self.bodies, bodies);
         self.spare.loads = std::mem::replace(&mut self.loads, loads);
@@ -1025,8 +1061,9 @@ mod tests {
             super::fill_pair_jb(&w.pairs, &mut jb);
             assert!(w.pair_jb == jb, "pair_jb stale at step {}", w.steps);
         }
+        // (4 with the watched shell, 13 with the half-skin rule.)
         assert!(
-            w.rebuilds > rebuilds + 5,
+            w.rebuilds > rebuilds + 2,
             "{} rebuilds",
             w.rebuilds - rebuilds
         );

@@ -319,6 +319,7 @@ fn measure_here(
         gravity: Vector::zeros(),
         dt,
         skin: cfg.numerics.skin_ratio * r,
+        watch: cfg.numerics.watch_ratio * r,
         limits: StabilityLimits {
             max_overlap_ratio: cfg.numerics.max_overlap_ratio,
             max_speed: cfg.numerics.max_speed,

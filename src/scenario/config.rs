@@ -63,6 +63,12 @@ pub struct NumericsConfig {
     pub dt_safety: Real,
     /// Verlet skin as a fraction of the element radius \[-\] (default 0.3, i.e. 0.75 mm).
     pub skin_ratio: Real,
+    /// The watched shell beyond the skin, as a fraction of the element radius \[-\] (default
+    /// 0.4, i.e. 1 mm): the pairs that far apart at a rebuild are watched, and the list is
+    /// rebuilt when one of them or an element and a wall may touch, rather than as soon as
+    /// any element has moved half the skin (fewer rebuilds, no contact missed). 0 keeps the
+    /// half-skin rule; a periodic world (the rheometer's shear cell) always keeps it.
+    pub watch_ratio: Real,
     /// A run stops when an overlap exceeds this fraction of r \[-\] (default 0.5).
     pub max_overlap_ratio: Real,
     /// A run stops when an element exceeds this speed \[m/s\] (default 20).
@@ -84,6 +90,7 @@ impl Default for NumericsConfig {
             dt: None,
             dt_safety: 0.1,
             skin_ratio: 0.3,
+            watch_ratio: 0.4,
             max_overlap_ratio: 0.5,
             max_speed: 20.0,
             gravity: crate::units::STANDARD_GRAVITY,
@@ -466,6 +473,7 @@ impl ScenarioConfig {
         if n.skin_ratio > 10.0 {
             return Err(ParamError::new("numerics.skin_ratio", n.skin_ratio, "in (0, 10]").into());
         }
+        ParamError::within("numerics.watch_ratio", n.watch_ratio, 0.0, 10.0)?;
         positive("numerics.max_overlap_ratio", n.max_overlap_ratio)?;
         positive("numerics.max_speed", n.max_speed)?;
         ParamError::within("numerics.gravity", n.gravity, 0.0, 1000.0)?;

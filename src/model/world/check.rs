@@ -157,6 +157,27 @@ impl World {
             }
         }
 
+        // The watched pairs are read by index at each watch (`watch.rs`); the schedule's two
+        // figures decide when (a NaN would never watch again).
+        if let Some(k) = self
+            .watch_pairs
+            .iter()
+            .position(|&[i, j]| !(i < j && (j as usize) < n))
+        {
+            let [i, j] = self.watch_pairs[k];
+            return Err(format!(
+                "watch_pairs[{k}] = [{i}, {j}]: a watched pair must be two elements i < j below                  {n}"
+            ));
+        }
+        if self.watch_gap.is_nan() {
+            return Err("watch_gap is NaN (a gap in metres, +inf when nothing is watched)".into());
+        }
+        if !(self.watch_motion.is_finite() && self.watch_motion >= 0.0) {
+            return Err(format!(
+                "watch_motion = {}: finite and >= 0 (metres since the last watch)",
+                self.watch_motion
+            ));
+        }
         if let Some(k) = self
             .wall_contacts
             .iter()
@@ -237,6 +258,22 @@ mod tests {
             &|b| b.wall_loads.truncate(b.wall_loads.len() - 1),
             "wall_loads",
         );
+        // The watched pairs (none in the lattice before it has slumped).
+        let mut slumped = w.clone();
+        while slumped.watch_pairs.len() < 3 {
+            slumped.step().unwrap();
+            assert!(slumped.steps < 5000);
+        }
+        slumped.broken_rule().unwrap();
+        for (k, pair) in [(2, [5, 5]), (0, [0, slumped.bodies.len() as u32])] {
+            let mut b = slumped.clone();
+            b.watch_pairs[k] = pair;
+            let e = b.broken_rule().unwrap_err();
+            assert!(e.contains(&format!("watch_pairs[{k}]")), "{e}");
+        }
+        fails(&|b| b.watch_gap = Real::NAN, "watch_gap");
+        fails(&|b| b.watch_motion = -1.0, "watch_motion");
+        fails(&|b| b.params.watch = -1.0, "numerics.watch");
         fails(&|b| b.params.dt = Real::NAN, "numerics.dt");
         fails(&|b| b.period = [1.0, 1.0], "period");
     }

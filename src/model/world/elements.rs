@@ -42,7 +42,7 @@ impl World {
         let nblocks = self.bodies.len().div_ceil(BLOCK);
         self.block_stats.resize(nblocks, BlockStats::default());
         if then_drift {
-            self.block_disp.resize(nblocks, 0.0);
+            self.block_disp.resize(nblocks, [0.0; 2]);
         }
         if self.rev_cross.len() != nblocks {
             // No pair pass before this one (a test's pass alone): every block makes its sums
@@ -173,9 +173,9 @@ struct ElementBlocks<'a> {
     then_drift: bool,
     /// The positions at the last rebuild (what the drift's displacement is measured from).
     since: &'a [Vector],
-    /// Each block's largest squared displacement (one slot a block; written with
-    /// `then_drift` alone).
-    disp: SharedMut<Real>,
+    /// Each block's largest squared displacement and squared drift velocity (one slot a
+    /// block; written with `then_drift` alone).
+    disp: SharedMut<[Real; 2]>,
     dt: Real,
     r: Real,
     mass: Real,
@@ -335,7 +335,7 @@ impl KickStats {
         ids: &[u32],
         since: &[Vector],
         s: &BlockStats,
-    ) -> (Real, Real, Real, Real) {
+    ) -> (Real, Real, Real, [Real; 2]) {
         let Self {
             kick,
             moving,
@@ -362,7 +362,7 @@ impl KickStats {
         // comparison: it starts at +0.0 and a NaN never passes `>`, so it is the NaN-aware
         // `max` to the bit (a NaN speed is caught by the sum).
         let mut bad: Real = 0.0;
-        let mut m: Real = 0.0;
+        let (mut m, mut vm): (Real, Real) = (0.0, 0.0);
         for (k, ((body, load), &id)) in chunk.iter_mut().zip(loads.iter_mut()).zip(ids).enumerate()
         {
             // The kicked velocities stay in registers for the statistics: read
@@ -385,18 +385,21 @@ impl KickStats {
             if DRIFT {
                 // The next step's, as `World::kick_drift` makes it (the same function). In
                 // a loop of its own after this one it cost as much as the pass it replaces.
-                let d2 = super::step::kick_drift_one(
+                let (d2, v2) = super::step::kick_drift_one(
                     body, v, w, load, &since[k], free, half_inv_m, half_inv_i, dt,
                 );
                 if d2 > m {
                     m = d2;
+                }
+                if v2 > vm {
+                    vm = v2;
                 }
                 // Used: the next pair pass scatters its reverse sums into it from +0
                 // (`World::loads_zeroed`).
                 *load = Load::default();
             }
         }
-        (kinetic, max_speed2, bad, m)
+        (kinetic, max_speed2, bad, [m, vm])
     }
 }
 

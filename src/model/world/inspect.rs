@@ -41,6 +41,7 @@ impl World {
             + self.wall_start.capacity() * size_of::<u32>()
             + self.wall_contacts.capacity() * size_of::<WallContact>()
             + self.pos_at_rebuild.capacity() * size_of::<Vector>()
+            + self.watch_pairs.capacity() * size_of::<[u32; 2]>()
             + self.block_stats.capacity() * size_of::<BlockStats>()
             + self.pair_block_overlap.capacity() * size_of::<Real>()
             + self.spare.bytes()
@@ -54,6 +55,15 @@ impl World {
                 .iter()
                 .map(move |p| (i, p.j as usize))
         })
+    }
+
+    /// The watched pairs (i, j), i < j, by current index: those between `2r + skin` and
+    /// `2r + skin + watch` apart at the last rebuild (`WorldParams::watch`), which decide the
+    /// next rebuild with the walls (`World::watch_says_rebuild`).
+    pub fn watched_pairs(&self) -> impl Iterator<Item = (usize, usize)> + '_ {
+        self.watch_pairs
+            .iter()
+            .map(|&[i, j]| (i as usize, j as usize))
     }
 
     /// Length of the row index (n + 1 once the list is built for the current elements).

@@ -5,8 +5,10 @@
 //!    nothing where the step before made them in its element pass ([`World::steps`]: the
 //!    same operations element by element, one pass over the elements fewer);
 //! 2. walls move with their prescribed velocities;
-//! 3. the neighbour list is rebuilt when an element or a wall may have moved half a skin
-//!    (`World::rebuild`, in `neighbor.rs`): elements leaving the domain are removed and counted,
+//! 3. the neighbour list is rebuilt when a pair not in it, or an element and a wall, may touch
+//!    (`World::watch_says_rebuild`: the pairs just beyond the list are watched; without a
+//!    watched shell, when an element or a wall may have moved half a skin), by
+//!    `World::rebuild` in `neighbor.rs`: elements leaving the domain are removed and counted,
 //!    elements are reordered by cell for cache locality, contact history is carried over;
 //! 4. pair pass: every candidate pair (i < j) evaluates the contact law once and stores its force
 //!    and torque in the pair record (parallel over blocks of rows, no shared writes);
@@ -36,6 +38,7 @@ pub(crate) use pairs::{push_lanes, sum_of_squares4};
 mod step;
 mod team;
 mod types;
+mod watch;
 
 pub use types::*;
 
@@ -150,11 +153,27 @@ pub struct World {
     pub(crate) wall_contacts: Vec<WallContact>,
     pub(crate) pos_at_rebuild: Vec<Vector>,
     pub(crate) wall_offset_at_rebuild: Vec<Vector>,
+    /// The watched pairs (i, j), i < j, by current index: not in the list, and between
+    /// `2r + skin` and `2r + skin + watch` apart at the last rebuild (`WorldParams::watch`),
+    /// in block order. Empty when the world does not watch (`World::watching`).
+    #[serde(default)]
+    pub(crate) watch_pairs: Vec<[u32; 2]>,
+    /// The smallest gap found at the last watch (|x_i - x_j| - 2r over the watched pairs,
+    /// distance - r over the element-wall pairs not listed) \[m\], or the skin just after a
+    /// rebuild; with `watch_motion`, what `World::watch_says_rebuild` decides on. State: a
+    /// world read back rebuilds when the one it was taken from would.
+    #[serde(default)]
+    pub(crate) watch_gap: Real,
+    /// How much any such gap may have closed since then \[m\]: each step adds twice the
+    /// fastest element's drift and the fastest wall's move.
+    #[serde(default)]
+    pub(crate) watch_motion: Real,
     pub(crate) block_stats: Vec<BlockStats>,
     pub(crate) pair_block_overlap: Vec<Real>,
-    /// Each block's largest squared displacement since the rebuild (the kick-drift's scratch).
+    /// Each block's largest squared displacement since the rebuild and largest squared drift
+    /// velocity (the kick-drift's scratch).
     #[serde(skip)]
-    pub(crate) block_disp: Vec<Real>,
+    pub(crate) block_disp: Vec<[Real; 2]>,
     /// Which thread runs which blocks in the kick-drift, the pair pass and the element pass
     /// (`team`; not state: which thread runs a block changes no bit).
     #[serde(skip)]
@@ -185,6 +204,9 @@ pub struct World {
     pub steps: u64,
     /// Neighbour-list rebuilds.
     pub rebuilds: u64,
+    /// Measures of the watched gaps (`World::watched_gap`; a count, not state).
+    #[serde(skip)]
+    pub watches: u64,
     /// Steps whose first half kick and drift the step before made in its element pass
     /// ([`World::steps`]; a count, not state).
     #[serde(skip)]
@@ -250,6 +272,9 @@ impl World {
             wall_start: vec![0],
             wall_contacts: Vec::new(),
             pos_at_rebuild: Vec::new(),
+            watch_pairs: Vec::new(),
+            watch_gap: 0.0,
+            watch_motion: 0.0,
             block_stats: Vec::new(),
             pair_block_overlap: Vec::new(),
             block_disp: Vec::new(),
@@ -263,6 +288,7 @@ impl World {
             time: 0.0,
             steps: 0,
             rebuilds: 0,
+            watches: 0,
             drifts_ahead: 0,
             lost_bonds: 0,
             removed: Removed::default(),
@@ -290,6 +316,9 @@ impl World {
         let r = params.material.radius;
         if !(params.skin.is_finite() && params.skin > 0.0) {
             return Err(ParamError::new("numerics.skin", params.skin, "positive").into());
+        }
+        if !(params.watch.is_finite() && params.watch >= 0.0) {
+            return Err(ParamError::new("numerics.watch", params.watch, "finite and >= 0").into());
         }
         let ee = params
             .material
@@ -410,12 +439,16 @@ impl World {
     pub fn loads(&self) -> &[Load] {
         &self.loads
     }
-    /// Mutable element states (set-up only: initial velocities).
+    /// Mutable element states (set-up only: initial velocities). An element moved here is
+    /// seen by the next step: it measures the watched gaps afresh (`World::watch_says_rebuild`).
     pub fn bodies_mut(&mut self) -> &mut [Body] {
+        self.watch_gap = 0.0;
         &mut self.bodies
     }
-    /// Mutable element states with their stable ids (set a velocity by id, between steps).
+    /// Mutable element states with their stable ids (set a velocity by id, between steps;
+    /// as with [`World::bodies_mut`], the next step measures the watched gaps afresh).
     pub fn bodies_and_ids_mut(&mut self) -> (&mut [Body], &[u32]) {
+        self.watch_gap = 0.0;
         (&mut self.bodies, &self.ids)
     }
     /// Stable ids, aligned with [`World::bodies`].

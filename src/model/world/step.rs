@@ -45,26 +45,39 @@ impl World {
             self.pair_element_pass(false, false);
         }
         let t0 = std::time::Instant::now();
-        let max_disp2 = if std::mem::take(&mut self.drifted) {
+        let [max_disp2, max_drift2] = if std::mem::take(&mut self.drifted) {
             self.drifts_ahead += 1;
-            // Made by the last step's element pass: its blocks' largest displacements, folded
-            // as `kick_drift` folds them.
-            fold_largest(&self.block_disp)
+            if self.block_disp.len() == self.bodies.len().div_ceil(BLOCK) {
+                // Made by the last step's element pass: its blocks' largest displacements
+                // and drift velocities, folded as `kick_drift` folds them.
+                fold_largest(&self.block_disp)
+            } else {
+                // A world read back between a step and the drift it made ahead (its
+                // scratch is not state): the same figures from the elements.
+                self.drift_figures()
+            }
         } else {
             self.kick_drift()
         };
         let dt = self.params.dt;
         let mut max_wall_disp: Real = 0.0;
+        let mut wall_step: Real = 0.0;
         for (k, w) in self.walls.iter_mut().enumerate() {
             if w.velocity != Vector::zeros() {
                 w.offset += w.velocity * dt;
+                wall_step = wall_step.max(w.shape.reach(&(w.velocity * dt)));
             }
             max_wall_disp =
                 max_wall_disp.max(w.shape.reach(&(w.offset - self.wall_offset_at_rebuild[k])));
         }
         let d = max_disp2.sqrt();
         let t1 = std::time::Instant::now();
-        if 2.0 * d >= self.params.skin || d + max_wall_disp >= self.params.skin {
+        let rebuild = if self.watching() {
+            self.watch_says_rebuild(d, max_drift2.sqrt(), wall_step)
+        } else {
+            2.0 * d >= self.params.skin || d + max_wall_disp >= self.params.skin
+        };
+        if rebuild {
             self.rebuild();
         }
         let t2 = std::time::Instant::now();
@@ -173,8 +186,9 @@ impl World {
         Ok(())
     }
 
-    /// First half kick and drift; returns the largest squared displacement since the last rebuild.
-    fn kick_drift(&mut self) -> Real {
+    /// First half kick and drift; returns the largest squared displacement since the last
+    /// rebuild and the largest squared drift velocity.
+    fn kick_drift(&mut self) -> [Real; 2] {
         let dt = self.params.dt;
         let half_inv_m = 0.5 * dt / self.mass;
         let half_inv_i = 0.5 * dt / self.inertia;
@@ -184,7 +198,7 @@ impl World {
         let n = self.bodies.len();
         let nb = n.div_ceil(BLOCK);
         let mut block_max = std::mem::take(&mut self.block_disp);
-        block_max.resize(nb, 0.0);
+        block_max.resize(nb, [0.0; 2]);
         let mut team = std::mem::take(&mut self.teams[0]);
         let bodies_all = SharedMut(self.bodies.as_mut_ptr());
         let out = SharedMut(block_max.as_mut_ptr());
@@ -210,7 +224,7 @@ impl World {
 
 /// The first half kick and drift of a block's elements (`chunk`, with their `loads`, their
 /// positions at the last rebuild `since` and their `ids`); returns their largest squared
-/// displacement since the rebuild.
+/// displacement since the rebuild and their largest squared drift velocity.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 fn kick_drift_block(
@@ -222,14 +236,14 @@ fn kick_drift_block(
     half_inv_m: Real,
     half_inv_i: Real,
     dt: Real,
-) -> Real {
+) -> [Real; 2] {
     let moving = kinematic == 0;
-    let mut m: Real = 0.0;
+    let (mut m, mut vm): (Real, Real) = (0.0, 0.0);
     for (((body, load), at), &id) in chunk.iter_mut().zip(loads).zip(since).zip(ids) {
         // In registers from the load to the last use (no read-back of a store just made, see
         // the element pass).
         let (v, w) = (body.vel, body.omega);
-        let d2 = kick_drift_one(
+        let (d2, v2) = kick_drift_one(
             body,
             v,
             w,
@@ -246,12 +260,16 @@ fn kick_drift_block(
         if d2 > m {
             m = d2;
         }
+        if v2 > vm {
+            vm = v2;
+        }
     }
-    m
+    [m, vm]
 }
 
 /// The first half kick (when `free`) and drift of one element, whose velocities `v` and `w`
-/// are in hand; returns its squared displacement since the rebuild (from `at`). The kick-drift
+/// are in hand; returns its squared displacement since the rebuild (from `at`) and its
+/// squared drift velocity (what the watch of the pairs beyond the list adds up). The kick-drift
 /// runs it, and so does the element pass of a step that makes the next one's
 /// (`World::step_then`): one function, so the same bits.
 #[inline(always)]
@@ -266,7 +284,7 @@ pub(super) fn kick_drift_one(
     half_inv_m: Real,
     half_inv_i: Real,
     dt: Real,
-) -> Real {
+) -> (Real, Real) {
     if free {
         v += load.force * half_inv_m;
         body.vel = v;
@@ -274,14 +292,16 @@ pub(super) fn kick_drift_one(
     }
     let p = body.pos + v * dt;
     body.pos = p;
-    (p - at).norm_squared()
+    ((p - at).norm_squared(), v.norm_squared())
 }
 
-/// The largest of the blocks' squared displacements (as in the blocks, a NaN is passed over).
-fn fold_largest(block_max: &[Real]) -> Real {
+/// The largest of the blocks' squared displacements and of their squared drift velocities (as
+/// in the blocks, a NaN is passed over).
+fn fold_largest(block_max: &[[Real; 2]]) -> [Real; 2] {
+    let big = |a: Real, b: Real| if b > a { b } else { a };
     block_max
         .iter()
-        .fold(0.0, |a: Real, &b| if b > a { b } else { a })
+        .fold([0.0; 2], |a, b| [big(a[0], b[0]), big(a[1], b[1])])
 }
 
 #[cfg(test)]

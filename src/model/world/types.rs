@@ -54,6 +54,12 @@ pub struct WorldParams {
     pub dt: Real,
     /// Verlet skin \[m\].
     pub skin: Real,
+    /// The watched shell beyond the skin \[m\]: the pairs between `2r + skin` and
+    /// `2r + skin + watch` apart at a rebuild are kept beside the list, and the list is rebuilt
+    /// when one of them, or an element and a wall, may touch (`World::watch_says_rebuild`);
+    /// 0 (and every periodic world) rebuilds when an element may have moved half the skin.
+    #[serde(default)]
+    pub watch: Real,
     /// Stability limits.
     pub limits: StabilityLimits,
     /// Domain; elements leaving it are removed.
