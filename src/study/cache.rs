@@ -16,8 +16,10 @@ use std::sync::Mutex;
 /// loads: the same model, other round-off, and a single collapse is chaotic enough that its
 /// spread moves by up to ±10 mm with it. 5: the elements are ordered along y rather than z
 /// where they spread wider than they stand tall (`model::neighbor`), which reorders the
-/// sums again: other round-off once more.
-pub const RESULTS_REVISION: u32 = 5;
+/// sums again: other round-off once more. 6: the list is rebuilt when a pair or a wall may
+/// touch rather than when any element has moved half the skin (`model::world::watch`): other
+/// rebuild steps and another cell size, so another order of the sums.
+pub const RESULTS_REVISION: u32 = 6;
 
 /// A cached result: the outcome, or the error of a run that failed (an honest result too).
 #[derive(Clone, Debug, Serialize, Deserialize)]
