@@ -407,6 +407,7 @@ impl World {
         self.rev_pair.clear();
         self.wall_start = vec![0; k + 1];
         self.wall_contacts.clear();
+        self.watch_pairs.clear();
         self.pos_at_rebuild = self.bodies.iter().map(|b| b.pos).collect();
         self.needs_rebuild = true;
     }

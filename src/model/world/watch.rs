@@ -229,6 +229,50 @@ mod tests {
         assert!(watches > 0 && 2 * with < without + 10, "{counts:?}");
     }
 
+    /// The same in the quarter-symmetry mortar cone, its mould (a frustum) lifted from the
+    /// first step at 0.15 m/s, beside its plate and its two mirror planes: every kind of wall
+    /// that moves or mirrors.
+    #[test]
+    fn no_contact_is_missed_as_the_mould_lifts() {
+        let sc = crate::scenario::Scenario::builtin("mortar-cone").unwrap();
+        let mut w = crate::apparatus::build(sc.config()).unwrap().world;
+        assert!(w.watching() && w.walls.iter().filter(|w| w.symmetry).count() == 2);
+        w.set_wall_velocity(0, Vector::new(0.0, 0.0, 0.15));
+        for step in 0..4000 {
+            w.step().unwrap();
+            let m = missed(&w);
+            assert!(m.is_empty(), "step {step}: {:?}", &m[..m.len().min(5)]);
+        }
+        assert!(
+            w.watches > 0 && w.rebuilds > 2,
+            "{} {}",
+            w.watches,
+            w.rebuilds
+        );
+    }
+
+    /// And through a whole test's flow: the quarter cone of the paper's f_s = 10 Pa (a thin
+    /// sheet spreading past a metre, its fastest elements far ahead), run by its procedure
+    /// (settling, the mould's lift, the spread), every step checked for 25,000 steps (1.1 s).
+    #[test]
+    fn no_contact_is_missed_in_a_weak_mortars_spread() {
+        let mut sc = crate::scenario::Scenario::builtin("mortar-cone").unwrap();
+        sc.apply_set("f_s=10").unwrap();
+        let mut sim = crate::sim::Simulation::new(&sc).unwrap();
+        let mut worst = 0;
+        for step in 0..25_000 {
+            sim.step().unwrap();
+            let m = missed(sim.world());
+            assert!(m.is_empty(), "step {step}: {:?}", &m[..m.len().min(5)]);
+            worst = worst.max(step);
+            if sim.phase().is_final() {
+                break;
+            }
+        }
+        let w = sim.world();
+        assert!(worst > 20_000 && w.watches > 100, "{worst} {}", w.watches);
+    }
+
     /// A world moved by hand between steps (`World::bodies_mut`) measures the gaps afresh:
     /// an element moved into a watched partner, by less than the displacement that would
     /// rebuild anyway, is in contact with it in the list at the next step.
