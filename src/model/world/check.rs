@@ -166,7 +166,7 @@ impl World {
         {
             let [i, j] = self.watch_pairs[k];
             return Err(format!(
-                "watch_pairs[{k}] = [{i}, {j}]: a watched pair must be two elements i < j below                  {n}"
+                "watch_pairs[{k}] = [{i}, {j}]: a watched pair must be two elements i < j below {n}"
             ));
         }
         if self.watch_gap.is_nan() {
