@@ -297,10 +297,10 @@ pub(super) fn kick_drift_one(
 
 /// The largest of the blocks' squared displacements and of their squared drift velocities (as
 /// in the blocks, a NaN is passed over).
-fn fold_largest(block_max: &[[Real; 2]]) -> [Real; 2] {
+pub(super) fn fold_largest<'a>(block_max: impl IntoIterator<Item = &'a [Real; 2]>) -> [Real; 2] {
     let big = |a: Real, b: Real| if b > a { b } else { a };
     block_max
-        .iter()
+        .into_iter()
         .fold([0.0; 2], |a, b| [big(a[0], b[0]), big(a[1], b[1])])
 }
 

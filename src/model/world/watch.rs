@@ -123,16 +123,13 @@ impl World {
     /// elements (what the drift's blocks fold, for a world whose drift was made before it
     /// was read back).
     pub(crate) fn drift_figures(&self) -> [Real; 2] {
-        let big = |a: Real, b: Real| if b > a { b } else { a };
-        self.bodies
+        let each: Vec<[Real; 2]> = self
+            .bodies
             .iter()
             .zip(&self.pos_at_rebuild)
-            .fold([0.0; 2], |m, (b, at)| {
-                [
-                    big(m[0], (b.pos - at).norm_squared()),
-                    big(m[1], b.vel.norm_squared()),
-                ]
-            })
+            .map(|(b, at)| [(b.pos - at).norm_squared(), b.vel.norm_squared()])
+            .collect();
+        super::step::fold_largest(&each)
     }
 }
 
