@@ -99,9 +99,12 @@ macro_rules! dispatch {
                 f()
             }
             if $crate::model::isa::current() == $crate::model::isa::Isa::Avx2 {
-                let f = || $body;
+                // The closure is always inlined into `wide`: left to LLVM, a body grown past
+                // its inlining threshold stays a call, compiled without AVX2, and the pass
+                // silently runs on the baseline (eight lanes did that: the hot symbol was
+                // the closure, with SSE registers only; docs/performance.md, session 24).
                 // SAFETY: `current` is `Avx2` only when the processor reports AVX2.
-                unsafe { wide(f) }
+                unsafe { wide(#[inline(always)] || $body) }
             } else {
                 $body
             }
