@@ -179,7 +179,8 @@ pub struct Throughput {
     pub particle_steps_per_s: f64,
     /// Nanoseconds per particle-step.
     pub ns_per_particle_step: f64,
-    /// Bytes of the world's arrays per element, contacts included.
+    /// Bytes per element of the world's arrays, contacts included, and of the per-thread
+    /// buffers its lists ask of the pool's threads (`World::scratch_bytes`).
     pub bytes_per_element: f64,
     /// Candidate pairs per element at the end.
     pub pairs_per_element: f64,
@@ -309,7 +310,7 @@ pub fn run(
             wall_s: wall,
             particle_steps_per_s: ps,
             ns_per_particle_step: 1e9 / ps,
-            bytes_per_element: w.memory_bytes() as f64 / n as f64,
+            bytes_per_element: (w.memory_bytes() + w.scratch_bytes(threads)) as f64 / n as f64,
             pairs_per_element: w.pair_count() as f64 / n as f64,
             contacts_per_element: held as f64 / (samples.max(1) * n) as f64,
             rebuilds: w.rebuilds,

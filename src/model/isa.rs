@@ -104,7 +104,12 @@ macro_rules! dispatch {
                 // silently runs on the baseline (eight lanes did that: the hot symbol was
                 // the closure, with SSE registers only; docs/performance.md, session 24).
                 // SAFETY: `current` is `Avx2` only when the processor reports AVX2.
-                unsafe { wide(#[inline(always)] || $body) }
+                unsafe {
+                    wide(
+                        #[inline(always)]
+                        || $body,
+                    )
+                }
             } else {
                 $body
             }

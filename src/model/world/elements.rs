@@ -425,6 +425,17 @@ thread_local! {
     static WALL_LANES: std::cell::RefCell<Vec<WallLane>> = const { std::cell::RefCell::new(Vec::new()) };
 }
 
+/// Bytes of one entry of a thread's `WALL_LANES` (`World::scratch_bytes`).
+pub(super) fn wall_lane_bytes() -> usize {
+    std::mem::size_of::<WallLane>()
+}
+
+/// This thread's wall lanes, in entries (`World::scratch_bytes`' test).
+#[cfg(test)]
+pub(super) fn wall_lanes_len() -> usize {
+    WALL_LANES.with_borrow(|l| l.len())
+}
+
 /// A wall contact of the block, between its geometry and its sum (`WALL_LANES`).
 #[derive(Clone, Copy, Debug, Default)]
 struct WallLane {

@@ -47,6 +47,32 @@ impl World {
             + self.spare.bytes()
     }
 
+    /// Bytes of the per-thread buffers the pair and element passes need for the current lists
+    /// on `threads` threads: each thread's pair list and pair loads hold the largest block's
+    /// pairs (+ a set of lanes of room), and its wall lanes the largest block's wall contacts.
+    /// Not in [`World::memory_bytes`]: the buffers belong to the pool's threads, grow to the
+    /// largest block any world has given them and are never shrunk, so this is what the world
+    /// asks of them, not what a thread may hold from an earlier one.
+    pub fn scratch_bytes(&self, threads: usize) -> usize {
+        use std::mem::size_of;
+        let n = self.bodies.len();
+        let largest = |start: &[u32]| {
+            if start.len() != n + 1 {
+                return 0;
+            }
+            (0..n.div_ceil(BLOCK))
+                .map(|b| (start[((b + 1) * BLOCK).min(n)] - start[b * BLOCK]) as usize)
+                .max()
+                .unwrap_or(0)
+        };
+        let pairs = largest(&self.row_start);
+        let walls = largest(&self.wall_start);
+        threads
+            * ((pairs + crate::model::law::lanes::LANES) * size_of::<u32>()
+                + pairs * size_of::<Load>()
+                + walls * super::elements::wall_lane_bytes())
+    }
+
     /// Candidate pairs (i, j) of the Verlet list, by current index: every pair whose centres are
     /// closer than `2r` is among them (and most closer than `2r + skin`).
     pub fn candidate_pairs(&self) -> impl Iterator<Item = (usize, usize)> + '_ {
@@ -119,5 +145,42 @@ impl World {
             }
         }
         c
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_scratch_figure_is_what_a_fresh_thread_grows_its_buffers_to() {
+        // A pool of one fresh thread runs every block itself, so its buffers grow to the
+        // largest block's need exactly, and no further: what `scratch_bytes(1)` counts.
+        let mut w = crate::bench::small_world([14, 14, 6], &[]);
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .build()
+            .unwrap();
+        let (lens, walls) = pool.install(|| {
+            w.steps(20).unwrap();
+            (
+                super::super::pairs::pair_scratch_lens(),
+                super::super::elements::wall_lanes_len(),
+            )
+        });
+        assert!(w.len() > 3 * BLOCK, "{} elements", w.len());
+        assert!(walls > 0 && lens[1] > 0, "{lens:?} {walls}");
+        use std::mem::size_of;
+        let held = lens[0] * size_of::<u32>()
+            + lens[1] * size_of::<Load>()
+            + walls * super::super::elements::wall_lane_bytes();
+        assert_eq!(w.scratch_bytes(1), held);
+        assert_eq!(w.scratch_bytes(2), 2 * held);
+        // Small beside the world's arrays, but not nothing.
+        assert!(
+            held * 10 < w.memory_bytes(),
+            "{held} of {}",
+            w.memory_bytes()
+        );
     }
 }

@@ -309,6 +309,15 @@ thread_local! {
         const { std::cell::RefCell::new(Vec::new()) };
 }
 
+/// This thread's pair list and pair loads, in entries (`World::scratch_bytes`' test).
+#[cfg(test)]
+pub(super) fn pair_scratch_lens() -> [usize; 2] {
+    [
+        PAIR_LIST.with_borrow(|l| l.len()),
+        PAIR_SCRATCH.with_borrow(|l| l.len()),
+    ]
+}
+
 /// The sweep one pair at a time: the block-local indices of the pairs to evaluate (joined,
 /// or not apart: a NaN distance counts as not apart) into `list`, in order; returns how
 /// many. `prow` and `jb` are the block's slices of `World::pair_row` and `World::pair_jb`.
