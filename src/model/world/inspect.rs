@@ -31,6 +31,9 @@ impl World {
             + self.bodies.capacity() * size_of::<Body>()
             + self.loads.capacity() * size_of::<Load>()
             + self.pair_loads.capacity() * size_of::<Load>()
+            + self.pair_torque_j.capacity() * size_of::<Vector>()
+            + self.pair_touch.capacity() * size_of::<bool>()
+            + self.coordination.capacity() * size_of::<u16>()
             + self.row_start.capacity() * size_of::<u32>()
             + self.pairs.capacity() * size_of::<Pair>()
             + self.pair_row.capacity() * size_of::<u32>()
@@ -44,6 +47,8 @@ impl World {
             + self.watch_pairs.capacity() * size_of::<[u32; 2]>()
             + self.block_stats.capacity() * size_of::<BlockStats>()
             + self.pair_block_overlap.capacity() * size_of::<Real>()
+            + self.block_disp.capacity() * size_of::<[Real; 2]>()
+            + (self.rev_cross.capacity() + self.block_waits.capacity()) * size_of::<bool>()
             + self.spare.bytes()
     }
 
@@ -181,6 +186,30 @@ mod tests {
             held * 10 < w.memory_bytes(),
             "{held} of {}",
             w.memory_bytes()
+        );
+    }
+
+    #[test]
+    fn the_effects_arrays_count_in_the_memory_figure() {
+        // Rolling resistance keeps a torque a pair, surface tension a touch flag a pair and a
+        // count an element. After one step both worlds hold the lists of the same fill.
+        let mut plain = crate::bench::small_world([14, 14, 6], &[]);
+        let mut fx = crate::bench::small_world(
+            [14, 14, 6],
+            &[
+                "effects.rolling_resistance=0.1",
+                "effects.surface_tension=0.05",
+            ],
+        );
+        plain.step().unwrap();
+        fx.step().unwrap();
+        assert_eq!(fx.pair_count(), plain.pair_count(), "the same lists");
+        assert!(
+            fx.memory_bytes() >= plain.memory_bytes() + fx.pair_count() * (24 + 1) + fx.len() * 2,
+            "{} against {} without the effects, {} pairs",
+            fx.memory_bytes(),
+            plain.memory_bytes(),
+            fx.pair_count()
         );
     }
 }
