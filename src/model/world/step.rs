@@ -50,7 +50,7 @@ impl World {
             if self.block_disp.len() == self.bodies.len().div_ceil(BLOCK) {
                 // Made by the last step's element pass: its blocks' largest displacements
                 // and drift velocities, folded as `kick_drift` folds them.
-                fold_largest(&self.block_disp)
+                fold_largest(self.block_disp.iter().copied())
             } else {
                 // A world read back between a step and the drift it made ahead (its
                 // scratch is not state): the same figures from the elements.
@@ -216,7 +216,7 @@ impl World {
             unsafe { *out.at(b) = m };
         });
         self.teams[0] = team;
-        let m = fold_largest(&block_max);
+        let m = fold_largest(block_max.iter().copied());
         self.block_disp = block_max;
         m
     }
@@ -297,7 +297,7 @@ pub(super) fn kick_drift_one(
 
 /// The largest of the blocks' squared displacements and of their squared drift velocities (as
 /// in the blocks, a NaN is passed over).
-pub(super) fn fold_largest<'a>(block_max: impl IntoIterator<Item = &'a [Real; 2]>) -> [Real; 2] {
+pub(super) fn fold_largest(block_max: impl IntoIterator<Item = [Real; 2]>) -> [Real; 2] {
     let big = |a: Real, b: Real| if b > a { b } else { a };
     block_max
         .into_iter()
@@ -364,6 +364,36 @@ mod tests {
                 assert_eq!(batched.drifts_ahead, ahead);
                 assert_eq!(one.drifts_ahead, 0);
             });
+        }
+    }
+
+    /// A world read back between a step and the drift it made ahead has no per-block drift
+    /// figures (scratch, not state); the figures made again from its elements decide the
+    /// next rebuild as the blocks' would have, so it steps on to the same bits.
+    #[test]
+    fn a_world_read_back_mid_drift_steps_as_it_would_have() {
+        let mut w = crate::bench::small_world([10, 10, 6], &[]);
+        w.steps(200).unwrap();
+        let decided = w.rebuilds + w.watches;
+        // Until three of the steps have watched or rebuilt on the figures made again.
+        while w.rebuilds + w.watches < decided + 3 {
+            assert!(w.steps < 5000, "no watch or rebuild by step {}", w.steps);
+            w.step_then(true).unwrap();
+            assert!(w.drifted);
+            let mut read_back = w.clone();
+            read_back.block_disp.clear();
+            w.step().unwrap();
+            read_back.step().unwrap();
+            assert_eq!(
+                w.state_digest(),
+                read_back.state_digest(),
+                "step {}",
+                w.steps
+            );
+            assert_eq!(
+                (w.rebuilds, w.watches),
+                (read_back.rebuilds, read_back.watches)
+            );
         }
     }
 

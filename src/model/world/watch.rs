@@ -123,13 +123,12 @@ impl World {
     /// elements (what the drift's blocks fold, for a world whose drift was made before it
     /// was read back).
     pub(crate) fn drift_figures(&self) -> [Real; 2] {
-        let each: Vec<[Real; 2]> = self
-            .bodies
-            .iter()
-            .zip(&self.pos_at_rebuild)
-            .map(|(b, at)| [(b.pos - at).norm_squared(), b.vel.norm_squared()])
-            .collect();
-        super::step::fold_largest(&each)
+        super::step::fold_largest(
+            self.bodies
+                .iter()
+                .zip(&self.pos_at_rebuild)
+                .map(|(b, at)| [(b.pos - at).norm_squared(), b.vel.norm_squared()]),
+        )
     }
 }
 
