@@ -16,8 +16,10 @@ pub mod kernel;
 pub mod machine;
 pub mod peers;
 pub mod placement;
+pub mod size;
 
 pub use placement::core_round_trip_ns;
+pub use size::{compare_sizes, SizeComparison, SizeRow};
 
 use crate::apparatus;
 use crate::math::{Real, Vector};

@@ -74,6 +74,15 @@ pub struct BenchArgs {
     /// how much of the pair pass is the law's own arithmetic.
     #[arg(long)]
     pub kernel: bool,
+    /// Instead of throughput at each thread count: the cost against problem size. Every
+    /// --cases entry (e.g. `A,A-tall,B-short,B`) runs the same span of its collapse (the
+    /// shortest full run's steps, B's 0.1 s, divided by --divide) on the first --threads
+    /// count, the cases interleaved --repeat times (default 3), each one's cost per
+    /// particle-step and per holding contact compared with the first case's within each
+    /// repetition (issue 16's "A to B within ±10 %"). For a steady figure pin the process to
+    /// one core (`taskset -c 0`).
+    #[arg(long)]
+    pub sizes: bool,
 }
 
 pub(super) use scmflow::bench::median;
@@ -179,6 +188,91 @@ fn rollback(a: &BenchArgs) -> anyhow::Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
+fn sizes(a: &BenchArgs) -> anyhow::Result<ExitCode> {
+    let problems = a
+        .cases
+        .iter()
+        .map(|c| Problem::named(c))
+        .collect::<Result<Vec<_>, _>>()?;
+    let law = Law::named(a.law.first().map_or("coulomb", String::as_str))?;
+    let threads = a.threads.first().copied().unwrap_or(1);
+    anyhow::ensure!(threads >= 1, "--threads entries must be >= 1");
+    anyhow::ensure!(a.divide >= 1, "--divide must be >= 1");
+    // Three repetitions unless asked: one ratio says nothing of the machine's drift.
+    let repeat = if a.repeat > 1 { a.repeat } else { 3 };
+    let json = a.json;
+    let c = bench::compare_sizes(&problems, law, threads, a.divide, repeat, |r| {
+        if !json {
+            progress(r);
+        }
+    })?;
+    if json {
+        println!("{}", serde_json::to_string_pretty(&c)?);
+        return Ok(ExitCode::SUCCESS);
+    }
+    println!(
+        "cost against size: {} law, {} thread(s), {} steps of each case, median of {} interleaved repetitions",
+        c.law.name(),
+        c.threads,
+        c.steps,
+        c.repeat
+    );
+    println!("case     elements  ns/p-step  contacts/el  ns/holding contact  per p-step vs {0:<7}  per holding contact vs {0:<7}  digest", c.rows[0].case);
+    let range = |v: &[f64]| {
+        if v.iter().any(|x| !x.is_finite()) {
+            return String::new();
+        }
+        let (lo, hi) = v
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &r| {
+                (l.min(r), h.max(r))
+            });
+        format!("({lo:.2}-{hi:.2})")
+    };
+    // A figure, or "-" where no contact held.
+    let fig = |x: f64, w: usize, d: usize, unit: &str| {
+        if x.is_finite() {
+            format!("{:>w$}", format!("{x:.d$}{unit}"))
+        } else {
+            format!("{:>w$}", "-")
+        }
+    };
+    for r in &c.rows {
+        println!(
+            "{:<8} {:>8} {:>10.2} {:>12.3} {}  {} {:<16}  {} {:<24}  {}",
+            r.case,
+            r.elements,
+            r.ns_per_particle_step,
+            r.contacts_per_element,
+            fig(r.ns_per_holding_contact, 19, 1, ""),
+            fig(r.per_step_ratio, 7, 2, "x"),
+            range(&r.per_step_ratios),
+            fig(r.per_contact_ratio, 7, 2, "x"),
+            range(&r.per_contact_ratios),
+            r.state_digest
+        );
+    }
+    let first = &c.rows[0].case;
+    let within = |x: f64| {
+        if !x.is_finite() {
+            "-, no contact held: run longer".to_string()
+        } else if (x - 1.0).abs() <= 0.1 {
+            format!("{x:.2}x, within ±10 %")
+        } else {
+            format!("{x:.2}x, outside ±10 %")
+        }
+    };
+    for r in &c.rows[1..] {
+        println!(
+            "{} against {first}: per particle-step {}; per holding contact {}",
+            r.case,
+            within(r.per_step_ratio),
+            within(r.per_contact_ratio)
+        );
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
 fn kernel(a: &BenchArgs) -> anyhow::Result<ExitCode> {
     let mut rows = Vec::new();
     for c in &a.cases {
@@ -244,6 +338,9 @@ pub fn bench(a: BenchArgs) -> anyhow::Result<ExitCode> {
     }
     if a.kernel {
         return kernel(&a);
+    }
+    if a.sizes {
+        return sizes(&a);
     }
     if a.live {
         let r = super::bench_live::live(60.max(a.repeat))?;
