@@ -218,6 +218,11 @@ pub struct Throughput {
     /// and element passes (one run): the time spent in their blocks over threads × the
     /// passes' wall time (1 = no thread ever waited for another).
     pub thread_busy: Option<[f64; 2]>,
+    /// On more than one thread, where the threads' time in the pair and element passes went
+    /// (in their blocks, waiting, handed the pass late, idle at its end while another thread
+    /// went on, handing it back; shares of threads × the passes' wall time) and how often the
+    /// cut between them moved.
+    pub thread_time: Option<crate::model::ThreadTime>,
     /// The share of the element pass's blocks that made their pair sums again from the pairs'
     /// loads, because a pair of another thread's run reached them (`World::rev_cross`): 0 on
     /// one thread.
@@ -329,6 +334,7 @@ pub fn run(
             state_digest: format!("{:016x}", w.state_digest()),
             core_round_trip_ns: None,
             thread_busy: (threads > 1).then_some(busy),
+            thread_time: w.thread_time(),
             regathered_blocks: w.rev_gathered as f64
                 / (n.div_ceil(crate::model::world::BLOCK) as f64 * w.steps.max(1) as f64),
         })

@@ -446,6 +446,17 @@ fn progress(r: &Throughput) {
     if let Some(line) = placement_line(r.core_round_trip_ns, r.thread_busy) {
         eprintln!("    {line}");
     }
+    if let Some(t) = r.thread_time {
+        eprintln!(
+            "    threads' time in pairs and elements: {:.1} % in blocks, {:.1} % waiting for an earlier run, {:.1} % handed the pass late, {:.1} % idle at its end, {:.1} % handing it back; the cut moved after {:.1} % of the passes",
+            100.0 * t.busy,
+            100.0 * t.waiting,
+            100.0 * t.late,
+            100.0 * t.idle,
+            100.0 * t.tail,
+            100.0 * t.moves_per_pass
+        );
+    }
 }
 
 /// What a run of several threads ran under: the core-to-core round trip before and after it,

@@ -15,8 +15,8 @@ pub use law::{evaluate, ContactOutcome};
 pub use params::{ContactParams, MaterialParams, ShearDashpot, StiffnessReading};
 pub use walls::{Shape, ShapeError, Wall, WallGeom};
 pub use world::{
-    auto_dt, Aabb, Body, Load, ModelError, StabilityLimits, StageTimes, World, WorldParams,
-    MAX_WALLS,
+    auto_dt, Aabb, Body, Load, ModelError, StabilityLimits, StageTimes, ThreadTime, World,
+    WorldParams, MAX_WALLS,
 };
 
 /// Run `f` on a worker thread of the current rayon pool (the global pool outside any

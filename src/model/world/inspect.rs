@@ -8,8 +8,7 @@ impl World {
     pub fn reset_timers(&mut self) {
         self.stage_times = StageTimes::default();
         for t in &mut self.teams {
-            t.busy_s.clear();
-            t.wall_s = 0.0;
+            t.reset_times();
         }
     }
 
@@ -22,6 +21,13 @@ impl World {
             let busy: f64 = t.busy_s.iter().sum();
             busy / (t.busy_s.len() as f64 * t.wall_s)
         })
+    }
+
+    /// Where the threads' time in the pair and element passes went since the timers were
+    /// reset (in their blocks, waiting for an earlier run's pairs, handed the pass late, idle
+    /// at its end, handing it back), and how often a cut moved; None on one thread.
+    pub fn thread_time(&self) -> Option<ThreadTime> {
+        self.teams[1].thread_time()
     }
 
     /// Bytes held by the world's per-element and per-contact arrays (capacities, not lengths).

@@ -40,6 +40,7 @@ mod team;
 mod types;
 mod watch;
 
+pub use team::ThreadTime;
 pub use types::*;
 
 /// Elements per parallel block (fixed: results never depend on the thread count).

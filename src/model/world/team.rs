@@ -29,6 +29,37 @@ pub(crate) struct Team {
     /// the threads were kept busy.
     pub busy_s: Vec<f64>,
     pub wall_s: f64,
+    /// Where else the threads' time in the passes went, summed over the passes and the
+    /// threads [s]: before a run started (`late_s`, the pass handed to the pool), after a run
+    /// ended while another went on (`idle_s`, the imbalance), and after the last one ended
+    /// until the pass returned (`tail_s`, for every thread: the hand-back). With the busy
+    /// times and the waits inside the runs (`Team::run_two`'s) they make threads × `wall_s`
+    /// ([`Team::thread_time`]).
+    pub late_s: f64,
+    pub idle_s: f64,
+    pub tail_s: f64,
+    /// Passes run on more than one thread since the timers were reset, and how many of them
+    /// moved a cut afterwards (each move hands a block's lines to another thread).
+    pub passes: u64,
+    pub moves: u64,
+}
+
+/// Where the threads' time in one team's passes went, as shares of threads × the passes' wall
+/// time (they add up to 1), and how often a cut moved.
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+pub struct ThreadTime {
+    /// In their blocks.
+    pub busy: f64,
+    /// Inside a run, waiting for an earlier run's pairs (`Team::run_two`).
+    pub waiting: f64,
+    /// Before a run started: the hand-off of the pass to the pool's threads.
+    pub late: f64,
+    /// Through with a run while another went on: the imbalance of the cuts.
+    pub idle: f64,
+    /// After the last run until the pass returned: the hand-back.
+    pub tail: f64,
+    /// Passes after which a cut moved, over the passes.
+    pub moves_per_pass: f64,
 }
 
 /// Weight of the newest pass in the smoothed times.
@@ -135,13 +166,36 @@ impl Team {
         let t = self.plan(nblocks).len() - 1;
         if self.busy_s.len() != t {
             // Busy times of another thread count say nothing of this one.
+            self.reset_times();
             self.busy_s = vec![0.0; t];
-            self.wall_s = 0.0;
         }
         let mut took = vec![0.0; t];
+        // Each run's start and end [ns after `start`].
+        let spans: Vec<[AtomicU64; 2]> = (0..t).map(|_| Default::default()).collect();
         let start = Instant::now();
-        run_parts(&self.cuts, 0, body, SharedMut(took.as_mut_ptr()));
-        self.wall_s += start.elapsed().as_secs_f64();
+        let timed = |k: usize, run: Range<usize>| {
+            let from = start.elapsed().as_nanos() as u64;
+            let busy = body(k, run);
+            spans[k][0].store(from, Ordering::Relaxed);
+            spans[k][1].store(start.elapsed().as_nanos() as u64, Ordering::Relaxed);
+            busy
+        };
+        run_parts(&self.cuts, 0, &timed, SharedMut(took.as_mut_ptr()));
+        let wall = start.elapsed().as_nanos() as u64;
+        // Read after the join, which orders the runs' stores before it.
+        let spans: Vec<[u64; 2]> = spans
+            .iter()
+            .map(|s| s.each_ref().map(|x| x.load(Ordering::Relaxed)))
+            .collect();
+        let last = spans.iter().map(|s| s[1]).max().unwrap_or(0).min(wall);
+        self.wall_s += wall as f64 * 1e-9;
+        self.late_s += spans.iter().map(|s| s[0] as f64 * 1e-9).sum::<f64>();
+        self.idle_s += spans
+            .iter()
+            .map(|s| (last - s[1].min(last)) as f64 * 1e-9)
+            .sum::<f64>();
+        self.tail_s += t as f64 * (wall - last) as f64 * 1e-9;
+        self.passes += 1;
         for ((s, b), x) in self.secs.iter_mut().zip(&mut self.busy_s).zip(took.iter()) {
             *b += x;
             *s = if *s == 0.0 {
@@ -150,7 +204,43 @@ impl Team {
                 (1.0 - SMOOTH) * *s + SMOOTH * x
             };
         }
-        balance(&mut self.cuts, &mut self.secs);
+        if balance(&mut self.cuts, &mut self.secs) {
+            self.moves += 1;
+        }
+    }
+
+    /// Zero the busy, wall and lost times and the counts of passes and moves (the cuts and
+    /// their smoothed times stay).
+    pub fn reset_times(&mut self) {
+        self.busy_s.clear();
+        self.wall_s = 0.0;
+        self.late_s = 0.0;
+        self.idle_s = 0.0;
+        self.tail_s = 0.0;
+        self.passes = 0;
+        self.moves = 0;
+    }
+
+    /// Where the threads' time went since the times were reset; None before a pass on more
+    /// than one thread.
+    pub fn thread_time(&self) -> Option<ThreadTime> {
+        let t = self.busy_s.len();
+        if t < 2 || self.wall_s <= 0.0 {
+            return None;
+        }
+        let all = t as f64 * self.wall_s;
+        let busy = self.busy_s.iter().sum::<f64>() / all;
+        let (late, idle, tail) = (self.late_s / all, self.idle_s / all, self.tail_s / all);
+        Some(ThreadTime {
+            busy,
+            // What is left of each run's span besides its blocks (the timers' own reads
+            // included, a few tens of nanoseconds a run).
+            waiting: (1.0 - busy - late - idle - tail).max(0.0),
+            late,
+            idle,
+            tail,
+            moves_per_pass: self.moves as f64 / self.passes.max(1) as f64,
+        })
     }
 
     /// The runs the next [`Team::run`] of `nblocks` blocks gives the threads: thread k runs
@@ -179,8 +269,9 @@ impl Drop for Through<'_> {
 
 /// Move each cut by one block where that lowers the larger of its two runs' times, a block's
 /// time taken as its run's mean (and the times moved with it, so that the next pass does not
-/// move it again on the old figures).
-fn balance(cuts: &mut [usize], secs: &mut [f64]) {
+/// move it again on the old figures); whether a cut moved.
+fn balance(cuts: &mut [usize], secs: &mut [f64]) -> bool {
+    let mut moved = false;
     for k in 1..secs.len() {
         let (a, b) = (secs[k - 1], secs[k]);
         let (na, nb) = (cuts[k] - cuts[k - 1], cuts[k + 1] - cuts[k]);
@@ -190,6 +281,7 @@ fn balance(cuts: &mut [usize], secs: &mut [f64]) {
                 cuts[k] -= 1;
                 secs[k - 1] -= c;
                 secs[k] += c;
+                moved = true;
             }
         } else if b > a && nb > 1 {
             let c = b / nb as f64;
@@ -197,9 +289,11 @@ fn balance(cuts: &mut [usize], secs: &mut [f64]) {
                 cuts[k] += 1;
                 secs[k - 1] += c;
                 secs[k] -= c;
+                moved = true;
             }
         }
     }
+    moved
 }
 
 /// Runs the runs of `cuts` (run `first` is the first of them), the first on the calling
@@ -232,6 +326,42 @@ fn run_parts<B: Fn(usize, Range<usize>) -> f64 + Sync>(
 mod tests {
     use super::*;
     use std::sync::atomic::{AtomicU32, Ordering};
+
+    #[test]
+    fn the_threads_time_adds_up_and_an_unbalanced_run_shows_as_idle() {
+        // Two blocks on two threads (a run of one block cannot give one away): block 1 takes
+        // 2 ms, block 0 nothing, so the first thread is idle for about half the threads'
+        // time, whenever the second one starts.
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(2)
+            .build()
+            .unwrap();
+        let mut team = Team::default();
+        assert_eq!(team.thread_time(), None);
+        pool.install(|| {
+            for _ in 0..5 {
+                team.run(2, &|b| {
+                    if b == 1 {
+                        let t = Instant::now();
+                        while t.elapsed().as_micros() < 2_000 {
+                            std::hint::spin_loop();
+                        }
+                    }
+                });
+            }
+        });
+        let t = team.thread_time().unwrap();
+        let sum = t.busy + t.waiting + t.late + t.idle + t.tail;
+        assert!((sum - 1.0).abs() < 1e-9, "{t:?}");
+        assert!(t.idle > 0.3 && t.busy < 0.7, "{t:?}");
+        assert!(
+            [t.waiting, t.late, t.tail].iter().all(|&x| x >= 0.0),
+            "{t:?}"
+        );
+        assert_eq!((team.passes, team.moves, t.moves_per_pass), (5, 0, 0.0));
+        team.reset_times();
+        assert_eq!(team.thread_time(), None);
+    }
 
     #[test]
     fn every_block_runs_once_on_any_pool() {
