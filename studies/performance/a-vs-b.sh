@@ -1,4 +1,6 @@
 #!/bin/bash
+# Since session 25 `taskset -c 0 scmflow bench --sizes --cases A,A-tall,B-short,B` makes the same
+# comparison in one command (src/bench/size.rs); this script made a-vs-b-*.txt before it.
 # A against B over the same 0.1 s of collapse (issue 16's ±10 % target): one thread pinned to
 # core 0, the Coulomb law, A at --divide 4 (5,000 steps, as B), with A-tall and B-short beside
 # them to separate B's height from its footprint. REPS interleaved repetitions (default 3).

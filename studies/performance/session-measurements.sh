@@ -1,8 +1,9 @@
 #!/bin/bash
 # A session's closing measurements of issue 16, in order, each written as it ends (resumable by
 # hand: a step whose output exists is skipped): the binary before the session and this tree's
-# alternated (DIR/ab.txt), the peers (peers-TAG.log), A against B (a-vs-b-TAG.txt) and both
-# reference studies (study-table2-TAG/, study-gap-TAG/).
+# alternated (DIR/ab.txt), the peers (peers-TAG.log), A against B (sizes-TAG.txt, `bench
+# --sizes` pinned to core 0; a-vs-b-TAG.txt before session 25) and both reference studies
+# (study-table2-TAG/, study-gap-TAG/).
 # usage (from the repository root, after `cargo build --release`):
 #   studies/performance/session-measurements.sh BASE_BINARY BASE_REV TAG DIR
 # BASE_BINARY is the scmflow built at BASE_REV, the commit before the session's changes.
@@ -23,9 +24,10 @@ if [ ! -s $p/peers-$tag.log ]; then
   log "peers"
   $new bench --peers --cases A,B --threads 1,2 --repeat 3 > $p/peers-$tag.tmp 2> $p/peers-$tag.runs.log && mv $p/peers-$tag.tmp $p/peers-$tag.log
 fi
-if [ ! -s $p/a-vs-b-$tag.txt ]; then
-  log "a-vs-b"
-  REPS=3 $p/a-vs-b.sh $new > $p/a-vs-b-$tag.tmp && mv $p/a-vs-b-$tag.tmp $p/a-vs-b-$tag.txt
+if [ ! -s $p/sizes-$tag.txt ]; then
+  log "sizes (A against B)"
+  { echo "# $(date -u "+%F %T"), HEAD $(git rev-parse --short HEAD): taskset -c 0 scmflow bench --sizes --cases A,A-tall,B-short,B --repeat 3"
+    taskset -c 0 $new bench --sizes --cases A,A-tall,B-short,B --repeat 3 2>&1; } > $p/sizes-$tag.tmp && mv $p/sizes-$tag.tmp $p/sizes-$tag.txt
 fi
 for s in table2 gap; do
   o=$p/study-$s-$tag
