@@ -308,6 +308,17 @@ pub fn parse_timers(lines: &[&str]) -> Vec<Timer> {
     out
 }
 
+/// Write `problem`'s initial positions as the peers' data file `data_<name>.lmp` into `dir`
+/// (what [`run`] reads).
+pub fn write_data(problem: &Problem, dir: &Path) -> Result<(), super::BenchError> {
+    let mat = problem.scenario()?.config().material.clone();
+    let centres = super::initial_positions(problem)?;
+    let text = data_file(&centres, 2.0 * mat.radius, mat.density);
+    let path = dir.join(format!("data_{}.lmp", problem.name));
+    std::fs::write(&path, text).map_err(|source| PeerError::Io { path, source })?;
+    Ok(())
+}
+
 /// Run `peer` on `problem` for `steps` steps on `processes` MPI ranks, in `dir` (which holds
 /// the data file `data_<name>.lmp`, see [`data_file`]).
 pub fn run(

@@ -13,9 +13,15 @@
 //! "A against B"). A cost per contact that stays flat from A to B says the engine's memory
 //! use does not grow dearer with size; a cost per particle-step that grows says the mortar
 //! holds more.
+//!
+//! With peers (LAMMPS, LIGGGHTS; [`super::peers`]) each case is also run by each of them on its
+//! ranks, right after ours in the same repetition, over the same steps from the same initial
+//! positions: whether a cost that grows from A to B is ours or the problem's.
 
+use super::peers::{self, Peer};
 use super::{median, run, BenchError, Law, Problem, Throughput};
 use serde::Serialize;
+use std::path::Path;
 
 /// One case of a size comparison.
 #[derive(Clone, Debug, Serialize)]
@@ -59,6 +65,33 @@ pub struct SizeComparison {
     pub repeat: usize,
     /// The cases in the order given; the ratios are to the first.
     pub rows: Vec<SizeRow>,
+    /// The peers' costs of the same cases, in the order they were asked for.
+    pub peers: Vec<PeerSizes>,
+}
+
+/// A peer's cost of each case of a size comparison (per particle-step only: its log does not
+/// count the contacts held).
+#[derive(Clone, Debug, Serialize)]
+pub struct PeerSizes {
+    /// Which peer.
+    pub peer: Peer,
+    /// MPI ranks of every run.
+    pub processes: usize,
+    /// The cases in the order of [`SizeComparison::rows`].
+    pub rows: Vec<PeerSizeRow>,
+}
+
+/// One case of a peer's size comparison.
+#[derive(Clone, Debug, Serialize)]
+pub struct PeerSizeRow {
+    /// The problem's name.
+    pub case: String,
+    /// Nanoseconds per particle-step of its loop, the median of the repetitions.
+    pub ns_per_particle_step: f64,
+    /// This case's cost over the peer's first case's, repetition by repetition.
+    pub per_step_ratios: Vec<f64>,
+    /// Their median.
+    pub per_step_ratio: f64,
 }
 
 /// Run `problems` over the same span (the shortest of their full runs, divided by `divide`)
@@ -70,8 +103,30 @@ pub fn compare_sizes(
     threads: usize,
     divide: u64,
     repeat: usize,
-    mut each: impl FnMut(&Throughput),
+    each: impl FnMut(&Throughput),
 ) -> Result<SizeComparison, BenchError> {
+    compare_sizes_with_peers(problems, law, threads, divide, repeat, None, each, |_| {})
+}
+
+/// [`compare_sizes`], with each case also run by each peer of `with` on `threads` MPI ranks in
+/// its folder (the peers' work folder: decks, data files, logs), right after ours in each
+/// repetition; `each_peer` sees every peer run as it ends. The peers' physics is the Coulomb
+/// law, so `law` should be [`Law::Coulomb`] for a like comparison.
+#[allow(clippy::too_many_arguments)]
+pub fn compare_sizes_with_peers(
+    problems: &[Problem],
+    law: Law,
+    threads: usize,
+    divide: u64,
+    repeat: usize,
+    with: Option<(&[Peer], &Path)>,
+    mut each: impl FnMut(&Throughput),
+    mut each_peer: impl FnMut(&peers::PeerRun),
+) -> Result<SizeComparison, BenchError> {
+    let (with, dir) = match with {
+        Some((w, d)) if !w.is_empty() => (w, Some(d)),
+        _ => (&[][..], None),
+    };
     let span = problems
         .iter()
         .map(|p| p.steps)
@@ -81,11 +136,25 @@ pub fn compare_sizes(
     let repeat = repeat.max(1);
     // runs[case][repetition]
     let mut runs: Vec<Vec<Throughput>> = vec![Vec::with_capacity(repeat); problems.len()];
+    // theirs[peer][case][repetition]: ns per particle-step
+    let mut theirs: Vec<Vec<Vec<f64>>> = vec![vec![Vec::new(); problems.len()]; with.len()];
+    if let Some(dir) = dir {
+        for p in problems {
+            peers::write_data(p, dir)?;
+        }
+    }
     for _ in 0..repeat {
         for (k, p) in problems.iter().enumerate() {
             let r = run(p, steps, threads, law)?;
             each(&r);
             runs[k].push(r);
+            if let Some(dir) = dir {
+                for (q, &peer) in with.iter().enumerate() {
+                    let pr = peers::run(peer, p, dir, steps, threads)?;
+                    each_peer(&pr);
+                    theirs[q][k].push(1e9 / pr.particle_steps_per_s);
+                }
+            }
         }
     }
     Ok(SizeComparison {
@@ -94,7 +163,34 @@ pub fn compare_sizes(
         steps,
         repeat,
         rows: rows_of(&runs),
+        peers: with
+            .iter()
+            .zip(&theirs)
+            .map(|(&peer, cases)| PeerSizes {
+                peer,
+                processes: threads,
+                rows: peer_rows(problems, cases),
+            })
+            .collect(),
     })
+}
+
+/// A peer's rows from its costs case by case (`ns[case][repetition]`), the ratios to case 0
+/// taken within each repetition.
+fn peer_rows(problems: &[Problem], ns: &[Vec<f64>]) -> Vec<PeerSizeRow> {
+    problems
+        .iter()
+        .zip(ns)
+        .map(|(p, reps)| {
+            let per_step_ratios: Vec<f64> = reps.iter().zip(&ns[0]).map(|(x, a)| x / a).collect();
+            PeerSizeRow {
+                case: p.name.to_string(),
+                ns_per_particle_step: median(reps.clone()),
+                per_step_ratio: median(per_step_ratios.clone()),
+                per_step_ratios,
+            }
+        })
+        .collect()
 }
 
 /// Nanoseconds per particle-step over holding contacts per element (NaN, JSON's null,
@@ -191,5 +287,18 @@ mod tests {
         sorted.sort_by(f64::total_cmp);
         assert_eq!(b.per_step_ratio, sorted[1]);
         assert!(compare_sizes(&[], Law::Paper, 1, 1, 1, |_| {}).is_err());
+    }
+
+    /// A peer's ratios are its own cases' costs within each repetition, whatever ours are.
+    #[test]
+    fn a_peers_ratios_are_taken_within_its_own_repetitions() {
+        let cases = [super::super::A, super::super::B];
+        let ns = vec![vec![50.0, 40.0, 60.0], vec![65.0, 48.0, 90.0]];
+        let rows = peer_rows(&cases, &ns);
+        assert_eq!(rows[0].per_step_ratios, [1.0; 3]);
+        assert_eq!(rows[1].case, "B");
+        assert_eq!(rows[1].per_step_ratios, [1.3, 1.2, 1.5]);
+        assert_eq!(rows[1].per_step_ratio, 1.3);
+        assert_eq!(rows[1].ns_per_particle_step, 65.0);
     }
 }

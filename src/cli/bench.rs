@@ -79,8 +79,9 @@ pub struct BenchArgs {
     /// shortest full run's steps, B's 0.1 s, divided by --divide) on the first --threads
     /// count, the cases interleaved --repeat times (default 3), each one's cost per
     /// particle-step and per holding contact compared with the first case's within each
-    /// repetition (issue 16's "A to B within ±10 %"). For a steady figure pin the process to
-    /// one core (`taskset -c 0`).
+    /// repetition (issue 16's "A to B within ±10 %"). With --peers, LAMMPS and LIGGGHTS run
+    /// each case too, right after ours, on as many ranks. For a steady figure pin the process
+    /// to one core (`taskset -c 0`).
     #[arg(long)]
     pub sizes: bool,
 }
@@ -201,11 +202,42 @@ fn sizes(a: &BenchArgs) -> anyhow::Result<ExitCode> {
     // Three repetitions unless asked: one ratio says nothing of the machine's drift.
     let repeat = if a.repeat > 1 { a.repeat } else { 3 };
     let json = a.json;
-    let c = bench::compare_sizes(&problems, law, threads, a.divide, repeat, |r| {
-        if !json {
-            progress(r);
+    let at_hand = if a.peers {
+        let (available, dir) = peers_at_hand(a)?;
+        if threads > 1 && peers::find("mpirun").is_none() {
+            eprintln!("no mpirun on PATH: the peers' {threads} ranks are skipped");
+            None
+        } else {
+            Some((available, dir))
         }
-    })?;
+    } else {
+        None
+    };
+    let c = bench::size::compare_sizes_with_peers(
+        &problems,
+        law,
+        threads,
+        a.divide,
+        repeat,
+        at_hand.as_ref().map(|(p, d)| (p.as_slice(), d.as_path())),
+        |r| {
+            if !json {
+                progress(r);
+            }
+        },
+        |r| {
+            if !json {
+                eprintln!(
+                    "  {} {} ranks={}: {:.2} M particle-steps/s ({:.1} ns each)",
+                    r.name,
+                    r.peer.name(),
+                    r.processes,
+                    r.particle_steps_per_s / 1e6,
+                    1e9 / r.particle_steps_per_s
+                );
+            }
+        },
+    )?;
     if json {
         println!("{}", serde_json::to_string_pretty(&c)?);
         return Ok(ExitCode::SUCCESS);
@@ -269,6 +301,20 @@ fn sizes(a: &BenchArgs) -> anyhow::Result<ExitCode> {
             within(r.per_step_ratio),
             within(r.per_contact_ratio)
         );
+    }
+    for p in &c.peers {
+        for r in &p.rows[1..] {
+            println!(
+                "{} ({} rank(s)): {} against {first} per particle-step {} {} ({:.1} against {:.1} ns)",
+                p.peer.name(),
+                p.processes,
+                r.case,
+                within(r.per_step_ratio),
+                range(&r.per_step_ratios),
+                r.ns_per_particle_step,
+                p.rows[0].ns_per_particle_step
+            );
+        }
     }
     Ok(ExitCode::SUCCESS)
 }
@@ -585,7 +631,8 @@ fn ratio_over(
         .map(|f| ours_median / f)
 }
 
-fn with_peers(a: &BenchArgs, problems: &[Problem], laws: &[Law]) -> anyhow::Result<ExitCode> {
+/// The peers on PATH (saying which are missing) and their work folder, made.
+fn peers_at_hand(a: &BenchArgs) -> anyhow::Result<(Vec<peers::Peer>, std::path::PathBuf)> {
     let mut available = Vec::new();
     for p in peers::ALL {
         match peers::find(p.program()) {
@@ -600,13 +647,18 @@ fn with_peers(a: &BenchArgs, problems: &[Problem], laws: &[Law]) -> anyhow::Resu
             ),
         }
     }
-    let mpirun = peers::find("mpirun").is_some();
     let dir = match &a.peer_dir {
         Some(d) => d.clone(),
         None => std::env::temp_dir().join(format!("scmflow-peers-{}", std::process::id())),
     };
     std::fs::create_dir_all(&dir)?;
     eprintln!("peer work folder: {}", dir.display());
+    Ok((available, dir))
+}
+
+fn with_peers(a: &BenchArgs, problems: &[Problem], laws: &[Law]) -> anyhow::Result<ExitCode> {
+    let (available, dir) = peers_at_hand(a)?;
+    let mpirun = peers::find("mpirun").is_some();
     let law = *laws.first().unwrap_or(&Law::Coulomb);
     let mut rows = Vec::new();
     for p in problems {
