@@ -8,7 +8,7 @@
 //!
 //! Two costs are compared. Per particle-step is the target's. Per holding contact (the cost of
 //! a particle-step over the holding contacts an element has, their mean over the run) takes
-//! out what the problem itself asks: B's taller column holds ≈ 1.23× A's contacts per element
+//! out what the problem itself asks: B's wider block holds ≈ 1.23× A's contacts per element
 //! over the same 0.1 s, and the pair stage's work follows the contacts (docs/performance.md,
 //! "A against B"). A cost per contact that stays flat from A to B says the engine's memory
 //! use does not grow dearer with size; a cost per particle-step that grows says the mortar
