@@ -254,11 +254,7 @@ fn sizes(a: &BenchArgs) -> anyhow::Result<ExitCode> {
         if v.iter().any(|x| !x.is_finite()) {
             return String::new();
         }
-        let (lo, hi) = v
-            .iter()
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &r| {
-                (l.min(r), h.max(r))
-            });
+        let (lo, hi) = low_high(v);
         format!("({lo:.2}-{hi:.2})")
     };
     // A figure, or "-" where no contact held.
@@ -554,14 +550,17 @@ fn print_table(cases: &[Throughput]) {
     }
 }
 
+/// The lowest and the highest of some ratios.
+fn low_high(v: &[f64]) -> (f64, f64) {
+    v.iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &r| {
+            (l.min(r), h.max(r))
+        })
+}
+
 fn print_scaling(scaling: &[bench::Scaling]) {
     for s in scaling {
-        let (lo, hi) = s
-            .ratios
-            .iter()
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &r| {
-                (l.min(r), h.max(r))
-            });
+        let (lo, hi) = low_high(&s.ratios);
         println!(
             "{} {} {}: {} -> {} threads {:.2}x (median of {} paired repetition(s), {:.2}-{:.2})",
             s.case,
