@@ -77,7 +77,7 @@ pub struct BenchArgs {
     /// Instead of throughput at each thread count: the cost against problem size. Every
     /// --cases entry (e.g. `A,A-tall,B-short,B`) runs the same span of its collapse (the
     /// shortest full run's steps, B's 0.1 s, divided by --divide) on the first --threads
-    /// count, the cases interleaved --repeat times (default 3), each one's cost per
+    /// count, the cases interleaved --repeat times (at least 3), each one's cost per
     /// particle-step and per holding contact compared with the first case's within each
     /// repetition (issue 16's "A to B within ±10 %"). With --peers, LAMMPS and LIGGGHTS run
     /// each case too, right after ours, on as many ranks. For a steady figure pin the process
@@ -199,8 +199,8 @@ fn sizes(a: &BenchArgs) -> anyhow::Result<ExitCode> {
     let threads = a.threads.first().copied().unwrap_or(1);
     anyhow::ensure!(threads >= 1, "--threads entries must be >= 1");
     anyhow::ensure!(a.divide >= 1, "--divide must be >= 1");
-    // Three repetitions unless asked: one ratio says nothing of the machine's drift.
-    let repeat = if a.repeat > 1 { a.repeat } else { 3 };
+    // At least three repetitions: one ratio says nothing of the machine's drift.
+    let repeat = a.repeat.max(3);
     let json = a.json;
     let at_hand = if a.peers {
         let (available, dir) = peers_at_hand(a)?;
