@@ -12,7 +12,6 @@
 //!
 //! Which thread runs a block changes no bit of the results: every block writes its own memory.
 
-use super::SharedMut;
 use std::ops::Range;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::Instant;
@@ -169,24 +168,24 @@ impl Team {
             self.reset_times();
             self.busy_s = vec![0.0; t];
         }
-        let mut took = vec![0.0; t];
-        // Each run's start and end [ns after `start`].
-        let spans: Vec<[AtomicU64; 2]> = (0..t).map(|_| Default::default()).collect();
+        // Each run's start and end [ns after `start`] and its busy seconds (as bits).
+        let spans: Vec<[AtomicU64; 3]> = (0..t).map(|_| Default::default()).collect();
         let start = Instant::now();
         let timed = |k: usize, run: Range<usize>| {
             let from = start.elapsed().as_nanos() as u64;
             let busy = body(k, run);
             spans[k][0].store(from, Ordering::Relaxed);
             spans[k][1].store(start.elapsed().as_nanos() as u64, Ordering::Relaxed);
-            busy
+            spans[k][2].store(busy.to_bits(), Ordering::Relaxed);
         };
-        run_parts(&self.cuts, 0, &timed, SharedMut(took.as_mut_ptr()));
+        run_parts(&self.cuts, 0, &timed);
         let wall = start.elapsed().as_nanos() as u64;
         // Read after the join, which orders the runs' stores before it.
-        let spans: Vec<[u64; 2]> = spans
+        let spans: Vec<[u64; 3]> = spans
             .iter()
             .map(|s| s.each_ref().map(|x| x.load(Ordering::Relaxed)))
             .collect();
+        let took: Vec<f64> = spans.iter().map(|s| f64::from_bits(s[2])).collect();
         let last = spans.iter().map(|s| s[1]).max().unwrap_or(0).min(wall);
         self.wall_s += wall as f64 * 1e-9;
         self.late_s += spans.iter().map(|s| s[0] as f64 * 1e-9).sum::<f64>();
@@ -297,26 +296,16 @@ fn balance(cuts: &mut [usize], secs: &mut [f64]) -> bool {
 }
 
 /// Runs the runs of `cuts` (run `first` is the first of them), the first on the calling
-/// thread and the others handed to `rayon::join`; writes each run's busy seconds (what
-/// `body` returns) into `out`.
-fn run_parts<B: Fn(usize, Range<usize>) -> f64 + Sync>(
-    cuts: &[usize],
-    first: usize,
-    body: &B,
-    out: SharedMut<f64>,
-) {
+/// thread and the others handed to `rayon::join`.
+fn run_parts<B: Fn(usize, Range<usize>) + Sync>(cuts: &[usize], first: usize, body: &B) {
     match cuts.len() {
         0 | 1 => {}
-        2 => {
-            let s = body(first, cuts[0]..cuts[1]);
-            // SAFETY: each run writes its own slot.
-            unsafe { *out.at(first) = s };
-        }
+        2 => body(first, cuts[0]..cuts[1]),
         k => {
             let h = (k - 1) / 2;
             rayon::join(
-                || run_parts(&cuts[..=h], first, body, out),
-                || run_parts(&cuts[h..], first + h, body, out),
+                || run_parts(&cuts[..=h], first, body),
+                || run_parts(&cuts[h..], first + h, body),
             );
         }
     }
