@@ -189,16 +189,10 @@ fn rollback(a: &BenchArgs) -> anyhow::Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-fn sizes(a: &BenchArgs) -> anyhow::Result<ExitCode> {
-    let problems = a
-        .cases
-        .iter()
-        .map(|c| Problem::named(c))
-        .collect::<Result<Vec<_>, _>>()?;
-    let law = Law::named(a.law.first().map_or("coulomb", String::as_str))?;
+/// `--sizes`, on the arguments `bench` has parsed and checked.
+fn sizes(a: &BenchArgs, problems: &[Problem], laws: &[Law]) -> anyhow::Result<ExitCode> {
+    let law = *laws.first().unwrap_or(&Law::Coulomb);
     let threads = a.threads.first().copied().unwrap_or(1);
-    anyhow::ensure!(threads >= 1, "--threads entries must be >= 1");
-    anyhow::ensure!(a.divide >= 1, "--divide must be >= 1");
     // At least three repetitions: one ratio says nothing of the machine's drift.
     let repeat = a.repeat.max(3);
     let json = a.json;
@@ -214,7 +208,7 @@ fn sizes(a: &BenchArgs) -> anyhow::Result<ExitCode> {
         None
     };
     let c = bench::size::compare_sizes_with_peers(
-        &problems,
+        problems,
         law,
         threads,
         a.divide,
@@ -381,9 +375,6 @@ pub fn bench(a: BenchArgs) -> anyhow::Result<ExitCode> {
     if a.kernel {
         return kernel(&a);
     }
-    if a.sizes {
-        return sizes(&a);
-    }
     if a.live {
         let r = super::bench_live::live(60.max(a.repeat))?;
         if a.json {
@@ -405,6 +396,9 @@ pub fn bench(a: BenchArgs) -> anyhow::Result<ExitCode> {
         .collect::<Result<Vec<_>, _>>()?;
     for &t in &a.threads {
         anyhow::ensure!(t >= 1, "--threads entries must be >= 1");
+    }
+    if a.sizes {
+        return sizes(&a, &problems, &laws);
     }
     if a.peers {
         return with_peers(&a, &problems, &laws);
@@ -663,10 +657,7 @@ fn with_peers(a: &BenchArgs, problems: &[Problem], laws: &[Law]) -> anyhow::Resu
     for p in problems {
         let steps = (p.steps / a.divide).max(2);
         if !available.is_empty() {
-            let mat = p.scenario()?.config().material.clone();
-            let centres = bench::initial_positions(p)?;
-            let text = peers::data_file(&centres, 2.0 * mat.radius, mat.density);
-            std::fs::write(dir.join(format!("data_{}.lmp", p.name)), text)?;
+            peers::write_data(p, &dir)?;
         }
         for &t in &a.threads {
             let mut ours = Vec::new();
