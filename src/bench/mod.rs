@@ -89,6 +89,17 @@ pub const B_SHORT: Problem = Problem {
     steps: 5_000,
 };
 
+/// A formwork-scale block, ten times B: 100 × 100 × 52 = 520,000 elements at B's proportions,
+/// 5,000 steps (B's 0.1 s of collapse). Not one of the peer benchmark's problems
+/// (issue 16's targets are set on A and B); it says whether the engine's cost per
+/// particle-step, its memory and its two-thread speed-up hold at the 10⁵–10⁶ elements of a
+/// formwork model, where the hot arrays are ten times the last-level cache.
+pub const C: Problem = Problem {
+    name: "C",
+    counts: [100, 100, 52],
+    steps: 5_000,
+};
+
 /// The bench's block of `counts` lattice sites on its plate, built and not yet stepped, with
 /// `sets` (`KEY=VALUE`) applied to its scenario: the small worlds the passes' tests run.
 #[cfg(test)]
@@ -106,13 +117,14 @@ pub(crate) fn small_world(counts: [u32; 3], sets: &[&str]) -> crate::model::Worl
 }
 
 impl Problem {
-    /// A or B (in either case), or A-tall or B-short.
+    /// A, B or C (in either case), or A-tall or B-short.
     pub fn named(name: &str) -> Result<Problem, BenchError> {
         match name {
             "A" | "a" => Ok(A),
             "B" | "b" => Ok(B),
             "A-tall" | "a-tall" => Ok(A_TALL),
             "B-short" | "b-short" => Ok(B_SHORT),
+            "C" | "c" => Ok(C),
             other => Err(BenchError::UnknownCase(other.to_string())),
         }
     }

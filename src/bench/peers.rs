@@ -104,12 +104,21 @@ pub fn find(program: &str) -> Option<PathBuf> {
 }
 
 /// The problem's initial state as a LAMMPS data file (`atom_style sphere`: id type diameter
-/// density x y z), in the box of `shared/peers/gen_data.py` (±0.3 m, 0–0.2 m).
+/// density x y z), in the box of `shared/peers/gen_data.py` (±0.3 m, 0–0.2 m) where the
+/// centres lie 0.1 m inside it across and 0.05 m below its top (A and B), and otherwise in a
+/// box 0.1 m beyond the farthest centre across and above (C: the peers' walls are the box's, and an atom that leaves it is
+/// lost, which their decks count as an error).
 pub fn data_file(centres: &[Vector], diameter: f64, density: f64) -> String {
     use std::fmt::Write;
+    let across = centres
+        .iter()
+        .fold(0.0_f64, |m, c| m.max(c.x.abs()).max(c.y.abs()));
+    let top = centres.iter().fold(0.0_f64, |m, c| m.max(c.z));
+    let half = 0.3_f64.max(across + 0.1);
+    let high = if top + 0.05 <= 0.2 { 0.2 } else { top + 0.1 };
     let mut s = format!(
         "column collapse: {} spheres d={diameter} rho={density} (written by scmflow bench)\n\n\
-         {} atoms\n1 atom types\n\n-0.3 0.3 xlo xhi\n-0.3 0.3 ylo yhi\n0.0 0.2 zlo zhi\n\nAtoms\n\n",
+         {} atoms\n1 atom types\n\n-{half} {half} xlo xhi\n-{half} {half} ylo yhi\n0.0 {high} zlo zhi\n\nAtoms\n\n",
         centres.len(),
         centres.len()
     );
@@ -548,5 +557,38 @@ mod tests {
         let x: f64 = line.split_whitespace().nth(4).unwrap().parse().unwrap();
         assert_eq!(x.to_bits(), c[0].x.to_bits());
         assert!(text.contains("1 atoms"));
+        // gen_data.py's box, as A and B have it.
+        assert!(text.contains("\n-0.3 0.3 xlo xhi\n-0.3 0.3 ylo yhi\n0.0 0.2 zlo zhi\n"));
+    }
+
+    /// A block wider or taller than gen_data.py's box gets a box that holds it 0.1 m across
+    /// and above (C's 0.5 m × 0.26 m; the peers refused its centres in the fixed box).
+    #[test]
+    fn a_block_beyond_the_fixed_box_gets_a_box_around_it() {
+        let c = [
+            Vector::new(0.25, -0.125, 0.0025),
+            Vector::new(-0.2, 0.24, 0.2575),
+        ];
+        let text = data_file(&c, 0.005, 3670.0);
+        let bounds = |axis: &str| -> [f64; 2] {
+            let line = text.lines().find(|l| l.ends_with(axis)).unwrap();
+            let w: Vec<f64> = line
+                .split_whitespace()
+                .take(2)
+                .map(|x| x.parse().unwrap())
+                .collect();
+            [w[0], w[1]]
+        };
+        for (axis, want) in [
+            ("xlo xhi", [-0.35, 0.35]),
+            ("ylo yhi", [-0.35, 0.35]),
+            ("zlo zhi", [0.0, 0.3575]),
+        ] {
+            let got = bounds(axis);
+            assert!(
+                (got[0] - want[0]).abs() < 1e-12 && (got[1] - want[1]).abs() < 1e-12,
+                "{axis}: {got:?}"
+            );
+        }
     }
 }

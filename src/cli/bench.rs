@@ -23,7 +23,7 @@ pub struct BenchArgs {
     pub threads: Vec<usize>,
     /// Cases: A (4,800 elements) and/or B (50,784); A-tall (A's footprint at B's height,
     /// 9,600) and B-short (B's footprint at A's height, 25,392) separate B's size from its
-    /// taller column.
+    /// taller column; C (520,000 over B's 0.1 s) is formwork-scale, ten times B.
     #[arg(long, default_value = "A,B", value_delimiter = ',')]
     pub cases: Vec<String>,
     /// Contact law: `coulomb` (LAMMPS' gran/hooke/history, the peers' physics) or `paper`
