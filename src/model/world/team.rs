@@ -266,33 +266,46 @@ impl Drop for Through<'_> {
     }
 }
 
-/// Move each cut by one block where that lowers the larger of its two runs' times, a block's
-/// time taken as its run's mean (and the times moved with it, so that the next pass does not
-/// move it again on the old figures); whether a cut moved.
+/// Move each cut where that lowers the larger of its two runs' times, a block's time taken as
+/// its run's mean (and the times moved with it, so that the next pass does not move it again
+/// on the old figures); whether a cut moved.
+///
+/// A cut moves by one block where one block's move lowers the larger time, and by as many as
+/// even the two times out where that is more ([`blocks_to_even`]), each thread at its own pace. One block a pass was enough
+/// for A's 19 blocks, but not for a formwork-scale block: C's 2,031 blocks at two threads,
+/// with the host's two cores at different speeds (one pinned run of C went at 25 and 40 M
+/// particle-steps/s minutes apart), took hundreds of passes to follow a change, and its
+/// threads stood idle for 4–17 % of their time.
 fn balance(cuts: &mut [usize], secs: &mut [f64]) -> bool {
     let mut moved = false;
     for k in 1..secs.len() {
         let (a, b) = (secs[k - 1], secs[k]);
         let (na, nb) = (cuts[k] - cuts[k - 1], cuts[k + 1] - cuts[k]);
-        if a > b && na > 1 {
-            let c = a / na as f64;
-            if b + c < a {
-                cuts[k] -= 1;
-                secs[k - 1] -= c;
-                secs[k] += c;
-                moved = true;
-            }
-        } else if b > a && nb > 1 {
-            let c = b / nb as f64;
-            if a + c < b {
-                cuts[k] += 1;
-                secs[k - 1] += c;
-                secs[k] -= c;
-                moved = true;
-            }
+        let (ca, cb) = (a / na as f64, b / nb as f64);
+        if a > b && na > 1 && b + ca < a {
+            let m = blocks_to_even(a - b, ca, cb, na);
+            cuts[k] -= m;
+            secs[k - 1] -= m as f64 * ca;
+            secs[k] += m as f64 * cb;
+            moved = true;
+        } else if b > a && nb > 1 && a + cb < b {
+            let m = blocks_to_even(b - a, cb, ca, nb);
+            cuts[k] += m;
+            secs[k - 1] += m as f64 * ca;
+            secs[k] -= m as f64 * cb;
+            moved = true;
         }
     }
     moved
+}
+
+/// How many blocks to move from a run of `n` blocks, `from` seconds each, to its neighbour,
+/// whose blocks take `to` seconds each, to close the `gap` between their times: the whole
+/// blocks that close it, each block taking its neighbour's time there (so that a thread the
+/// host runs slower gets fewer, and the cut does not go past even), at least one and never
+/// the run's last.
+fn blocks_to_even(gap: f64, from: f64, to: f64, n: usize) -> usize {
+    ((gap / (from + to)).floor() as usize).clamp(1, n - 1)
 }
 
 /// Runs the runs of `cuts` (run `first` is the first of them), the first on the calling
@@ -478,8 +491,9 @@ mod tests {
 
     #[test]
     fn the_cuts_move_toward_equal_times_and_stay() {
-        // Ten blocks; blocks 0..4 cost 3 each, the rest 1. From the cut at 5 (13 against 5)
-        // it moves to 4 (12 | 6), then 3 (9 | 7), and stays: at 2 it would be 6 | 10.
+        // Ten blocks; blocks 0..4 cost 3 each, the rest 1. From the cut at 5 (13 against 5,
+        // blocks of 2.6 and 1 on average) it moves by the two blocks that close the gap of 8
+        // to 3 (9 | 7), and stays: at 2 it would be 6 | 10.
         let cost = |b: usize| if b < 4 { 3.0 } else { 1.0 };
         let run_time = |r: std::ops::Range<usize>| r.map(cost).sum::<f64>();
         let mut cuts = vec![0, 5, 10];
@@ -491,9 +505,7 @@ mod tests {
             // The next pass measures the new runs exactly.
             secs = vec![run_time(cuts[0]..cuts[1]), run_time(cuts[1]..cuts[2])];
         }
-        assert_eq!(seen[0], 4);
-        assert_eq!(seen[1], 3);
-        assert!(seen[2..].iter().all(|&c| c == 3), "{seen:?}");
+        assert!(seen.iter().all(|&c| c == 3), "{seen:?}");
         // Equal times: no move.
         let (mut c, mut s) = (vec![0, 2, 4], vec![1.0, 1.0]);
         balance(&mut c, &mut s);
@@ -502,5 +514,34 @@ mod tests {
         let (mut c, mut s) = (vec![0, 1, 4], vec![10.0, 0.1]);
         balance(&mut c, &mut s);
         assert_eq!(c, vec![0, 1, 4]);
+    }
+
+    /// Two thousand like blocks, the first thread at half the second's speed: the cut goes
+    /// from the even 1000 to where the times are even (667, a third of the blocks on the slow
+    /// thread) within a few passes, not the 333 of one block a pass, and stays.
+    #[test]
+    fn a_cut_far_from_even_times_gets_there_in_a_few_passes() {
+        let run_times = |cuts: &[usize]| vec![2.0 * cuts[1] as f64, (cuts[2] - cuts[1]) as f64];
+        let mut cuts = vec![0, 1000, 2000];
+        let mut seen = Vec::new();
+        for _ in 0..40 {
+            let mut secs = run_times(&cuts);
+            balance(&mut cuts, &mut secs);
+            seen.push(cuts[1]);
+        }
+        let settled = seen.iter().position(|c| c.abs_diff(667) <= 1).unwrap();
+        assert!(settled <= 12, "{seen:?}");
+        assert!(
+            seen[settled..].iter().all(|c| c.abs_diff(667) <= 1),
+            "{seen:?}"
+        );
+        // From far below even too, and never past it on the way.
+        let mut cuts = vec![0, 100, 2000];
+        for _ in 0..12 {
+            let mut secs = run_times(&cuts);
+            balance(&mut cuts, &mut secs);
+            assert!(cuts[1] <= 667, "{cuts:?}");
+        }
+        assert!(cuts[1].abs_diff(667) <= 1, "{cuts:?}");
     }
 }
