@@ -106,8 +106,8 @@ pub fn find(program: &str) -> Option<PathBuf> {
 /// The problem's initial state as a LAMMPS data file (`atom_style sphere`: id type diameter
 /// density x y z), in the box of `shared/peers/gen_data.py` (±0.3 m, 0–0.2 m) where the
 /// centres lie 0.1 m inside it across and 0.05 m below its top (A and B), and otherwise in a
-/// box 0.1 m beyond the farthest centre across and above (C: the peers' walls are the box's, and an atom that leaves it is
-/// lost, which their decks count as an error).
+/// box 0.1 m beyond the farthest centre across and above (C). The peers' box is fixed, and an
+/// atom that leaves it is lost, which their decks count as an error.
 pub fn data_file(centres: &[Vector], diameter: f64, density: f64) -> String {
     use std::fmt::Write;
     let across = centres

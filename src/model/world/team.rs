@@ -271,11 +271,12 @@ impl Drop for Through<'_> {
 /// on the old figures); whether a cut moved.
 ///
 /// A cut moves by one block where one block's move lowers the larger time, and by as many as
-/// even the two times out where that is more ([`blocks_to_even`]), each thread at its own pace. One block a pass was enough
-/// for A's 19 blocks, but not for a formwork-scale block: C's 2,031 blocks at two threads,
-/// with the host's two cores at different speeds (one pinned run of C went at 25 and 40 M
-/// particle-steps/s minutes apart), took hundreds of passes to follow a change, and its
-/// threads stood idle for 4–17 % of their time.
+/// even the two times out where that is more ([`blocks_to_even`]), each thread at its own
+/// pace. One block a pass was enough for A's 19 blocks, but not for a formwork-scale block:
+/// C's 2,031 blocks at two threads, with the host's two cores at different speeds (one pinned
+/// run of C went at 25 and 40 M particle-steps/s minutes apart), took hundreds of passes to
+/// follow a change, and its threads stood idle for 4–17 % of their time (docs/performance.md,
+/// "Formwork scale, and a cut that follows the host").
 fn balance(cuts: &mut [usize], secs: &mut [f64]) -> bool {
     let mut moved = false;
     for k in 1..secs.len() {
