@@ -34,7 +34,6 @@ impl World {
         // The run is gone: the world is this function's again.
         self.rev_gathered += gathered;
         self.teams[1] = team;
-        self.loads_zeroed = then_drift;
     }
 
     /// The sizes of the element pass's arrays, before its blocks run.
@@ -394,9 +393,6 @@ impl KickStats {
                 if v2 > vm {
                     vm = v2;
                 }
-                // Used: the next pair pass scatters its reverse sums into it from +0
-                // (`World::loads_zeroed`).
-                *load = Load::default();
             }
         }
         (kinetic, max_speed2, bad, [m, vm])

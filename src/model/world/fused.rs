@@ -30,7 +30,6 @@ impl World {
         let mut team = std::mem::take(&mut self.teams[1]);
         let prep = self.pair_prepare(&mut team);
         self.element_prepare(then_drift);
-        self.fill_block_reach();
         let nblocks = self.bodies.len().div_ceil(BLOCK);
         let mut waits = std::mem::take(&mut self.block_waits);
         mark_waits(
@@ -53,13 +52,12 @@ impl World {
         self.rev_gathered += gathered;
         self.block_waits = waits;
         self.teams[1] = team;
-        self.loads_zeroed = then_drift;
         secs
     }
 
     /// `World::block_reach` from `pair_jb`, where it was emptied (a world read back; a
     /// rebuild lists it itself, from its blocks' candidates).
-    fn fill_block_reach(&mut self) {
+    pub(super) fn fill_block_reach(&mut self) {
         let n = self.bodies.len();
         let nblocks = n.div_ceil(BLOCK);
         if self.block_reach_start.len() == nblocks + 1 {

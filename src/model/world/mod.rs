@@ -88,12 +88,6 @@ pub struct World {
     /// it writes the others.
     #[serde(skip)]
     pub(crate) pair_torque_j: Vec<Vector>,
-    /// The element loads are all +0 (the element pass zeroes each one after its kick when
-    /// the next step follows at once, `then_drift`): the pair pass scatters the reverse sums
-    /// into them. False when they hold the last step's sums (for `World::loads`), or are not
-    /// known to be zero (a world read back): the pair pass then zeroes them first.
-    #[serde(skip)]
-    pub(crate) loads_zeroed: bool,
     /// One flag a block: a pair of another thread's run, evaluated in this pair pass, has its
     /// j in this block, so the element pass makes the block's sums again from `pair_loads`
     /// (its reverse sums along the transposed index, then gravity and its rows: the same
@@ -255,7 +249,6 @@ impl World {
             pairs: Vec::new(),
             pair_loads: Vec::new(),
             pair_torque_j: Vec::new(),
-            loads_zeroed: false,
             rev_cross: Vec::new(),
             pair_cuts: Vec::new(),
             rev_gathered: 0,

@@ -84,8 +84,8 @@ impl World {
     /// block's pairs were evaluated, over the evaluated pairs alone where most were apart
     /// (the same bits, `PairBlocks::own_rows`).
     ///
-    /// The loads start at +0: the element pass zeroes each after its kick when the next step
-    /// follows at once, and otherwise this pass zeroes them first (`World::loads_zeroed`).
+    /// The loads start at +0: each thread zeroes its run's blocks just before their first
+    /// sum (`PairRun::zero_ahead`).
     ///
     /// A step runs this pass through `World::pair_element_pass` (`fused.rs`), the pair and
     /// element passes in one run; this function runs it alone, for tests.
@@ -103,8 +103,9 @@ impl World {
     }
 
     /// Everything the pair pass changes before its blocks run: surface tension's
-    /// coordination numbers, the sizes of its arrays, the loads at +0, and its runs of
-    /// blocks (`team`'s next plan) into `World::pair_cuts`.
+    /// coordination numbers, the sizes of its arrays, each block's reach
+    /// (`World::block_reach`, which the zeroing of the loads follows), and its runs of blocks
+    /// (`team`'s next plan) into `World::pair_cuts`.
     pub(super) fn pair_prepare(&mut self, team: &mut super::team::Team) -> PairPrep {
         // The effect library's pair terms that are on (`law::terms`), in registration order.
         let terms = super::super::law::terms::active(&self.params.material);
@@ -131,16 +132,11 @@ impl World {
         } else {
             self.pair_torque_j.clear();
         }
-        if !self.loads_zeroed {
-            // The reverse sums start at +0 in every element, as every element pass that
-            // hands on to the next step at once leaves them.
-            self.loads.fill(Load::default());
-        }
-        self.loads_zeroed = false;
         if self.rev_cross.len() != nblocks {
             self.rev_cross.clear();
             self.rev_cross.resize(nblocks, false);
         }
+        self.fill_block_reach();
         let plan = team.plan(nblocks);
         self.pair_cuts.clear();
         self.pair_cuts.extend_from_slice(plan);
@@ -208,6 +204,13 @@ impl World {
         };
         PairRun {
             cx,
+            reach_start: &me.block_reach_start,
+            reach: &me.block_reach,
+            zeroed: me
+                .pair_cuts
+                .iter()
+                .map(|&c| std::sync::atomic::AtomicUsize::new(c))
+                .collect(),
             cuts: &me.pair_cuts,
             pairs,
             pair_jb,
@@ -228,6 +231,12 @@ pub(super) struct PairPrep {
 /// The pair pass's blocks ([`World::pair_run`]).
 pub(super) struct PairRun<'x> {
     cx: PairBlocks<'x>,
+    /// Which later blocks each block's listed pairs reach (`World::block_reach`).
+    reach_start: &'x [u32],
+    reach: &'x [u32],
+    /// Each run's first block whose loads are not yet zeroed (`PairRun::zero_ahead`; only
+    /// the run's own thread reads or writes its entry).
+    zeroed: Vec<std::sync::atomic::AtomicUsize>,
     /// The runs of blocks of the pass's threads (`World::pair_cuts`).
     cuts: &'x [usize],
     pairs: SharedMut<Pair>,
@@ -260,10 +269,42 @@ impl PairRun<'_> {
         // The end of the run of blocks this thread runs (`Team::plan`): a pair whose j
         // lies beyond it is another thread's to sum.
         let cuts = self.cuts;
-        let run_end = (cuts[cuts.partition_point(|&c| c <= b)] * BLOCK).min(n);
+        let k = cuts.partition_point(|&c| c <= b);
+        let run_end = (cuts[k] * BLOCK).min(n);
+        self.zero_ahead(b, k - 1, cuts[k]);
         let m = crate::model::isa::dispatch!(cx.block(b, block, jb, kept, tj, run_end));
         // SAFETY: one overlap slot a block.
         unsafe { *self.max_ov.at(b) = m };
+    }
+
+    /// Zero the loads of block `b` and of the blocks of its run (`k`, up to block `end`) that
+    /// its listed pairs reach, where not zeroed yet: each element's sum then starts at +0
+    /// before the first reverse sum or own row reaches it. A run's blocks go in order, and a
+    /// block's pairs reach only blocks after it, so the blocks zeroed are always the next
+    /// ones of the run, up to the farthest block reached so far: a block is zeroed before
+    /// the first block that writes it, and never again in the pass.
+    ///
+    /// The element pass used to zero each load after its kick, for the next step's pass. At
+    /// formwork scale, where the loads do not stay in cache between the two passes, that
+    /// wrote every load back to memory once more each step; zeroed here, a block's loads are
+    /// written just before its sums are made in them.
+    #[inline]
+    fn zero_ahead(&self, b: usize, k: usize, end: usize) {
+        let listed = &self.reach[self.reach_start[b] as usize..self.reach_start[b + 1] as usize];
+        // The farthest block of the run that b's pairs reach (the list is in order).
+        let far = listed[..listed.partition_point(|&c| (c as usize) < end)]
+            .last()
+            .map_or(b, |&c| c as usize);
+        let z = &self.zeroed[k];
+        let from = z.load(std::sync::atomic::Ordering::Relaxed);
+        if far >= from {
+            let (e0, e1) = (from * BLOCK, ((far + 1) * BLOCK).min(self.cx.n));
+            // SAFETY: blocks from..=far are this run's (far < end), and nothing reads or
+            // writes their loads in this pass before this thread's reverse sums and rows;
+            // the zero load is all zero bits (+0.0 in every component).
+            unsafe { std::ptr::write_bytes(self.cx.rev.0.add(e0), 0, e1 - e0) };
+            z.store(far + 1, std::sync::atomic::Ordering::Relaxed);
+        }
     }
 }
 
@@ -949,5 +990,94 @@ mod tests {
             .filter(|&(i, j)| i == k || j == k)
             .count();
         assert!(of_k > 3, "{of_k} pairs of the NaN element");
+    }
+
+    /// The pair pass makes its sums from +0 whatever the loads held before it: each thread
+    /// zeroes its run's blocks before their first sum (`PairRun::zero_ahead`), the blocks that
+    /// earlier blocks' pairs reach among them. Loads filled with NaN beforehand give the same
+    /// bits as loads zeroed beforehand, on 1, 2, 3, 5 and 12 threads (runs of one block, each
+    /// zeroed by its own thread, and runs whose first blocks are reached from another run).
+    #[test]
+    fn the_pair_pass_sums_from_zero_whatever_the_loads_held() {
+        let mut world = crate::bench::small_world([16, 16, 12], &[]);
+        world.steps(600).unwrap();
+        // Squeezed by 5 % about its centre, so that most pairs touch, across blocks too.
+        let centre = world.bodies.iter().map(|b| b.pos).sum::<Vector>() / world.len() as Real;
+        for b in world.bodies_mut() {
+            b.pos = centre + (b.pos - centre) * 0.95;
+        }
+        assert_eq!(world.bodies.len().div_ceil(BLOCK), 12);
+        let bits_of = |l: &Load| {
+            let (f, t) = (l.force, l.torque);
+            [f.x, f.y, f.z, t.x, t.y, t.z].map(Real::to_bits)
+        };
+        let bits = |w: &World| -> Vec<[u64; 6]> { w.loads.iter().map(bits_of).collect() };
+        let nan = Load {
+            force: Vector::repeat(Real::NAN),
+            torque: Vector::repeat(Real::NAN),
+        };
+        // Pairs across blocks hold: a block's loads get sums before its own pairs are made.
+        let crossing = world
+            .candidate_pairs()
+            .filter(|&(i, j)| {
+                i / BLOCK != j / BLOCK
+                    && (world.bodies[j].pos - world.bodies[i].pos).norm() < 2.0 * world.radius
+            })
+            .count();
+        assert!(crossing > 100, "{crossing} pairs across blocks touch");
+        for threads in [1, 2, 3, 5, 12] {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            pool.install(|| {
+                let (mut zeroed, mut filled) = (world.clone(), world.clone());
+                zeroed.loads.fill(Load::default());
+                filled.loads.fill(nan);
+                zeroed.pair_pass();
+                filled.pair_pass();
+                assert!(
+                    filled
+                        .loads
+                        .iter()
+                        .all(|l| l.force.iter().all(|c| c.is_finite())),
+                    "{threads} threads: a load was summed onto what it held"
+                );
+                assert!(bits(&zeroed) == bits(&filled), "{threads} threads");
+                // And they are the sums made again from the pairs' loads, as the element
+                // pass's gather makes them (the pass alone keeps every pair's load), where
+                // no pair of another thread's run reached the block.
+                let w = &filled;
+                let mut checked = 0;
+                let got = bits(w);
+                for (e, got) in got.iter().enumerate() {
+                    if w.rev_cross[e / BLOCK] {
+                        continue;
+                    }
+                    let (mut f, mut t) = (Vector::zeros(), Vector::zeros());
+                    for &q in &w.rev_pair[w.rev_start[e] as usize..w.rev_start[e + 1] as usize] {
+                        f -= w.pair_loads[q as usize].force;
+                        t += w.pair_loads[q as usize].torque;
+                    }
+                    f += w.params.gravity * w.mass;
+                    for pl in &w.pair_loads[w.row_start[e] as usize..w.row_start[e + 1] as usize] {
+                        f += pl.force;
+                        t += pl.torque;
+                    }
+                    let want = Load {
+                        force: f,
+                        torque: t,
+                    };
+                    assert_eq!(*got, bits_of(&want), "{threads} threads, element {e}");
+                    checked += 1;
+                }
+                // (Block 0 is never reached from another run.)
+                assert!(checked >= BLOCK, "{threads} threads: {checked} checked");
+                assert!(
+                    zeroed.loads.iter().any(|l| l.torque != Vector::zeros()),
+                    "no pair holds"
+                );
+            });
+        }
     }
 }
