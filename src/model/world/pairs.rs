@@ -209,7 +209,7 @@ impl World {
             zeroed: me
                 .pair_cuts
                 .iter()
-                .map(|&c| std::sync::atomic::AtomicUsize::new(c))
+                .map(|&c| OwnLine(std::sync::atomic::AtomicUsize::new(c)))
                 .collect(),
             cuts: &me.pair_cuts,
             pairs,
@@ -235,8 +235,8 @@ pub(super) struct PairRun<'x> {
     reach_start: &'x [u32],
     reach: &'x [u32],
     /// Each run's first block whose loads are not yet zeroed (`PairRun::zero_ahead`; only
-    /// the run's own thread reads or writes its entry).
-    zeroed: Vec<std::sync::atomic::AtomicUsize>,
+    /// the run's own thread reads or writes its entry, on a line of its own).
+    zeroed: Vec<OwnLine>,
     /// The runs of blocks of the pass's threads (`World::pair_cuts`).
     cuts: &'x [usize],
     pairs: SharedMut<Pair>,
@@ -295,7 +295,7 @@ impl PairRun<'_> {
         let far = listed[..listed.partition_point(|&c| (c as usize) < end)]
             .last()
             .map_or(b, |&c| c as usize);
-        let z = &self.zeroed[k];
+        let z = &self.zeroed[k].0;
         let from = z.load(std::sync::atomic::Ordering::Relaxed);
         if far >= from {
             let (e0, e1) = (from * BLOCK, ((far + 1) * BLOCK).min(self.cx.n));
@@ -307,6 +307,14 @@ impl PairRun<'_> {
         }
     }
 }
+
+/// A run's mark in `PairRun::zeroed`, on a 128-byte pair of lines of its own. A thread moves
+/// its mark at most once a block, and marks side by side took their line from one core to
+/// the other each time (in-process alternation at two threads,
+/// `studies/performance/session-1225q/abx-pad.txt`: A, B and C 1.001–1.020× faster with
+/// the marks apart, all nine runs above 1).
+#[repr(align(128))]
+struct OwnLine(std::sync::atomic::AtomicUsize);
 
 /// What every block of the pair pass reads.
 struct PairBlocks<'a> {
