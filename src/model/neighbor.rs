@@ -863,8 +863,9 @@ impl World {
             pair_loads.set_len(total_pairs);
             since.set_len(n);
         }
-        // The blocks each pair of a block reaches, for the one run of the pair and element
-        // passes (`World::pair_element_pass`), as `World::fill_block_reach` makes them.
+        // The blocks each pair of a block reaches, for the pair pass's zeroing and the one
+        // run of the pair and element passes (`World::pair_element_pass`), as
+        // `World::fill_block_reach` makes them.
         self.block_reach_start.clear();
         self.block_reach.clear();
         self.block_reach_start.push(0);

@@ -106,7 +106,8 @@ pub struct World {
     /// `block_reach[block_reach_start[b]..block_reach_start[b + 1]]`, the blocks above b
     /// that hold a j of one of its listed pairs, in order. Listed by each rebuild from its
     /// blocks' candidates; emptied wherever `pair_jb` is made again otherwise, and derived
-    /// from it when a step needs it (`World::pair_element_pass`); not serialised.
+    /// from it when a pair pass needs it (`World::pair_prepare`); not serialised. The pair
+    /// pass zeroes the loads ahead by it, and the fused pass orders its waits by it.
     #[serde(skip)]
     pub(crate) block_reach_start: Vec<u32>,
     #[serde(skip)]

@@ -206,8 +206,8 @@ impl World {
             cx,
             reach_start: &me.block_reach_start,
             reach: &me.block_reach,
-            zeroed: me
-                .pair_cuts
+            // One mark a run, at its first block.
+            zeroed: me.pair_cuts[..me.pair_cuts.len() - 1]
                 .iter()
                 .map(|&c| OwnLine(std::sync::atomic::AtomicUsize::new(c)))
                 .collect(),
