@@ -13,8 +13,8 @@
 //! Which thread runs a block changes no bit of the results: every block writes its own memory.
 
 use std::ops::Range;
-use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
-use std::time::Instant;
+use std::sync::atomic::{AtomicBool, AtomicU64, AtomicU8, Ordering};
+use std::time::{Duration, Instant};
 
 /// The runs of a pass's blocks, one per thread, and how long each took.
 #[derive(Clone, Debug, Default)]
@@ -317,12 +317,67 @@ fn run_parts<B: Fn(usize, Range<usize>) + Sync>(cuts: &[usize], first: usize, bo
         2 => body(first, cuts[0]..cuts[1]),
         k => {
             let h = (k - 1) / 2;
-            rayon::join(
+            join_spinning(
                 || run_parts(&cuts[..=h], first, body),
                 || run_parts(&cuts[h..], first + h, body),
             );
         }
     }
+}
+
+/// How long the caller of [`join_spinning`] spins for the other half at most: a few times
+/// the imbalance of A's or B's passes at two threads (5–15 µs), and short enough that a
+/// thread the host has taken off its core costs the caller no more than that before rayon's
+/// own wait, which gives the core up, takes over.
+const SPIN_FOR: Duration = Duration::from_micros(50);
+
+/// `rayon::join(a, b)`, except that where another thread took `b` and is still in it when `a`
+/// is through, the caller spins on a flag that `b` sets when through (for up to
+/// [`SPIN_FOR`]) before it waits inside rayon.
+///
+/// Rayon's waiting thread calls `sched_yield` between its looks for `b`'s latch, and the
+/// system call, not the line's way from the other core, was what the hand-back of a pass
+/// cost: at A on two threads with the cores near, 1.3–3.2 % of the threads' time in the
+/// pair and element passes went to it, 0.1–0.2 % with the spin, and the passes ran 1.031×
+/// faster (median of ten in-process alternations, 1.006–1.070; B 1.018×, C even;
+/// docs/performance.md, "The hand-back of a pass").
+fn join_spinning<A: FnOnce() + Send, B: FnOnce() + Send>(a: A, b: B) {
+    // `b` not started, started, through (or unwinding: a panic reaches the caller through
+    // the join).
+    const WAITING: u8 = 0;
+    const IN: u8 = 1;
+    const THROUGH: u8 = 2;
+    let state = AtomicU8::new(WAITING);
+    struct Through<'a>(&'a AtomicU8);
+    impl Drop for Through<'_> {
+        fn drop(&mut self) {
+            self.0.store(THROUGH, Ordering::Release);
+        }
+    }
+    rayon::join(
+        || {
+            a();
+            // In `b` and not through: on another thread. (Had this thread taken `b` up
+            // while it waited inside `a`, `b` would be through; not started, it is this
+            // thread's to run, and the join runs it.)
+            if state.load(Ordering::Acquire) == IN {
+                let t = Instant::now();
+                let mut looks = 0u32;
+                while state.load(Ordering::Acquire) == IN {
+                    std::hint::spin_loop();
+                    looks = looks.wrapping_add(1);
+                    if looks % 256 == 0 && t.elapsed() > SPIN_FOR {
+                        break;
+                    }
+                }
+            }
+        },
+        || {
+            state.store(IN, Ordering::Relaxed);
+            let _through = Through(&state);
+            b();
+        },
+    );
 }
 
 #[cfg(test)]
@@ -364,6 +419,59 @@ mod tests {
         assert_eq!((team.passes, team.moves, t.moves_per_pass), (5, 0, 0.0));
         team.reset_times();
         assert_eq!(team.thread_time(), None);
+    }
+
+    #[test]
+    fn both_halves_of_a_spinning_join_run_once_whoever_takes_the_second() {
+        // The second half short, long (past the spin, so that rayon's wait takes over) or
+        // none, on pools where it is stolen, run by the caller, or either.
+        for threads in [1, 2, 3] {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            for us in [0u64, 5, 3 * SPIN_FOR.as_micros() as u64] {
+                let (ran_a, ran_b) = (AtomicU32::new(0), AtomicU32::new(0));
+                let seen = std::sync::Mutex::new(Vec::new());
+                pool.install(|| {
+                    for k in 0..40 {
+                        join_spinning(
+                            || {
+                                ran_a.fetch_add(1, Ordering::Relaxed);
+                            },
+                            || {
+                                let t = Instant::now();
+                                while t.elapsed().as_micros() < u128::from(us) {
+                                    std::hint::spin_loop();
+                                }
+                                seen.lock().unwrap().push(k);
+                                ran_b.fetch_add(1, Ordering::Relaxed);
+                            },
+                        );
+                        // What the second half did is there when the join returns.
+                        assert_eq!(seen.lock().unwrap().last(), Some(&k));
+                    }
+                });
+                let counts = (ran_a.into_inner(), ran_b.into_inner());
+                assert_eq!(counts, (40, 40), "{threads} threads, {us} µs");
+            }
+        }
+    }
+
+    #[test]
+    fn a_panic_in_the_second_half_of_a_spinning_join_reaches_the_caller() {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(2)
+            .build()
+            .unwrap();
+        for _ in 0..20 {
+            let got = pool.install(|| {
+                std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                    join_spinning(|| {}, || panic!("the second half fails"))
+                }))
+            });
+            assert!(got.is_err());
+        }
     }
 
     #[test]
