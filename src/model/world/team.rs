@@ -178,7 +178,7 @@ impl Team {
             spans[k][1].store(start.elapsed().as_nanos() as u64, Ordering::Relaxed);
             spans[k][2].store(busy.to_bits(), Ordering::Relaxed);
         };
-        run_parts(&self.cuts, 0, &timed);
+        run_parts(&self.cuts, 0, self.spin_for(), &timed);
         let wall = start.elapsed().as_nanos() as u64;
         // Read after the join, which orders the runs' stores before it.
         let spans: Vec<[u64; 3]> = spans
@@ -310,38 +310,56 @@ fn blocks_to_even(gap: f64, from: f64, to: f64, n: usize) -> usize {
 }
 
 /// Runs the runs of `cuts` (run `first` is the first of them), the first on the calling
-/// thread and the others handed to `rayon::join`.
-fn run_parts<B: Fn(usize, Range<usize>) + Sync>(cuts: &[usize], first: usize, body: &B) {
+/// thread and the others handed to [`join_spinning`] (spinning for up to `spin`).
+fn run_parts<B: Fn(usize, Range<usize>) + Sync>(
+    cuts: &[usize],
+    first: usize,
+    spin: Duration,
+    body: &B,
+) {
     match cuts.len() {
         0 | 1 => {}
         2 => body(first, cuts[0]..cuts[1]),
         k => {
             let h = (k - 1) / 2;
             join_spinning(
-                || run_parts(&cuts[..=h], first, body),
-                || run_parts(&cuts[h..], first + h, body),
+                spin,
+                || run_parts(&cuts[..=h], first, spin, body),
+                || run_parts(&cuts[h..], first + h, spin, body),
             );
         }
     }
 }
 
-/// How long the caller of [`join_spinning`] spins for the other half at most: a few times
-/// the imbalance of A's or B's passes at two threads (5–15 µs), and short enough that a
-/// thread the host has taken off its core costs the caller no more than that before rayon's
-/// own wait, which gives the core up, takes over.
-const SPIN_FOR: Duration = Duration::from_micros(50);
+impl Team {
+    /// How long the caller of a pass spins for the other runs at most ([`join_spinning`]):
+    /// a quarter of the longest run's smoothed time, at least [`SPIN_LEAST`] and at most
+    /// [`SPIN_MOST`]. That covers the imbalance left at the end of a pass (A's 5–15 µs of a
+    /// ≈ 100 µs pass at two threads, B's ≈ 50 µs of ≈ 1.1 ms) and bounds what a thread the
+    /// host has taken off its core costs before rayon's own wait, which gives the core up,
+    /// takes over.
+    fn spin_for(&self) -> Duration {
+        let longest = self.secs.iter().copied().fold(0.0, f64::max);
+        Duration::from_secs_f64(0.25 * longest).clamp(SPIN_LEAST, SPIN_MOST)
+    }
+}
+
+/// The shortest and the longest spin of [`Team::spin_for`].
+const SPIN_LEAST: Duration = Duration::from_micros(50);
+const SPIN_MOST: Duration = Duration::from_millis(2);
 
 /// `rayon::join(a, b)`, except that where another thread took `b` and is still in it when `a`
-/// is through, the caller spins on a flag that `b` sets when through (for up to
-/// [`SPIN_FOR`]) before it waits inside rayon.
+/// is through, the caller spins on a flag that `b` sets when through (for up to `spin`)
+/// before it waits inside rayon.
 ///
 /// Rayon's waiting thread calls `sched_yield` between its looks for `b`'s latch, and the
 /// system call, not the line's way from the other core, was what the hand-back of a pass
 /// cost: at A on two threads with the cores near, 1.3–3.2 % of the threads' time in the
-/// pair and element passes went to it, 0.1–0.2 % with the spin, and the passes ran 1.031×
-/// faster (median of ten in-process alternations, 1.006–1.070; B 1.018×, C even;
-/// docs/performance.md, "The hand-back of a pass").
-fn join_spinning<A: FnOnce() + Send, B: FnOnce() + Send>(a: A, b: B) {
+/// pair and element passes went to it, and 0.1–0.2 % with the spin. In-process alternation
+/// of the two, the cores near: A's passes 1.018× faster (median of 28 runs, 0.994–1.070,
+/// most where rayon's hand-back was dearest), B's 1.02× (12 runs, 0.992–1.037), C's 1.00–1.02×
+/// (docs/performance.md, "The hand-back of a pass").
+fn join_spinning<A: FnOnce() + Send, B: FnOnce() + Send>(spin: Duration, a: A, b: B) {
     // `b` not started, started, through (or unwinding: a panic reaches the caller through
     // the join).
     const WAITING: u8 = 0;
@@ -366,7 +384,7 @@ fn join_spinning<A: FnOnce() + Send, B: FnOnce() + Send>(a: A, b: B) {
                 while state.load(Ordering::Acquire) == IN {
                     std::hint::spin_loop();
                     looks = looks.wrapping_add(1);
-                    if looks % 256 == 0 && t.elapsed() > SPIN_FOR {
+                    if looks % 256 == 0 && t.elapsed() > spin {
                         break;
                     }
                 }
@@ -430,12 +448,13 @@ mod tests {
                 .num_threads(threads)
                 .build()
                 .unwrap();
-            for us in [0u64, 5, 3 * SPIN_FOR.as_micros() as u64] {
+            for us in [0u64, 5, 3 * SPIN_LEAST.as_micros() as u64] {
                 let (ran_a, ran_b) = (AtomicU32::new(0), AtomicU32::new(0));
                 let seen = std::sync::Mutex::new(Vec::new());
                 pool.install(|| {
                     for k in 0..40 {
                         join_spinning(
+                            SPIN_LEAST,
                             || {
                                 ran_a.fetch_add(1, Ordering::Relaxed);
                             },
@@ -467,7 +486,7 @@ mod tests {
         for _ in 0..20 {
             let got = pool.install(|| {
                 std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                    join_spinning(|| {}, || panic!("the second half fails"))
+                    join_spinning(SPIN_LEAST, || {}, || panic!("the second half fails"))
                 }))
             });
             assert!(got.is_err());
