@@ -83,10 +83,14 @@ pub fn write(d: &Diagnosis, dir: &Path) -> Result<(), GapError> {
         put("residuals-series.svg", c.to_svg())?;
     }
     let mut md = format!(
-        "# Gap report: {}\n\nBase model f_s = {f_s:.4} Pa, h = {} (calibrated on {}).\n\n![residuals](residuals.svg)\n\n| test | quantity | t after release [s] | phase | measured | sigma | simulated | z | relative |\n|---|---|---|---|---|---|---|---|---|\n",
+        "# Gap report: {}\n\n{}\n\n![residuals](residuals.svg)\n\n| test | quantity | t after release [s] | phase | measured | sigma | simulated | z | relative |\n|---|---|---|---|---|---|---|---|---|\n",
         d.lab_name,
-        d.h,
-        d.calibration_tests.join(", ")
+        base_line(
+            f_s,
+            d.h,
+            !d.calibration_trials.is_empty(),
+            &d.calibration_tests
+        )
     );
     for r in res {
         md.push_str(&format!(
@@ -243,5 +247,38 @@ fn before_after_chart(w: &Which) -> Chart {
         ],
         y_from_zero: true,
         ..Default::default()
+    }
+}
+
+/// The report's line on the base model: its f_s, its h, and whether f_s was calibrated on the
+/// calibration tests or given (`--f-s`, where the calibration tests are only compared).
+fn base_line(f_s: f64, h: f64, calibrated: bool, tests: &[String]) -> String {
+    if calibrated {
+        format!(
+            "Base model f_s = {f_s:.4} Pa, h = {h} (calibrated on {}).",
+            tests.join(", ")
+        )
+    } else {
+        format!(
+            "Base model f_s = {f_s:.4} Pa, h = {h} (given, not calibrated; the calibration tests, {}, are compared like the others).",
+            tests.join(", ")
+        )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::base_line;
+
+    #[test]
+    fn the_base_line_says_whether_f_s_was_calibrated_or_given() {
+        let tests = ["mortar_cone".to_string(), "funnel".to_string()];
+        assert_eq!(
+            base_line(171.36, 0.5, true, &tests),
+            "Base model f_s = 171.3600 Pa, h = 0.5 (calibrated on mortar_cone, funnel)."
+        );
+        let given = base_line(100.0, 0.5, false, &tests[..1]);
+        assert!(given.starts_with("Base model f_s = 100.0000 Pa, h = 0.5 (given, not calibrated;"));
+        assert!(given.contains("mortar_cone"), "{given}");
     }
 }
