@@ -242,6 +242,17 @@ impl Team {
         })
     }
 
+    /// How long the caller of a pass spins for the other runs at most ([`join_spinning`]):
+    /// a quarter of the longest run's smoothed time, at least [`SPIN_LEAST`] and at most
+    /// [`SPIN_MOST`]. That covers the imbalance left at the end of a pass (A's 5–15 µs of a
+    /// ≈ 100 µs pass at two threads, B's ≈ 50 µs of ≈ 1.1 ms) and bounds what a thread the
+    /// host has taken off its core costs before rayon's own wait, which gives the core up,
+    /// takes over.
+    fn spin_for(&self) -> Duration {
+        let longest = self.secs.iter().copied().fold(0.0, f64::max);
+        Duration::from_secs_f64(0.25 * longest).clamp(SPIN_LEAST, SPIN_MOST)
+    }
+
     /// The runs the next [`Team::run`] of `nblocks` blocks gives the threads: thread k runs
     /// blocks `cuts[k]..cuts[k + 1]` (`[0, nblocks]` on one thread). A pass whose blocks
     /// write memory of later blocks reads its runs here first (the pair pass's reverse sums,
@@ -328,19 +339,6 @@ fn run_parts<B: Fn(usize, Range<usize>) + Sync>(
                 || run_parts(&cuts[h..], first + h, spin, body),
             );
         }
-    }
-}
-
-impl Team {
-    /// How long the caller of a pass spins for the other runs at most ([`join_spinning`]):
-    /// a quarter of the longest run's smoothed time, at least [`SPIN_LEAST`] and at most
-    /// [`SPIN_MOST`]. That covers the imbalance left at the end of a pass (A's 5–15 µs of a
-    /// ≈ 100 µs pass at two threads, B's ≈ 50 µs of ≈ 1.1 ms) and bounds what a thread the
-    /// host has taken off its core costs before rayon's own wait, which gives the core up,
-    /// takes over.
-    fn spin_for(&self) -> Duration {
-        let longest = self.secs.iter().copied().fold(0.0, f64::max);
-        Duration::from_secs_f64(0.25 * longest).clamp(SPIN_LEAST, SPIN_MOST)
     }
 }
 
