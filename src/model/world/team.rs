@@ -13,7 +13,7 @@
 //! Which thread runs a block changes no bit of the results: every block writes its own memory.
 
 use std::ops::Range;
-use std::sync::atomic::{AtomicBool, AtomicU64, AtomicU8, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::{Duration, Instant};
 
 /// The runs of a pass's blocks, one per thread, and how long each took.
@@ -268,7 +268,7 @@ impl Team {
     }
 }
 
-/// Sets its flag when dropped (`Team::run_two`).
+/// Sets its flag when dropped (`Team::run_two`, [`join_spinning`]).
 struct Through<'a>(&'a AtomicBool);
 
 impl Drop for Through<'_> {
@@ -358,28 +358,19 @@ const SPIN_MOST: Duration = Duration::from_millis(2);
 /// most where rayon's hand-back was dearest), B's 1.02× (12 runs, 0.992–1.037), C's 1.00–1.02×
 /// (docs/performance.md, "The hand-back of a pass").
 fn join_spinning<A: FnOnce() + Send, B: FnOnce() + Send>(spin: Duration, a: A, b: B) {
-    // `b` not started, started, through (or unwinding: a panic reaches the caller through
-    // the join).
-    const WAITING: u8 = 0;
-    const IN: u8 = 1;
-    const THROUGH: u8 = 2;
-    let state = AtomicU8::new(WAITING);
-    struct Through<'a>(&'a AtomicU8);
-    impl Drop for Through<'_> {
-        fn drop(&mut self) {
-            self.0.store(THROUGH, Ordering::Release);
-        }
-    }
+    // `b` started, and through (or unwinding: a panic reaches the caller through the
+    // join), set by the same guard as `Team::run_two`'s runs.
+    let (started, through) = (AtomicBool::new(false), AtomicBool::new(false));
     rayon::join(
         || {
             a();
-            // In `b` and not through: on another thread. (Had this thread taken `b` up
+            // Started and not through: on another thread. (Had this thread taken `b` up
             // while it waited inside `a`, `b` would be through; not started, it is this
             // thread's to run, and the join runs it.)
-            if state.load(Ordering::Acquire) == IN {
+            if started.load(Ordering::Acquire) {
                 let t = Instant::now();
                 let mut looks = 0u32;
-                while state.load(Ordering::Acquire) == IN {
+                while !through.load(Ordering::Acquire) {
                     std::hint::spin_loop();
                     looks = looks.wrapping_add(1);
                     if looks % 256 == 0 && t.elapsed() > spin {
@@ -389,8 +380,8 @@ fn join_spinning<A: FnOnce() + Send, B: FnOnce() + Send>(spin: Duration, a: A, b
             }
         },
         || {
-            state.store(IN, Ordering::Relaxed);
-            let _through = Through(&state);
+            started.store(true, Ordering::Relaxed);
+            let _through = Through(&through);
             b();
         },
     );
